@@ -1,0 +1,39 @@
+//! # ftc-core
+//!
+//! The small vocabulary that every crate of the `ftc` workspace speaks, and nothing else.
+//!
+//! ## Brief overview
+//! - [`matrix`]: dense real matrices (faer's [`Mat`](faer::Mat)) built from TOML "arrays of rows",
+//!   with shape and finiteness checked on the way in ([`matrix::from_rows`]), and the few
+//!   helpers (symmetry, norms) that several crates need to validate input.
+//! - [`model`]: a [`LinearModel`](model::LinearModel) `xdot = A x + B u` with named states and
+//!   inputs and their units, optionally carrying the norm-bounded uncertainty data
+//!   `A0 + E1 Δ1 F1`, `B0 + E2 Δ2 F2` of thesis (2.6)-(2.7), loaded from a model file such as
+//!   `configs/models/b747_appendix_b.toml`.
+//! - [`fault`]: actuator loss-of-effectiveness faults `B (I - Σ e_i e_i' ε_i)` (thesis (3.2),
+//!   (4.16)): which inputs fail and how badly at worst.
+//!
+//! A type lives here only when more than one crate needs it.
+//!
+//! ```
+//! use ftc_core::model::LinearModel;
+//! let text = r#"
+//! name = "double integrator"
+//! states = [{ name = "x", unit = "m" }, { name = "v", unit = "m/s" }]
+//! inputs = [{ name = "force", unit = "N" }]
+//! [nominal]
+//! A = [[0.0, 1.0], [0.0, 0.0]]
+//! B = [[0.0], [1.0]]
+//! "#;
+//! let model = LinearModel::from_toml_str(text).unwrap();
+//! assert_eq!(model.input_index("force"), Some(0));
+//! assert_eq!(model.a[(0, 1)], 1.0);
+//! ```
+
+pub mod fault;
+pub mod matrix;
+pub mod model;
+
+pub use fault::{ActuatorFault, FaultError};
+pub use matrix::MatrixError;
+pub use model::{LinearModel, ModelError, NormBoundedData, Signal};

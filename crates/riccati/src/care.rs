@@ -1,0 +1,529 @@
+//! The continuous algebraic Riccati equation and the LQR gain.
+
+use crate::dense::{gemm, invert_in_place, mul, Dense};
+use crate::lyapunov::lyapunov_with_schur;
+use crate::pbh::{hamiltonian_nearest_axis, uncontrollable_modes};
+use crate::schur::real_schur;
+use crate::{check_finite, check_square, expect_shape, RiccatiError};
+use faer::linalg::solvers::SolveLstsq;
+use faer::{c64, Mat, MatRef, Side};
+use ftc_core::matrix::expect_symmetric;
+
+/// Tuning of [`solve_care_with`]; the defaults suit every problem in this project.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CareOptions {
+    /// Symplectic diagonal balancing of the Hamiltonian (powers of two, exact).
+    pub balance: bool,
+    /// Cap on sign-function iterations before giving up.
+    pub max_sign_iterations: usize,
+    /// Cap on Newton-Kleinman refinement steps.
+    pub max_newton_steps: usize,
+    /// Relative asymmetry tolerated in `Q` and `R` (they are symmetrised afterwards).
+    pub symmetry_tolerance: f64,
+    /// Relative tolerance of the PBH rank tests used to diagnose a failure.
+    pub rank_tolerance: f64,
+}
+
+impl Default for CareOptions {
+    fn default() -> Self {
+        Self {
+            balance: true,
+            max_sign_iterations: 100,
+            max_newton_steps: 6,
+            symmetry_tolerance: 1e-10,
+            rank_tolerance: 1e-8,
+        }
+    }
+}
+
+/// How a CARE solution was obtained and how good it is.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CareReport {
+    /// `‖A'X + XA - XGX + Q‖_F / (‖A'X‖_F + ‖XA‖_F + ‖XGX‖_F + ‖Q‖_F)`, `G = BR⁻¹B'`,
+    /// evaluated on the original (unbalanced) data.
+    pub relative_residual: f64,
+    /// Largest real part of the closed-loop eigenvalues (negative: stabilizing).
+    pub max_closed_loop_real_part: f64,
+    pub sign_iterations: usize,
+    pub newton_steps: usize,
+    /// Whether balancing changed the problem (some scaling factor differed from 1).
+    pub balanced: bool,
+    pub method: &'static str,
+}
+
+/// The stabilizing solution of a CARE.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CareSolution {
+    /// Symmetric stabilizing solution `X`.
+    pub x: Mat<f64>,
+    /// Eigenvalues of `A - BR⁻¹B'X`, sorted by real then imaginary part.
+    pub closed_loop_poles: Vec<c64>,
+    pub report: CareReport,
+}
+
+/// An LQR design: `u = Kx`, `K = -R⁻¹B'X` (thesis (4.4)).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LqrSolution {
+    pub k: Mat<f64>,
+    pub x: Mat<f64>,
+    /// Eigenvalues of `A + BK`, sorted by real then imaginary part.
+    pub closed_loop_poles: Vec<c64>,
+    pub report: CareReport,
+}
+
+const METHOD: &str = "matrix sign function (determinant scaling) + Newton-Kleinman refinement";
+
+/// Stabilizing solution of `A'X + XA - XBR⁻¹B'X + Q = 0` with default options.
+pub fn solve_care(
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+    q: MatRef<'_, f64>,
+    r: MatRef<'_, f64>,
+) -> Result<CareSolution, RiccatiError> {
+    solve_care_with(a, b, q, r, &CareOptions::default())
+}
+
+/// The LQR gain `K = -R⁻¹B'X` from the stabilizing CARE solution.
+pub fn lqr(
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+    q: MatRef<'_, f64>,
+    r: MatRef<'_, f64>,
+) -> Result<LqrSolution, RiccatiError> {
+    let sol = solve_care(a, b, q, r)?;
+    let k = lqr_gain(b, r, sol.x.as_ref())?;
+    Ok(LqrSolution {
+        k,
+        x: sol.x,
+        closed_loop_poles: sol.closed_loop_poles,
+        report: sol.report,
+    })
+}
+
+/// `K = -R⁻¹B'X` through a Cholesky factor of `R`.
+pub(crate) fn lqr_gain(
+    b: MatRef<'_, f64>,
+    r: MatRef<'_, f64>,
+    x: MatRef<'_, f64>,
+) -> Result<Mat<f64>, RiccatiError> {
+    let llt = cholesky(r)?;
+    let btx = b.transpose() * x;
+    let mut k = faer::linalg::solvers::Solve::solve(&llt, &btx);
+    for v in k.as_mut().col_iter_mut().flat_map(|c| c.iter_mut()) {
+        *v = -*v;
+    }
+    Ok(k)
+}
+
+fn cholesky(r: MatRef<'_, f64>) -> Result<faer::linalg::solvers::Llt<f64>, RiccatiError> {
+    let r_sym = ftc_core::matrix::symmetrize(r);
+    r_sym.llt(Side::Lower).map_err(|_| {
+        let min_eigenvalue = r_sym
+            .self_adjoint_eigenvalues(Side::Lower)
+            .ok()
+            .and_then(|v| v.first().copied())
+            .unwrap_or(f64::NAN);
+        RiccatiError::RNotPositiveDefinite { min_eigenvalue }
+    })
+}
+
+/// Stabilizing solution of `A'X + XA - XBR⁻¹B'X + Q = 0`.
+///
+/// Checks: shapes, finiteness, symmetry of `Q` and `R`, `R > 0`. A failure to find a
+/// stabilizing solution is diagnosed: an uncontrollable unstable mode gives
+/// [`RiccatiError::NotStabilizable`], a Hamiltonian eigenvalue on the imaginary axis
+/// [`RiccatiError::HamiltonianImaginaryAxis`].
+pub fn solve_care_with(
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+    q: MatRef<'_, f64>,
+    r: MatRef<'_, f64>,
+    options: &CareOptions,
+) -> Result<CareSolution, RiccatiError> {
+    let n = check_square("A", a)?;
+    let m = b.ncols();
+    expect_shape(
+        "B",
+        b,
+        n,
+        m,
+        &format!("B needs one row per state, A is {n}x{n}"),
+    )?;
+    expect_shape("Q", q, n, n, &format!("Q must match A ({n}x{n})"))?;
+    expect_shape(
+        "R",
+        r,
+        m,
+        m,
+        &format!("R must be square with one row per input, B is {n}x{m}"),
+    )?;
+    for (name, mat) in [("A", a), ("B", b), ("Q", q), ("R", r)] {
+        check_finite(name, mat)?;
+    }
+    expect_symmetric("Q", q, options.symmetry_tolerance)?;
+    expect_symmetric("R", r, options.symmetry_tolerance)?;
+    let g = input_weight(b, r)?;
+    let ad = Dense::from_faer(a);
+    let mut qd = Dense::from_faer(q);
+    qd.symmetrize();
+    let outcome = care_core(&ad, &g, &qd, options);
+    match outcome {
+        Ok(sol) if sol.report.max_closed_loop_real_part < 0.0 => Ok(sol),
+        Ok(sol) => Err(diagnose(a, b, &ad, &g, &qd, options).unwrap_or(
+            RiccatiError::NotStabilizing {
+                max_real_part: sol.report.max_closed_loop_real_part,
+            },
+        )),
+        Err(e) => Err(diagnose(a, b, &ad, &g, &qd, options).unwrap_or(e)),
+    }
+}
+
+/// `G = B R⁻¹ B'` (symmetric by construction).
+fn input_weight(b: MatRef<'_, f64>, r: MatRef<'_, f64>) -> Result<Dense, RiccatiError> {
+    let llt = cholesky(r)?;
+    // L⁻¹ B' so that G = (L⁻¹B')'(L⁻¹B').
+    let mut lb = b.transpose().to_owned();
+    faer::linalg::triangular_solve::solve_lower_triangular_in_place(
+        llt.L(),
+        lb.as_mut(),
+        faer::Par::Seq,
+    );
+    let lb = Dense::from_faer(lb.as_ref());
+    let mut g = mul(&lb, true, &lb, false);
+    g.symmetrize();
+    Ok(g)
+}
+
+/// Solves the CARE written as `A'X + XA - XGX + Q = 0` and reports on it.
+///
+/// The kernels are small-matrix loops that the compiler vectorises; on x86-64 the whole
+/// solve is compiled a second time with AVX2 and FMA and picked at run time.
+pub(crate) fn care_core(
+    a: &Dense,
+    g: &Dense,
+    q: &Dense,
+    options: &CareOptions,
+) -> Result<CareSolution, RiccatiError> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU supports the features this copy was compiled for.
+            return unsafe { care_core_avx2(a, g, q, options) };
+        }
+    }
+    care_core_impl(a, g, q, options)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn care_core_avx2(
+    a: &Dense,
+    g: &Dense,
+    q: &Dense,
+    options: &CareOptions,
+) -> Result<CareSolution, RiccatiError> {
+    care_core_impl(a, g, q, options)
+}
+
+#[inline(always)]
+fn care_core_impl(
+    a: &Dense,
+    g: &Dense,
+    q: &Dense,
+    options: &CareOptions,
+) -> Result<CareSolution, RiccatiError> {
+    let n = a.rows;
+    let d = if options.balance {
+        symplectic_balance(a, g, q)
+    } else {
+        vec![1.0; n]
+    };
+    let balanced = d.iter().any(|&v| v != 1.0);
+    let (ab, gb, qb) = if balanced {
+        (
+            Dense::from_fn(n, n, |i, j| a.at(i, j) * d[j] / d[i]),
+            Dense::from_fn(n, n, |i, j| g.at(i, j) / (d[i] * d[j])),
+            Dense::from_fn(n, n, |i, j| q.at(i, j) * d[i] * d[j]),
+        )
+    } else {
+        (a.clone(), g.clone(), q.clone())
+    };
+    let (mut xb, sign_iterations) = sign_function_solution(&ab, &gb, &qb, options)?;
+    let newton_steps = newton_refine(&ab, &gb, &qb, &mut xb, options.max_newton_steps)?;
+    let x = if balanced {
+        Dense::from_fn(n, n, |i, j| xb.at(i, j) / (d[i] * d[j]))
+    } else {
+        xb
+    };
+    let relative_residual = residual(a, g, q, &x).1;
+    // Closed loop A - G X on the original data.
+    let mut acl = a.clone();
+    gemm(-1.0, g, false, &x, false, 1.0, &mut acl);
+    let schur = real_schur(&acl, false).map_err(|_| RiccatiError::SchurFailed { n })?;
+    let mut poles: Vec<c64> = schur
+        .eig_re
+        .iter()
+        .zip(&schur.eig_im)
+        .map(|(&re, &im)| c64::new(re, im))
+        .collect();
+    sort_poles(&mut poles);
+    let max_closed_loop_real_part = poles.iter().map(|p| p.re).fold(f64::NEG_INFINITY, f64::max);
+    Ok(CareSolution {
+        x: x.to_faer(),
+        closed_loop_poles: poles,
+        report: CareReport {
+            relative_residual,
+            max_closed_loop_real_part,
+            sign_iterations,
+            newton_steps,
+            balanced,
+            method: METHOD,
+        },
+    })
+}
+
+pub(crate) fn sort_poles(poles: &mut [c64]) {
+    poles.sort_by(|x, y| x.re.total_cmp(&y.re).then(x.im.total_cmp(&y.im)));
+}
+
+/// Powers of two `d` such that `diag(D, D⁻¹)` balances the Hamiltonian
+/// `[A, -G; -Q, -A']`: for each state `i`, column `i` of `[A; Q]` against row `i` of `[A, G]`
+/// (the symplectic pair `i`, `n + i` is scaled together, so the structure is kept).
+#[inline(always)]
+fn symplectic_balance(a: &Dense, g: &Dense, q: &Dense) -> Vec<f64> {
+    let n = a.rows;
+    let mut d = vec![1.0f64; n];
+    for _sweep in 0..30 {
+        let mut changed = false;
+        for i in 0..n {
+            let mut c = 0.0;
+            let mut r = 0.0;
+            for j in 0..n {
+                if j != i {
+                    c += (a.at(j, i) * d[i] / d[j]).abs();
+                    r += (a.at(i, j) * d[j] / d[i]).abs();
+                }
+                c += (q.at(j, i) * d[i] * d[j]).abs();
+                r += (g.at(i, j) / (d[i] * d[j])).abs();
+            }
+            if c == 0.0 || r == 0.0 || !c.is_finite() || !r.is_finite() {
+                continue;
+            }
+            // The power of two nearest sqrt(r / c) equalises the two after scaling.
+            let f = 2f64.powi(((r / c).log2() / 2.0).round() as i32);
+            if f != 1.0 && (c * f + r / f) < 0.95 * (c + r) {
+                let new = d[i] * f;
+                if (1e-150..1e150).contains(&new) {
+                    d[i] = new;
+                    changed = true;
+                }
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    d
+}
+
+/// `X` from the stable invariant subspace of the Hamiltonian, via `W = sign(H)`:
+/// `[W12; W22 + I] X = -[W11 + I; W21]` (least squares, 2n x n).
+#[inline(always)]
+fn sign_function_solution(
+    a: &Dense,
+    g: &Dense,
+    q: &Dense,
+    options: &CareOptions,
+) -> Result<(Dense, usize), RiccatiError> {
+    let n = a.rows;
+    let nn = 2 * n;
+    let mut z = Dense::zeros(nn, nn);
+    for j in 0..n {
+        for i in 0..n {
+            *z.at_mut(i, j) = a.at(i, j);
+            *z.at_mut(i, j + n) = -g.at(i, j);
+            *z.at_mut(i + n, j) = -q.at(i, j);
+            *z.at_mut(i + n, j + n) = -a.at(j, i);
+        }
+    }
+    let mut inv = z.clone();
+    let mut perm = vec![0usize; nn];
+    let mut col = vec![0.0; nn];
+    let mut scaling = true;
+    let mut last_change = f64::INFINITY;
+    let mut iterations = 0;
+    let mut converged = false;
+    while iterations < options.max_sign_iterations {
+        iterations += 1;
+        inv.data.copy_from_slice(&z.data);
+        let Some(log_det) = invert_in_place(&mut inv, &mut perm, &mut col) else {
+            // Z singular: H has an eigenvalue at (or numerically at) zero.
+            return Err(RiccatiError::NotConverged {
+                iterations,
+                last_change,
+                nearest: c64::new(0.0, 0.0),
+            });
+        };
+        let mu = if scaling {
+            (-log_det / nn as f64).exp()
+        } else {
+            1.0
+        };
+        let (h1, h2) = (0.5 * mu, 0.5 / mu);
+        let mut diff_norm = 0.0f64;
+        let mut new_norm = 0.0f64;
+        for (zc, ic) in z.data.chunks_exact_mut(nn).zip(inv.data.chunks_exact(nn)) {
+            let (mut dcol, mut ncol) = (0.0, 0.0);
+            for (zv, iv) in zc.iter_mut().zip(ic) {
+                let new = h1 * *zv + h2 * iv;
+                dcol += (new - *zv).abs();
+                ncol += new.abs();
+                *zv = new;
+            }
+            diff_norm = diff_norm.max(dcol);
+            new_norm = new_norm.max(ncol);
+        }
+        let change = diff_norm / new_norm;
+        if !change.is_finite() {
+            break;
+        }
+        if change < 1e-2 {
+            // Near convergence scaling slows the quadratic phase down.
+            scaling = false;
+        }
+        // Quadratic convergence: the error of this iterate is about change², at roundoff
+        // level; a change that stops shrinking means roundoff has been reached too.
+        if change <= 1e-10 || (!scaling && change < 1e-6 && change >= last_change) {
+            converged = true;
+            last_change = change;
+            break;
+        }
+        last_change = change;
+    }
+    if !converged {
+        return Err(RiccatiError::NotConverged {
+            iterations,
+            last_change,
+            nearest: c64::new(f64::NAN, f64::NAN),
+        });
+    }
+    // Least squares [W12; W22 + I] X = -[W11 + I; W21].
+    let lhs = Mat::<f64>::from_fn(nn, n, |i, j| {
+        let v = z.at(i, j + n);
+        if i == j + n {
+            v + 1.0
+        } else {
+            v
+        }
+    });
+    let rhs = Mat::<f64>::from_fn(nn, n, |i, j| {
+        let v = z.at(i, j);
+        -(if i == j { v + 1.0 } else { v })
+    });
+    let x = lhs.qr().solve_lstsq(&rhs);
+    let mut x = Dense::from_faer(x.as_ref());
+    if !x.is_finite() {
+        return Err(RiccatiError::NotConverged {
+            iterations,
+            last_change,
+            nearest: c64::new(f64::NAN, f64::NAN),
+        });
+    }
+    x.symmetrize();
+    Ok((x, iterations))
+}
+
+/// `(R(X), ‖R(X)‖_F / terms)` with `R(X) = A'X + XA - XGX + Q`.
+#[inline(always)]
+fn residual(a: &Dense, g: &Dense, q: &Dense, x: &Dense) -> (Dense, f64) {
+    let atx = mul(a, true, x, false);
+    let gx = mul(g, false, x, false);
+    let xgx = mul(x, false, &gx, false);
+    let n = a.rows;
+    let res = Dense::from_fn(n, n, |i, j| {
+        atx.at(i, j) + atx.at(j, i) - xgx.at(i, j) + q.at(i, j)
+    });
+    let terms = 2.0 * atx.norm_fro() + xgx.norm_fro() + q.norm_fro();
+    let rel = if terms > 0.0 {
+        res.norm_fro() / terms
+    } else {
+        res.norm_fro()
+    };
+    (res, rel)
+}
+
+/// Newton-Kleinman steps `(A - GX)'Δ + Δ(A - GX) = -R(X)`, `X += Δ`, kept while they reduce
+/// the residual. Returns the number of steps taken.
+#[inline(always)]
+fn newton_refine(
+    a: &Dense,
+    g: &Dense,
+    q: &Dense,
+    x: &mut Dense,
+    max_steps: usize,
+) -> Result<usize, RiccatiError> {
+    let n = a.rows;
+    let (mut res, mut rel) = residual(a, g, q, x);
+    let mut steps = 0;
+    // Roundoff in evaluating the residual itself is a few eps.
+    while steps < max_steps && rel > 8.0 * f64::EPSILON {
+        let mut ak = a.clone();
+        gemm(-1.0, g, false, x, false, 1.0, &mut ak);
+        let Ok(schur) = real_schur(&ak, true) else {
+            break;
+        };
+        let Ok(delta) = lyapunov_with_schur(&schur, &res) else {
+            break;
+        };
+        let mut trial = x.clone();
+        for (t, d) in trial.data.iter_mut().zip(&delta.data) {
+            *t += d;
+        }
+        trial.symmetrize();
+        let (trial_res, trial_rel) = residual(a, g, q, &trial);
+        if !(trial_rel < rel) {
+            break;
+        }
+        steps += 1;
+        *x = trial;
+        res = trial_res;
+        // Stop once a step gains less than a factor of two: roundoff level reached.
+        let gain = rel / trial_rel;
+        rel = trial_rel;
+        if gain < 2.0 {
+            break;
+        }
+    }
+    let _ = n;
+    Ok(steps)
+}
+
+/// Explains a failed solve: an uncontrollable unstable mode, or a Hamiltonian eigenvalue
+/// on the imaginary axis. `None` if neither is found.
+fn diagnose(
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+    ad: &Dense,
+    g: &Dense,
+    q: &Dense,
+    options: &CareOptions,
+) -> Option<RiccatiError> {
+    if let Ok(modes) = uncontrollable_modes(a, b, options.rank_tolerance, true) {
+        if let Some(mode) = modes.first() {
+            return Some(RiccatiError::NotStabilizable {
+                eigenvalue: mode.eigenvalue,
+                dominant_state: mode.dominant_state,
+                relative_sigma_min: mode.relative_sigma_min,
+            });
+        }
+    }
+    let (eigenvalue, relative_distance) = hamiltonian_nearest_axis(ad, g, q)?;
+    if relative_distance <= 1e-6 {
+        Some(RiccatiError::HamiltonianImaginaryAxis {
+            eigenvalue,
+            relative_distance,
+        })
+    } else {
+        None
+    }
+}

@@ -1,0 +1,317 @@
+//! Column-major dense kernels for the small matrices of flight control (n <= a few hundred).
+//!
+//! The Riccati and Lyapunov solvers spend their time in a handful of operations on 10-100
+//! dimensional matrices, where call overhead and allocation matter as much as flops. These
+//! kernels work on a plain column-major `Vec<f64>` and allocate only where the caller asks.
+
+use faer::{Mat, MatRef};
+
+/// A column-major `rows x cols` matrix.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct Dense {
+    pub rows: usize,
+    pub cols: usize,
+    pub data: Vec<f64>,
+}
+
+impl Dense {
+    #[inline(always)]
+    pub fn zeros(rows: usize, cols: usize) -> Self {
+        Self {
+            rows,
+            cols,
+            data: vec![0.0; rows * cols],
+        }
+    }
+
+    #[inline(always)]
+    pub fn identity(n: usize) -> Self {
+        let mut m = Self::zeros(n, n);
+        for i in 0..n {
+            m.data[i * n + i] = 1.0;
+        }
+        m
+    }
+
+    pub fn from_faer(m: MatRef<'_, f64>) -> Self {
+        let (rows, cols) = (m.nrows(), m.ncols());
+        let mut data = Vec::with_capacity(rows * cols);
+        for j in 0..cols {
+            for i in 0..rows {
+                data.push(m[(i, j)]);
+            }
+        }
+        Self { rows, cols, data }
+    }
+
+    pub fn to_faer(&self) -> Mat<f64> {
+        Mat::from_fn(self.rows, self.cols, |i, j| self.data[j * self.rows + i])
+    }
+
+    #[inline(always)]
+    pub fn at(&self, i: usize, j: usize) -> f64 {
+        self.data[j * self.rows + i]
+    }
+
+    #[inline(always)]
+    pub fn at_mut(&mut self, i: usize, j: usize) -> &mut f64 {
+        &mut self.data[j * self.rows + i]
+    }
+
+    /// Frobenius norm.
+    #[inline(always)]
+    pub fn norm_fro(&self) -> f64 {
+        self.data.iter().map(|v| v * v).sum::<f64>().sqrt()
+    }
+
+    /// Induced 1-norm (largest column sum).
+    pub fn norm_1(&self) -> f64 {
+        self.data
+            .chunks_exact(self.rows.max(1))
+            .map(|c| c.iter().map(|v| v.abs()).sum::<f64>())
+            .fold(0.0, f64::max)
+    }
+
+    /// `(M + M') / 2` in place.
+    #[inline(always)]
+    pub fn symmetrize(&mut self) {
+        let n = self.rows;
+        for j in 0..n {
+            for i in 0..j {
+                let v = 0.5 * (self.data[j * n + i] + self.data[i * n + j]);
+                self.data[j * n + i] = v;
+                self.data[i * n + j] = v;
+            }
+        }
+    }
+
+    pub fn is_finite(&self) -> bool {
+        self.data.iter().all(|v| v.is_finite())
+    }
+}
+
+/// `C = alpha * op(A) op(B) + beta * C` for the four transpose combinations.
+///
+/// Loops are ordered so that the innermost one runs down a column of `C` (contiguous).
+#[inline(always)]
+pub(crate) fn gemm(
+    alpha: f64,
+    a: &Dense,
+    trans_a: bool,
+    b: &Dense,
+    trans_b: bool,
+    beta: f64,
+    c: &mut Dense,
+) {
+    let (m, k) = if trans_a {
+        (a.cols, a.rows)
+    } else {
+        (a.rows, a.cols)
+    };
+    let n = if trans_b { b.rows } else { b.cols };
+    debug_assert_eq!(c.rows, m);
+    debug_assert_eq!(c.cols, n);
+    debug_assert_eq!(if trans_b { b.cols } else { b.rows }, k);
+    if beta == 0.0 {
+        c.data.fill(0.0);
+    } else if beta != 1.0 {
+        c.data.iter_mut().for_each(|v| *v *= beta);
+    }
+    let b_at = |l: usize, j: usize| {
+        if trans_b {
+            b.data[l * b.rows + j]
+        } else {
+            b.data[j * b.rows + l]
+        }
+    };
+    if !trans_a {
+        for j in 0..n {
+            let cj = &mut c.data[j * m..(j + 1) * m];
+            for l in 0..k {
+                let s = alpha * b_at(l, j);
+                if s != 0.0 {
+                    let al = &a.data[l * m..(l + 1) * m];
+                    for (ci, ai) in cj.iter_mut().zip(al) {
+                        *ci += s * ai;
+                    }
+                }
+            }
+        }
+    } else {
+        // op(A) = A': entry (i, l) is a[(l, i)], so row i of op(A) is column i of A.
+        for j in 0..n {
+            for i in 0..m {
+                let ai = &a.data[i * a.rows..(i + 1) * a.rows];
+                let mut s = 0.0;
+                for (l, av) in ai.iter().enumerate() {
+                    s += av * b_at(l, j);
+                }
+                c.data[j * m + i] += alpha * s;
+            }
+        }
+    }
+}
+
+/// `op(A) op(B)` as a new matrix.
+#[inline(always)]
+pub(crate) fn mul(a: &Dense, trans_a: bool, b: &Dense, trans_b: bool) -> Dense {
+    let m = if trans_a { a.cols } else { a.rows };
+    let n = if trans_b { b.rows } else { b.cols };
+    let mut c = Dense::zeros(m, n);
+    gemm(1.0, a, trans_a, b, trans_b, 0.0, &mut c);
+    c
+}
+
+/// In-place inverse by Gauss-Jordan elimination with partial pivoting.
+///
+/// Returns `log|det A|`, or `None` when a pivot is exactly zero or the matrix is singular to
+/// working precision (pivot below `n * eps * ||A||_1`). `perm` (length `n`) and `col`
+/// (length `n`) are scratch space so that iterative callers allocate once.
+#[inline(always)]
+pub(crate) fn invert_in_place(a: &mut Dense, perm: &mut [usize], col: &mut [f64]) -> Option<f64> {
+    let n = a.rows;
+    debug_assert_eq!(a.cols, n);
+    let tiny = (n as f64) * f64::EPSILON * a.norm_1();
+    let mut log_det = 0.0;
+    let d = &mut a.data;
+    for k in 0..n {
+        // Pivot search in column k, rows k..n.
+        let colk = &d[k * n..(k + 1) * n];
+        let (mut p, mut best) = (k, colk[k].abs());
+        for (i, v) in colk.iter().enumerate().skip(k + 1) {
+            if v.abs() > best {
+                best = v.abs();
+                p = i;
+            }
+        }
+        if best == 0.0 || best <= tiny || !best.is_finite() {
+            return None;
+        }
+        perm[k] = p;
+        if p != k {
+            for j in 0..n {
+                d.swap(j * n + k, j * n + p);
+            }
+        }
+        let pivot = d[k * n + k];
+        log_det += pivot.abs().ln();
+        let inv_pivot = 1.0 / pivot;
+        // Column k, with a zero in row k so that the update below leaves row k alone.
+        col.copy_from_slice(&d[k * n..(k + 1) * n]);
+        col[k] = 0.0;
+        for j in 0..n {
+            if j == k {
+                continue;
+            }
+            let f = d[j * n + k] * inv_pivot;
+            let cj = &mut d[j * n..(j + 1) * n];
+            if f != 0.0 {
+                for (cij, ci) in cj.iter_mut().zip(col.iter()) {
+                    *cij -= f * ci;
+                }
+            }
+            cj[k] = f;
+        }
+        let ck = &mut d[k * n..(k + 1) * n];
+        for (v, ci) in ck.iter_mut().zip(col.iter()) {
+            *v = -ci * inv_pivot;
+        }
+        ck[k] = inv_pivot;
+    }
+    // Undo the row interchanges as column interchanges, in reverse order.
+    for k in (0..n).rev() {
+        let p = perm[k];
+        if p != k {
+            let (lo, hi) = (k.min(p), k.max(p));
+            let (left, right) = d.split_at_mut(hi * n);
+            left[lo * n..(lo + 1) * n].swap_with_slice(&mut right[..n]);
+        }
+    }
+    Some(log_det)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample(n: usize, seed: u64) -> Dense {
+        let mut s = seed;
+        let mut m = Dense::zeros(n, n);
+        for v in m.data.iter_mut() {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            *v = ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5;
+        }
+        m
+    }
+
+    #[test]
+    fn gemm_matches_faer_for_every_transpose_combination() {
+        let a = sample(5, 1);
+        let b = sample(5, 2);
+        let (fa, fb) = (a.to_faer(), b.to_faer());
+        for (ta, tb) in [(false, false), (true, false), (false, true), (true, true)] {
+            let c = mul(&a, ta, &b, tb);
+            let oa = if ta {
+                fa.transpose().to_owned()
+            } else {
+                fa.clone()
+            };
+            let ob = if tb {
+                fb.transpose().to_owned()
+            } else {
+                fb.clone()
+            };
+            let expected = &oa * &ob;
+            for i in 0..5 {
+                for j in 0..5 {
+                    assert!((c.at(i, j) - expected[(i, j)]).abs() < 1e-14);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn inverse_times_matrix_is_identity_and_log_det_matches_lu() {
+        for n in [1, 2, 7, 20] {
+            let a = sample(n, n as u64 + 10);
+            let mut inv = a.clone();
+            let mut perm = vec![0; n];
+            let mut col = vec![0.0; n];
+            let log_det = invert_in_place(&mut inv, &mut perm, &mut col).unwrap();
+            let prod = mul(&a, false, &inv, false);
+            for i in 0..n {
+                for j in 0..n {
+                    let e = if i == j { 1.0 } else { 0.0 };
+                    assert!((prod.at(i, j) - e).abs() < 1e-11, "n={n}");
+                }
+            }
+            let det = a.to_faer().determinant();
+            assert!((log_det - det.abs().ln()).abs() < 1e-10);
+        }
+    }
+
+    #[test]
+    fn singular_matrix_is_reported() {
+        let mut a = Dense::zeros(3, 3);
+        *a.at_mut(0, 0) = 1.0;
+        *a.at_mut(1, 1) = 1.0;
+        let mut perm = vec![0; 3];
+        let mut col = vec![0.0; 3];
+        assert!(invert_in_place(&mut a, &mut perm, &mut col).is_none());
+    }
+}
+
+impl Dense {
+    #[inline(always)]
+    pub fn from_fn(rows: usize, cols: usize, f: impl Fn(usize, usize) -> f64) -> Self {
+        let mut data = Vec::with_capacity(rows * cols);
+        for j in 0..cols {
+            for i in 0..rows {
+                data.push(f(i, j));
+            }
+        }
+        Self { rows, cols, data }
+    }
+}

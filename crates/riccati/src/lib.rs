@@ -1,0 +1,140 @@
+//! # riccati
+//!
+//! Continuous-time algebraic Riccati equations and everything the linear-quadratic designs
+//! of the thesis (Chapter 4) build on them, exact to machine precision and honest about
+//! failure.
+//!
+//! ## Brief overview
+//! - [`solve_care`] finds the stabilizing solution `X` of `A'X + XA - XBR⁻¹B'X + Q = 0` and
+//!   returns it with its [`CareReport`]: relative residual, closed-loop spectrum, and how it
+//!   was computed. Method: the matrix sign function of the (symplectically balanced)
+//!   Hamiltonian with determinant scaling (Byers 1987; Gardiner-Laub), then Newton-Kleinman
+//!   refinement with Bartels-Stewart Lyapunov solves until the residual stops improving.
+//!   The answer is checked, not assumed: a closed loop that is not stable is an error.
+//! - [`lqr`] turns it into the thesis's gain `u = Kx`, `K = -R⁻¹B'X` (4.4).
+//! - [`solve_lyapunov`] solves `A'X + XA + Q = 0` (Bartels-Stewart on a real Schur form).
+//! - [`check_stabilizable`] / [`check_detectable`]: PBH rank tests that name the offending
+//!   mode.
+//! - [`reconfigurable_design`] is Theorem 2 (one actuator) and Theorem 3 (several at once):
+//!   the gain of the worst-case ARE with `B_min = B(I - Σ e_i e_i' ε_i,max)`, returned with a
+//!   [`FaultSweepVerification`] that sweeps every `ε ∈ [0, ε_max]` on a grid with its corners
+//!   and reports the worst closed-loop real part, the worst violation of the Lemma 2
+//!   inequality (4.13), and the cost bound `x0'Xx0` against the true costs.
+//!
+//! Every fallible function returns a [`RiccatiError`] carrying the numbers that explain the
+//! failure; nothing panics on user input and nothing prints.
+//!
+//! ```
+//! use faer::mat;
+//! // Double integrator, Q = I, R = 1: X = [[√3, 1], [1, √3]].
+//! let a = mat![[0.0, 1.0], [0.0, 0.0]];
+//! let b = mat![[0.0], [1.0]];
+//! let q = mat![[1.0, 0.0], [0.0, 1.0]];
+//! let r = mat![[1.0]];
+//! let lqr = riccati::lqr(a.as_ref(), b.as_ref(), q.as_ref(), r.as_ref()).unwrap();
+//! assert!((lqr.x[(0, 0)] - 3f64.sqrt()).abs() < 1e-14);
+//! assert!((lqr.k[(0, 1)] + 3f64.sqrt()).abs() < 1e-14); // K = -[1, √3]
+//! assert!(lqr.report.relative_residual < 1e-15);
+//! assert!(lqr.report.max_closed_loop_real_part < 0.0);
+//! ```
+
+mod care;
+mod dense;
+mod lyapunov;
+mod pbh;
+mod reconfigurable;
+mod schur;
+
+pub use care::{
+    lqr, solve_care, solve_care_with, CareOptions, CareReport, CareSolution, LqrSolution,
+};
+pub use lyapunov::solve_lyapunov;
+pub use pbh::{check_detectable, check_stabilizable, uncontrollable_modes, PbhMode};
+pub use reconfigurable::{
+    reconfigurable_design, FaultSweepVerification, ReconfigurableDesign, SweepOptions,
+};
+
+pub use faer::c64;
+use faer::MatRef;
+use ftc_core::matrix::{expect_finite, expect_shape as core_expect_shape};
+use ftc_core::{FaultError, MatrixError};
+use thiserror::Error;
+
+/// Everything that can go wrong, with the numbers that explain it.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum RiccatiError {
+    /// Shapes, NaN/inf, symmetry of the input.
+    #[error(transparent)]
+    Matrix(#[from] MatrixError),
+    /// Fault set problems (index, range, duplicates).
+    #[error(transparent)]
+    Fault(#[from] FaultError),
+    #[error(
+        "R must be symmetric positive definite, but its smallest eigenvalue is {min_eigenvalue:e}"
+    )]
+    RNotPositiveDefinite { min_eigenvalue: f64 },
+    #[error("Theorems 2 and 3 need a diagonal R (Assumption 4.2), but R({row},{col}) = {value:e}")]
+    RNotDiagonal { row: usize, col: usize, value: f64 },
+    #[error("(A, B) is not stabilizable: the mode at λ = {re:.6e} {im:+.6e}i (largest in state {dominant_state}) is not reached by B (σ_min[A - λI, B] / ‖[A, B]‖ = {relative_sigma_min:.1e})", re = eigenvalue.re, im = eigenvalue.im)]
+    NotStabilizable {
+        eigenvalue: c64,
+        /// 1-based index of the state with the largest weight in the uncontrollable direction.
+        dominant_state: usize,
+        relative_sigma_min: f64,
+    },
+    #[error("(Q, A) is not detectable (Assumption 4.3): the mode at λ = {re:.6e} {im:+.6e}i (largest in state {dominant_state}) is not seen by Q (σ_min[A - λI; Q] / ‖[A; Q]‖ = {relative_sigma_min:.1e})", re = eigenvalue.re, im = eigenvalue.im)]
+    NotDetectable {
+        eigenvalue: c64,
+        /// 1-based index of the state with the largest weight in the unobservable mode.
+        dominant_state: usize,
+        relative_sigma_min: f64,
+    },
+    #[error("no stabilizing solution: the Hamiltonian has an eigenvalue on or too near the imaginary axis, λ = {re:.6e} {im:+.6e}i (|Re λ| / ‖H‖ = {relative_distance:.1e}); typically a lightly damped or marginal mode that Q does not weight", re = eigenvalue.re, im = eigenvalue.im)]
+    HamiltonianImaginaryAxis {
+        eigenvalue: c64,
+        relative_distance: f64,
+    },
+    #[error("the sign-function iteration did not converge in {iterations} iterations (last relative change {last_change:.1e}); the Hamiltonian's eigenvalue nearest the imaginary axis is {re:.3e} {im:+.3e}i", re = nearest.re, im = nearest.im)]
+    NotConverged {
+        iterations: usize,
+        last_change: f64,
+        nearest: c64,
+    },
+    #[error("the computed solution does not stabilize: the closed loop has an eigenvalue with real part {max_real_part:e}")]
+    NotStabilizing { max_real_part: f64 },
+    #[error("the Lyapunov equation is singular: eigenvalues λ = {l_re:.6e} {l_im:+.6e}i and μ = {m_re:.6e} {m_im:+.6e}i of A satisfy λ + μ ≈ 0 (|Re(λ + μ)| / ‖A‖ = {relative_gap:.1e})", l_re = lambda.0, l_im = lambda.1, m_re = mu.0, m_im = mu.1)]
+    LyapunovSingular {
+        lambda: (f64, f64),
+        mu: (f64, f64),
+        relative_gap: f64,
+    },
+    #[error("the real Schur QR iteration did not converge on a {n}x{n} matrix")]
+    SchurFailed { n: usize },
+    #[error("the fault sweep would check {cases} cases, more than the limit of {max_cases}; lower the grid density")]
+    SweepTooLarge { cases: u128, max_cases: usize },
+    #[error("x0 has {found} entries but the model has {expected} states")]
+    InitialStateLength { expected: usize, found: usize },
+}
+
+fn check_square(name: &str, m: MatRef<'_, f64>) -> Result<usize, RiccatiError> {
+    let n = m.nrows();
+    if n == 0 {
+        return Err(MatrixError::Empty { name: name.into() }.into());
+    }
+    core_expect_shape(name, m, n, n, "it must be square")?;
+    Ok(n)
+}
+
+fn expect_shape(
+    name: &str,
+    m: MatRef<'_, f64>,
+    rows: usize,
+    cols: usize,
+    why: &str,
+) -> Result<(), RiccatiError> {
+    Ok(core_expect_shape(name, m, rows, cols, why)?)
+}
+
+fn check_finite(name: &str, m: MatRef<'_, f64>) -> Result<(), RiccatiError> {
+    Ok(expect_finite(name, m)?)
+}

@@ -1,0 +1,207 @@
+//! Popov-Belevitch-Hautus rank tests, and the Hamiltonian's distance to the imaginary axis.
+
+use crate::dense::Dense;
+use crate::{check_finite, check_square, expect_shape, RiccatiError};
+use faer::{c64, Mat, MatRef};
+
+/// A mode that fails a PBH test.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PbhMode {
+    pub eigenvalue: c64,
+    /// 1-based index of the state with the largest weight in the mode's direction (the left
+    /// null vector for controllability, the eigenvector for observability).
+    pub dominant_state: usize,
+    /// `σ_min` of the PBH matrix divided by the norm of the data; below the tolerance.
+    pub relative_sigma_min: f64,
+}
+
+/// Eigenvalues of `A` whose PBH matrix `[A - λI, B]` loses rank (relative `σ_min` below
+/// `tolerance`). With `only_unstable`, only modes with `Re λ >= 0` (to a relative 1e-9
+/// margin) are tested: those are the ones that decide stabilizability.
+///
+/// Repeated eigenvalues are computed only to about `sqrt(eps)` in general, which is why the
+/// default tolerance elsewhere is the lenient 1e-8.
+pub fn uncontrollable_modes(
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+    tolerance: f64,
+    only_unstable: bool,
+) -> Result<Vec<PbhMode>, RiccatiError> {
+    let n = check_square("A", a)?;
+    expect_shape(
+        "B",
+        b,
+        n,
+        b.ncols(),
+        &format!("B needs one row per state, A is {n}x{n}"),
+    )?;
+    check_finite("A", a)?;
+    check_finite("B", b)?;
+    let m = b.ncols();
+    let scale = frobenius(a).hypot(frobenius(b)).max(f64::MIN_POSITIVE);
+    pbh_modes(
+        a,
+        only_unstable,
+        scale,
+        |lambda| {
+            let pbh = Mat::<c64>::from_fn(n, n + m, |i, j| {
+                if j < n {
+                    let v = c64::new(a[(i, j)], 0.0);
+                    if i == j {
+                        v - lambda
+                    } else {
+                        v
+                    }
+                } else {
+                    c64::new(b[(i, j - n)], 0.0)
+                }
+            });
+            let svd = pbh.svd().ok()?;
+            let s = svd.S().column_vector();
+            let sigma_min = if m == 0 { 0.0 } else { s[n - 1].re };
+            // Left null direction: the last left singular vector.
+            let u = svd.U();
+            let dominant = (0..n)
+                .max_by(|&x, &y| u[(x, n - 1)].norm().total_cmp(&u[(y, n - 1)].norm()))
+                .unwrap_or(0);
+            Some((sigma_min / scale, dominant))
+        },
+        tolerance,
+    )
+}
+
+/// Stabilizability of `(A, B)`: every mode with `Re λ >= 0` is reached by `B`.
+pub fn check_stabilizable(
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+    tolerance: f64,
+) -> Result<(), RiccatiError> {
+    match uncontrollable_modes(a, b, tolerance, true)?.first() {
+        None => Ok(()),
+        Some(mode) => Err(RiccatiError::NotStabilizable {
+            eigenvalue: mode.eigenvalue,
+            dominant_state: mode.dominant_state,
+            relative_sigma_min: mode.relative_sigma_min,
+        }),
+    }
+}
+
+/// Detectability of `(C, A)` (with `C = Q` for Assumption 4.3; `Q >= 0` has the same kernel
+/// as `Q^{1/2}`): every mode with `Re λ >= 0` is seen by `C`.
+pub fn check_detectable(
+    c: MatRef<'_, f64>,
+    a: MatRef<'_, f64>,
+    tolerance: f64,
+) -> Result<(), RiccatiError> {
+    let n = check_square("A", a)?;
+    expect_shape(
+        "Q",
+        c,
+        c.nrows(),
+        n,
+        &format!("it needs one column per state, A is {n}x{n}"),
+    )?;
+    check_finite("A", a)?;
+    check_finite("Q", c)?;
+    let p = c.nrows();
+    let scale = frobenius(a).hypot(frobenius(c)).max(f64::MIN_POSITIVE);
+    let modes = pbh_modes(
+        a,
+        true,
+        scale,
+        |lambda| {
+            let pbh = Mat::<c64>::from_fn(n + p, n, |i, j| {
+                if i < n {
+                    let v = c64::new(a[(i, j)], 0.0);
+                    if i == j {
+                        v - lambda
+                    } else {
+                        v
+                    }
+                } else {
+                    c64::new(c[(i - n, j)], 0.0)
+                }
+            });
+            let svd = pbh.svd().ok()?;
+            let s = svd.S().column_vector();
+            let sigma_min = s[n - 1].re;
+            let v = svd.V();
+            let dominant = (0..n)
+                .max_by(|&x, &y| v[(x, n - 1)].norm().total_cmp(&v[(y, n - 1)].norm()))
+                .unwrap_or(0);
+            Some((sigma_min / scale, dominant))
+        },
+        tolerance,
+    )?;
+    match modes.first() {
+        None => Ok(()),
+        Some(mode) => Err(RiccatiError::NotDetectable {
+            eigenvalue: mode.eigenvalue,
+            dominant_state: mode.dominant_state,
+            relative_sigma_min: mode.relative_sigma_min,
+        }),
+    }
+}
+
+fn pbh_modes(
+    a: MatRef<'_, f64>,
+    only_unstable: bool,
+    scale: f64,
+    test: impl Fn(c64) -> Option<(f64, usize)>,
+    tolerance: f64,
+) -> Result<Vec<PbhMode>, RiccatiError> {
+    let n = a.nrows();
+    let eigenvalues = a
+        .eigenvalues()
+        .map_err(|_| RiccatiError::SchurFailed { n })?;
+    let margin = 1e-9 * scale.max(1.0);
+    let mut modes = Vec::new();
+    for (k, &lambda) in eigenvalues.iter().enumerate() {
+        if only_unstable && lambda.re < -margin {
+            continue;
+        }
+        // Conjugate pairs are tested once, from the member with Im >= 0.
+        if lambda.im < 0.0 {
+            continue;
+        }
+        // Repeated eigenvalues are tested once.
+        if eigenvalues[..k]
+            .iter()
+            .any(|mu| (mu - lambda).norm() <= 1e-7 * scale.max(1.0))
+        {
+            continue;
+        }
+        if let Some((relative_sigma_min, dominant)) = test(lambda) {
+            if relative_sigma_min <= tolerance {
+                modes.push(PbhMode {
+                    eigenvalue: lambda,
+                    dominant_state: dominant + 1,
+                    relative_sigma_min,
+                });
+            }
+        }
+    }
+    Ok(modes)
+}
+
+fn frobenius(m: MatRef<'_, f64>) -> f64 {
+    m.norm_l2()
+}
+
+/// The eigenvalue of the Hamiltonian `[A, -G; -Q, -A']` nearest the imaginary axis and its
+/// distance `|Re λ| / ‖H‖_F`. `None` if the eigenvalue solver fails.
+pub(crate) fn hamiltonian_nearest_axis(a: &Dense, g: &Dense, q: &Dense) -> Option<(c64, f64)> {
+    let n = a.rows;
+    let h = Mat::<f64>::from_fn(2 * n, 2 * n, |i, j| match (i < n, j < n) {
+        (true, true) => a.at(i, j),
+        (true, false) => -g.at(i, j - n),
+        (false, true) => -q.at(i - n, j),
+        (false, false) => -a.at(j - n, i - n),
+    });
+    let norm = h.norm_l2().max(f64::MIN_POSITIVE);
+    let eigenvalues = h.eigenvalues().ok()?;
+    let nearest = eigenvalues
+        .into_iter()
+        .min_by(|x, y| x.re.abs().total_cmp(&y.re.abs()))?;
+    Some((nearest, nearest.re.abs() / norm))
+}

@@ -1,0 +1,316 @@
+//! The reconfigurable designs of thesis Theorem 2 (one actuator) and Theorem 3 (several
+//! actuators failing together), verified by a sweep over the fault box.
+
+use crate::care::{care_core, lqr_gain, sort_poles, CareOptions, CareReport};
+use crate::dense::{gemm, mul, Dense};
+use crate::lyapunov::lyapunov_with_schur;
+use crate::pbh::check_detectable;
+use crate::schur::real_schur;
+use crate::{check_finite, check_square, expect_shape, RiccatiError};
+use faer::{c64, Mat, MatRef, Side};
+use ftc_core::fault::{faulty_input_matrix, validate_fault_set, worst_case_input_matrix};
+use ftc_core::matrix::expect_symmetric;
+use ftc_core::ActuatorFault;
+
+/// How densely [`reconfigurable_design`] checks its claims.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepOptions {
+    /// Points per faulty actuator on `[0, ε_max]`, both ends included (at least 2).
+    pub grid_points: usize,
+    /// Refuse sweeps with more cases than this (`grid_points ^ actuators`).
+    pub max_cases: usize,
+    /// Initial state for the cost bound `x0'Xx0`; `None` means the worst unit-norm `x0`,
+    /// i.e. `λ_max(X)`.
+    pub x0: Option<Vec<f64>>,
+    pub care: CareOptions,
+}
+
+impl Default for SweepOptions {
+    fn default() -> Self {
+        Self {
+            grid_points: 11,
+            max_cases: 200_000,
+            x0: None,
+            care: CareOptions::default(),
+        }
+    }
+}
+
+/// What the sweep over `ε ∈ Π [0, ε_i,max]` found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FaultSweepVerification {
+    pub grid_points_per_actuator: usize,
+    pub cases_checked: usize,
+    /// Largest real part of `eig(A + B(I - Σ e_i e_i' ε_i)K)` over the sweep.
+    pub max_real_part: f64,
+    /// The `ε` (one per faulty actuator, in the order given) where it occurs.
+    pub worst_stability_eps: Vec<f64>,
+    /// Largest eigenvalue of the Lemma 2 matrix (4.13)
+    /// `X(A + B̂K) + (A + B̂K)'X + Q + K'RK` over the sweep (the theorem says `<= 0`).
+    pub max_lemma2_eigenvalue: f64,
+    /// Roundoff allowance for that eigenvalue: `1e-10 (2‖X‖‖A + B̂K‖ + ‖Q + K'RK‖)`.
+    pub lemma2_tolerance: f64,
+    /// (4.13) is affine in `ε`, so holding at the corners of the box (all are in the grid)
+    /// proves it on the whole box.
+    pub lemma2_holds_on_box: bool,
+    /// `x0'Xx0`, or `λ_max(X)` when no `x0` was given.
+    pub cost_bound: f64,
+    /// Largest true cost over the sweep: `x0'P(ε)x0` (or `λ_max(P(ε))`), with `P(ε)` the
+    /// closed-loop Lyapunov solution `A_cl'P + PA_cl + Q + K'RK = 0`.
+    pub max_cost: f64,
+    pub worst_cost_eps: Vec<f64>,
+    pub x0: Option<Vec<f64>>,
+    /// Stable everywhere on the grid, (4.13) on the box, and the costs below the bound.
+    pub passed: bool,
+}
+
+/// A Theorem 2 / Theorem 3 design.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReconfigurableDesign {
+    pub faults: Vec<ActuatorFault>,
+    /// `B_min = B(I - Σ e_i e_i' ε_i,max)`.
+    pub b_min: Mat<f64>,
+    /// `K_r = -R⁻¹B_min'X` (4.11)/(4.18).
+    pub k: Mat<f64>,
+    /// Stabilizing solution of the worst-case ARE (4.10)/(4.17).
+    pub x: Mat<f64>,
+    /// Eigenvalues of `A + B_min K_r` (the worst fault).
+    pub closed_loop_poles: Vec<c64>,
+    pub care: CareReport,
+    pub verification: FaultSweepVerification,
+}
+
+/// Theorem 2 (`faults.len() == 1`) or Theorem 3: the optimal robust gain for actuator
+/// losses `ε_i ∈ [0, ε_i,max]`, and the sweep that checks what the theorem promises.
+///
+/// Needs `R` diagonal (Assumption 4.2) and `(Q, A)` detectable (Assumption 4.3); both are
+/// checked and reported by name.
+pub fn reconfigurable_design(
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+    q: MatRef<'_, f64>,
+    r: MatRef<'_, f64>,
+    faults: &[ActuatorFault],
+    options: &SweepOptions,
+) -> Result<ReconfigurableDesign, RiccatiError> {
+    let n = check_square("A", a)?;
+    let m = b.ncols();
+    expect_shape(
+        "B",
+        b,
+        n,
+        m,
+        &format!("B needs one row per state, A is {n}x{n}"),
+    )?;
+    expect_shape("Q", q, n, n, &format!("Q must match A ({n}x{n})"))?;
+    expect_shape(
+        "R",
+        r,
+        m,
+        m,
+        &format!("R must be square with one row per input, B is {n}x{m}"),
+    )?;
+    for (name, mat) in [("A", a), ("B", b), ("Q", q), ("R", r)] {
+        check_finite(name, mat)?;
+    }
+    expect_symmetric("Q", q, options.care.symmetry_tolerance)?;
+    for j in 0..m {
+        for i in 0..m {
+            if i != j && r[(i, j)] != 0.0 {
+                return Err(RiccatiError::RNotDiagonal {
+                    row: i + 1,
+                    col: j + 1,
+                    value: r[(i, j)],
+                });
+            }
+        }
+    }
+    validate_fault_set(faults, m)?;
+    if let Some(x0) = &options.x0 {
+        if x0.len() != n {
+            return Err(RiccatiError::InitialStateLength {
+                expected: n,
+                found: x0.len(),
+            });
+        }
+    }
+    check_detectable(q, a, options.care.rank_tolerance)?;
+
+    let b_min = worst_case_input_matrix(b, faults);
+    let sol = crate::solve_care_with(a, b_min.as_ref(), q, r, &options.care)?;
+    let k = lqr_gain(b_min.as_ref(), r, sol.x.as_ref())?;
+    let verification = sweep(a, b, q, r, faults, &sol.x, &k, options)?;
+    let _ = care_core;
+    Ok(ReconfigurableDesign {
+        faults: faults.to_vec(),
+        b_min,
+        k,
+        x: sol.x,
+        closed_loop_poles: sol.closed_loop_poles,
+        care: sol.report,
+        verification,
+    })
+}
+
+/// The tensor grid over the fault box, each actuator with `grid_points` values.
+fn grid(faults: &[ActuatorFault], grid_points: usize) -> impl Iterator<Item = Vec<f64>> + '_ {
+    let k = faults.len();
+    let total = grid_points.pow(k as u32);
+    (0..total).map(move |mut index| {
+        faults
+            .iter()
+            .map(|f| {
+                let step = index % grid_points;
+                index /= grid_points;
+                f.eps_max * step as f64 / (grid_points - 1) as f64
+            })
+            .collect()
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn sweep(
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+    q: MatRef<'_, f64>,
+    r: MatRef<'_, f64>,
+    faults: &[ActuatorFault],
+    x: &Mat<f64>,
+    k: &Mat<f64>,
+    options: &SweepOptions,
+) -> Result<FaultSweepVerification, RiccatiError> {
+    let n = a.nrows();
+    let grid_points = options.grid_points.max(2);
+    let cases = (grid_points as u128).pow(faults.len() as u32);
+    if cases > options.max_cases as u128 {
+        return Err(RiccatiError::SweepTooLarge {
+            cases,
+            max_cases: options.max_cases,
+        });
+    }
+    let ad = Dense::from_faer(a);
+    let xd = Dense::from_faer(x.as_ref());
+    let kd = Dense::from_faer(k.as_ref());
+    // W = Q + K'RK, the weight of the cost under the gain.
+    let rk = Dense::from_faer((r * k).as_ref());
+    let mut w = Dense::from_faer(q);
+    gemm(1.0, &kd, true, &rk, false, 1.0, &mut w);
+    w.symmetrize();
+    let w_norm = spectral_norm_sym(&w);
+    let x_norm = spectral_norm_sym(&xd);
+    let cost_of = |p: &Dense| -> f64 {
+        match &options.x0 {
+            Some(x0) => {
+                let mut s = 0.0;
+                for j in 0..n {
+                    for i in 0..n {
+                        s += x0[i] * p.at(i, j) * x0[j];
+                    }
+                }
+                s
+            }
+            None => max_eigenvalue_sym(p),
+        }
+    };
+    let cost_bound = cost_of(&xd);
+    let mut out = FaultSweepVerification {
+        grid_points_per_actuator: grid_points,
+        cases_checked: 0,
+        max_real_part: f64::NEG_INFINITY,
+        worst_stability_eps: vec![],
+        max_lemma2_eigenvalue: f64::NEG_INFINITY,
+        lemma2_tolerance: 0.0,
+        lemma2_holds_on_box: true,
+        cost_bound,
+        max_cost: f64::NEG_INFINITY,
+        worst_cost_eps: vec![],
+        x0: options.x0.clone(),
+        passed: false,
+    };
+    let mut all_stable = true;
+    for eps in grid(faults, grid_points) {
+        let losses: Vec<(usize, f64)> = faults
+            .iter()
+            .zip(&eps)
+            .map(|(f, &e)| (f.input, e))
+            .collect();
+        let b_hat = Dense::from_faer(faulty_input_matrix(b, &losses).as_ref());
+        // A_cl = A + B̂ K
+        let mut acl = ad.clone();
+        gemm(1.0, &b_hat, false, &kd, false, 1.0, &mut acl);
+        let schur = real_schur(&acl, true).map_err(|_| RiccatiError::SchurFailed { n })?;
+        let max_re = schur
+            .eig_re
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max);
+        if max_re > out.max_real_part {
+            out.max_real_part = max_re;
+            out.worst_stability_eps = eps.clone();
+        }
+        out.cases_checked += 1;
+        // Lemma 2 matrix M = X A_cl + A_cl' X + W.
+        let xa = mul(&xd, false, &acl, false);
+        let lemma = Dense::from_fn(n, n, |i, j| xa.at(i, j) + xa.at(j, i) + w.at(i, j));
+        let lambda_max = max_eigenvalue_sym(&lemma);
+        let tolerance = 1e-10 * (2.0 * x_norm * frobenius(&acl) + w_norm);
+        out.max_lemma2_eigenvalue = out.max_lemma2_eigenvalue.max(lambda_max);
+        out.lemma2_tolerance = out.lemma2_tolerance.max(tolerance);
+        let is_corner = faults
+            .iter()
+            .zip(&eps)
+            .all(|(f, &e)| e == 0.0 || e == f.eps_max);
+        if is_corner && lambda_max > tolerance {
+            out.lemma2_holds_on_box = false;
+        }
+        if max_re >= 0.0 {
+            all_stable = false;
+            continue;
+        }
+        // True cost under this fault.
+        let p = lyapunov_with_schur(&schur, &w)?;
+        let cost = cost_of(&p);
+        if cost > out.max_cost {
+            out.max_cost = cost;
+            out.worst_cost_eps = eps.clone();
+        }
+    }
+    let cost_ok = out.max_cost <= out.cost_bound * (1.0 + 1e-9) + 1e-12;
+    out.passed = all_stable && out.lemma2_holds_on_box && cost_ok;
+    Ok(out)
+}
+
+fn frobenius(m: &Dense) -> f64 {
+    m.norm_fro()
+}
+
+fn sym_eigenvalues(m: &Dense) -> Vec<f64> {
+    m.to_faer()
+        .self_adjoint_eigenvalues(Side::Lower)
+        .unwrap_or_else(|_| vec![f64::NAN])
+}
+
+fn max_eigenvalue_sym(m: &Dense) -> f64 {
+    sym_eigenvalues(m).last().copied().unwrap_or(f64::NAN)
+}
+
+fn spectral_norm_sym(m: &Dense) -> f64 {
+    sym_eigenvalues(m)
+        .iter()
+        .fold(0.0f64, |acc, v| acc.max(v.abs()))
+}
+
+#[allow(dead_code)]
+fn poles_of(m: &Dense) -> Vec<c64> {
+    let mut poles: Vec<c64> = real_schur(m, false)
+        .map(|s| {
+            s.eig_re
+                .iter()
+                .zip(&s.eig_im)
+                .map(|(&re, &im)| c64::new(re, im))
+                .collect()
+        })
+        .unwrap_or_default();
+    sort_poles(&mut poles);
+    poles
+}

@@ -1,0 +1,507 @@
+//! Real Schur decomposition `A = Z T Z'` (T upper quasi-triangular, Z orthogonal).
+//!
+//! faer 0.24 computes eigenvalues through a real Schur form but does not expose the form
+//! itself, and the Bartels-Stewart Lyapunov solver needs it. This is the classical
+//! Householder Hessenberg reduction followed by the Francis double-shift QR iteration
+//! (EISPACK `orthes`/`hqr2`, as in JAMA), with negligible subdiagonals set to zero on
+//! deflation and real 2x2 pairs split, so that every remaining 2x2 block has a complex pair.
+
+use crate::dense::Dense;
+
+/// `T` and `Z` with `A = Z T Z'`; `eig_re`, `eig_im` are the eigenvalues in diagonal order.
+pub(crate) struct RealSchur {
+    pub t: Dense,
+    pub z: Dense,
+    pub eig_re: Vec<f64>,
+    pub eig_im: Vec<f64>,
+}
+
+/// The QR iteration did not converge within `30 n` sweeps per eigenvalue (never seen on
+/// finite input; NaN input is rejected before it gets here).
+#[derive(Debug)]
+pub(crate) struct SchurNoConvergence;
+
+/// Real Schur form of the square matrix `a`. When `want_z` is false, `z` is left as the
+/// identity and only `t` and the eigenvalues are meaningful.
+#[inline(always)]
+pub(crate) fn real_schur(a: &Dense, want_z: bool) -> Result<RealSchur, SchurNoConvergence> {
+    let n = a.rows;
+    let mut h = a.clone();
+    let mut z = Dense::identity(n);
+    if n == 0 {
+        return Ok(RealSchur {
+            t: h,
+            z,
+            eig_re: vec![],
+            eig_im: vec![],
+        });
+    }
+    hessenberg(&mut h, &mut z, want_z);
+    let (eig_re, eig_im) = francis_qr(&mut h, &mut z, want_z)?;
+    Ok(RealSchur {
+        t: h,
+        z,
+        eig_re,
+        eig_im,
+    })
+}
+
+/// Householder reduction to upper Hessenberg form, accumulating the transformations in `v`.
+#[inline(always)]
+fn hessenberg(h: &mut Dense, v: &mut Dense, want_v: bool) {
+    let n = h.rows;
+    if n < 3 {
+        return;
+    }
+    let high = n - 1;
+    let mut ort = vec![0.0; n];
+    for m in 1..high {
+        let scale: f64 = (m..=high).map(|i| h.at(i, m - 1).abs()).sum();
+        if scale == 0.0 {
+            continue;
+        }
+        let mut hh = 0.0;
+        for i in (m..=high).rev() {
+            ort[i] = h.at(i, m - 1) / scale;
+            hh += ort[i] * ort[i];
+        }
+        let mut g = hh.sqrt();
+        if ort[m] > 0.0 {
+            g = -g;
+        }
+        hh -= ort[m] * g;
+        ort[m] -= g;
+        // H = (I - u u'/hh) H (I - u u'/hh)
+        for j in m..n {
+            let mut f = 0.0;
+            for i in (m..=high).rev() {
+                f += ort[i] * h.at(i, j);
+            }
+            f /= hh;
+            for i in m..=high {
+                *h.at_mut(i, j) -= f * ort[i];
+            }
+        }
+        for i in 0..=high {
+            let mut f = 0.0;
+            for j in (m..=high).rev() {
+                f += ort[j] * h.at(i, j);
+            }
+            f /= hh;
+            for j in m..=high {
+                *h.at_mut(i, j) -= f * ort[j];
+            }
+        }
+        ort[m] *= scale;
+        *h.at_mut(m, m - 1) = scale * g;
+    }
+    if want_v {
+        for m in (1..high).rev() {
+            if h.at(m, m - 1) != 0.0 {
+                for i in m + 1..=high {
+                    ort[i] = h.at(i, m - 1);
+                }
+                for j in m..=high {
+                    let mut g = 0.0;
+                    for i in m..=high {
+                        g += ort[i] * v.at(i, j);
+                    }
+                    // Double division avoids possible underflow.
+                    g = (g / ort[m]) / h.at(m, m - 1);
+                    for i in m..=high {
+                        *v.at_mut(i, j) += g * ort[i];
+                    }
+                }
+            }
+        }
+    }
+    for j in 0..n {
+        for i in j + 2..n {
+            *h.at_mut(i, j) = 0.0;
+        }
+    }
+}
+
+/// Francis double-shift QR on an upper Hessenberg `h`, accumulating into `v`.
+#[inline(always)]
+fn francis_qr(
+    h: &mut Dense,
+    v: &mut Dense,
+    want_v: bool,
+) -> Result<(Vec<f64>, Vec<f64>), SchurNoConvergence> {
+    let nn = h.rows;
+    let mut d = vec![0.0; nn];
+    let mut e = vec![0.0; nn];
+    let eps = f64::EPSILON;
+    let mut exshift = 0.0;
+    let (mut p, mut q, mut r, mut s, mut z);
+    let (mut w, mut x, mut y);
+    let mut norm = 0.0;
+    for i in 0..nn {
+        for j in i.saturating_sub(1)..nn {
+            norm += h.at(i, j).abs();
+        }
+    }
+    let mut n = nn as isize - 1;
+    let mut iter = 0usize;
+    let mut total_iter = 0usize;
+    let max_total = 30 * nn.max(1) * 4;
+    while n >= 0 {
+        let nu = n as usize;
+        // Look for a single small subdiagonal element.
+        let mut l = nu;
+        while l > 0 {
+            s = h.at(l - 1, l - 1).abs() + h.at(l, l).abs();
+            if s == 0.0 {
+                s = norm;
+            }
+            if h.at(l, l - 1).abs() <= eps * s {
+                *h.at_mut(l, l - 1) = 0.0;
+                break;
+            }
+            l -= 1;
+        }
+        if l == nu {
+            // One root found.
+            *h.at_mut(nu, nu) += exshift;
+            d[nu] = h.at(nu, nu);
+            e[nu] = 0.0;
+            n -= 1;
+            iter = 0;
+        } else if l + 1 == nu {
+            // Two roots found.
+            let m1 = nu - 1;
+            w = h.at(nu, m1) * h.at(m1, nu);
+            p = (h.at(m1, m1) - h.at(nu, nu)) / 2.0;
+            q = p * p + w;
+            z = q.abs().sqrt();
+            *h.at_mut(nu, nu) += exshift;
+            *h.at_mut(m1, m1) += exshift;
+            x = h.at(nu, nu);
+            if q >= 0.0 {
+                // Real pair: rotate the 2x2 block to upper triangular form.
+                z = if p >= 0.0 { p + z } else { p - z };
+                d[m1] = x + z;
+                d[nu] = d[m1];
+                if z != 0.0 {
+                    d[nu] = x - w / z;
+                }
+                e[m1] = 0.0;
+                e[nu] = 0.0;
+                x = h.at(nu, m1);
+                s = x.abs() + z.abs();
+                p = x / s;
+                q = z / s;
+                r = (p * p + q * q).sqrt();
+                p /= r;
+                q /= r;
+                for j in m1..nn {
+                    z = h.at(m1, j);
+                    *h.at_mut(m1, j) = q * z + p * h.at(nu, j);
+                    *h.at_mut(nu, j) = q * h.at(nu, j) - p * z;
+                }
+                for i in 0..=nu {
+                    z = h.at(i, m1);
+                    *h.at_mut(i, m1) = q * z + p * h.at(i, nu);
+                    *h.at_mut(i, nu) = q * h.at(i, nu) - p * z;
+                }
+                if want_v {
+                    for i in 0..nn {
+                        z = v.at(i, m1);
+                        *v.at_mut(i, m1) = q * z + p * v.at(i, nu);
+                        *v.at_mut(i, nu) = q * v.at(i, nu) - p * z;
+                    }
+                }
+                *h.at_mut(nu, m1) = 0.0;
+                // Diagonal after the rotation, for consistency with T.
+                d[m1] = h.at(m1, m1);
+                d[nu] = h.at(nu, nu);
+            } else {
+                // Complex pair.
+                d[m1] = x + p;
+                d[nu] = x + p;
+                e[m1] = z;
+                e[nu] = -z;
+            }
+            n -= 2;
+            iter = 0;
+        } else {
+            // No convergence yet: form the shift.
+            x = h.at(nu, nu);
+            y = 0.0;
+            w = 0.0;
+            if l < nu {
+                y = h.at(nu - 1, nu - 1);
+                w = h.at(nu, nu - 1) * h.at(nu - 1, nu);
+            }
+            if iter == 10 {
+                // Wilkinson's original ad hoc shift.
+                exshift += x;
+                for i in 0..=nu {
+                    *h.at_mut(i, i) -= x;
+                }
+                s = h.at(nu, nu - 1).abs() + h.at(nu - 1, nu - 2).abs();
+                x = 0.75 * s;
+                y = x;
+                w = -0.4375 * s * s;
+            }
+            if iter == 30 {
+                // MATLAB's ad hoc shift.
+                s = (y - x) / 2.0;
+                s = s * s + w;
+                if s > 0.0 {
+                    s = s.sqrt();
+                    if y < x {
+                        s = -s;
+                    }
+                    s = x - w / ((y - x) / 2.0 + s);
+                    for i in 0..=nu {
+                        *h.at_mut(i, i) -= s;
+                    }
+                    exshift += s;
+                    x = 0.964;
+                    y = x;
+                    w = x;
+                }
+            }
+            iter += 1;
+            total_iter += 1;
+            if total_iter > max_total {
+                return Err(SchurNoConvergence);
+            }
+            // Look for two consecutive small subdiagonal elements.
+            let mut m = nu - 2;
+            loop {
+                z = h.at(m, m);
+                r = x - z;
+                s = y - z;
+                p = (r * s - w) / h.at(m + 1, m) + h.at(m, m + 1);
+                q = h.at(m + 1, m + 1) - z - r - s;
+                r = h.at(m + 2, m + 1);
+                s = p.abs() + q.abs() + r.abs();
+                p /= s;
+                q /= s;
+                r /= s;
+                if m == l {
+                    break;
+                }
+                if h.at(m, m - 1).abs() * (q.abs() + r.abs())
+                    < eps
+                        * (p.abs()
+                            * (h.at(m - 1, m - 1).abs() + z.abs() + h.at(m + 1, m + 1).abs()))
+                {
+                    break;
+                }
+                m -= 1;
+            }
+            for i in m + 2..=nu {
+                *h.at_mut(i, i - 2) = 0.0;
+                if i > m + 2 {
+                    *h.at_mut(i, i - 3) = 0.0;
+                }
+            }
+            // Double QR step on rows l..=n and columns m..=n.
+            let mut k = m;
+            while k < nu {
+                let notlast = k != nu - 1;
+                if k != m {
+                    p = h.at(k, k - 1);
+                    q = h.at(k + 1, k - 1);
+                    r = if notlast { h.at(k + 2, k - 1) } else { 0.0 };
+                    x = p.abs() + q.abs() + r.abs();
+                    if x == 0.0 {
+                        k += 1;
+                        continue;
+                    }
+                    p /= x;
+                    q /= x;
+                    r /= x;
+                }
+                s = (p * p + q * q + r * r).sqrt();
+                if p < 0.0 {
+                    s = -s;
+                }
+                if s != 0.0 {
+                    if k != m {
+                        *h.at_mut(k, k - 1) = -s * x;
+                    } else if l != m {
+                        *h.at_mut(k, k - 1) = -h.at(k, k - 1);
+                    }
+                    p += s;
+                    x = p / s;
+                    y = q / s;
+                    z = r / s;
+                    q /= p;
+                    r /= p;
+                    for j in k..nn {
+                        p = h.at(k, j) + q * h.at(k + 1, j);
+                        if notlast {
+                            p += r * h.at(k + 2, j);
+                            *h.at_mut(k + 2, j) -= p * z;
+                        }
+                        *h.at_mut(k, j) -= p * x;
+                        *h.at_mut(k + 1, j) -= p * y;
+                    }
+                    for i in 0..=nu.min(k + 3) {
+                        p = x * h.at(i, k) + y * h.at(i, k + 1);
+                        if notlast {
+                            p += z * h.at(i, k + 2);
+                            *h.at_mut(i, k + 2) -= p * r;
+                        }
+                        *h.at_mut(i, k) -= p;
+                        *h.at_mut(i, k + 1) -= p * q;
+                    }
+                    if want_v {
+                        for i in 0..nn {
+                            p = x * v.at(i, k) + y * v.at(i, k + 1);
+                            if notlast {
+                                p += z * v.at(i, k + 2);
+                                *v.at_mut(i, k + 2) -= p * r;
+                            }
+                            *v.at_mut(i, k) -= p;
+                            *v.at_mut(i, k + 1) -= p * q;
+                        }
+                    }
+                }
+                k += 1;
+            }
+        }
+    }
+    // Everything below the first subdiagonal is zero in exact arithmetic.
+    for j in 0..nn {
+        for i in j + 2..nn {
+            *h.at_mut(i, j) = 0.0;
+        }
+    }
+    Ok((d, e))
+}
+
+/// Sizes (1 or 2) of the diagonal blocks of a quasi-triangular `t`, in order.
+pub(crate) fn diagonal_blocks(t: &Dense) -> Vec<(usize, usize)> {
+    let n = t.rows;
+    let mut blocks = Vec::with_capacity(n);
+    let mut i = 0;
+    while i < n {
+        if i + 1 < n && t.at(i + 1, i) != 0.0 {
+            blocks.push((i, 2));
+            i += 2;
+        } else {
+            blocks.push((i, 1));
+            i += 1;
+        }
+    }
+    blocks
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dense::mul;
+
+    fn check(a: &Dense) {
+        let n = a.rows;
+        let s = real_schur(a, true).unwrap();
+        // Z orthogonal.
+        let ztz = mul(&s.z, true, &s.z, false);
+        for i in 0..n {
+            for j in 0..n {
+                let e = if i == j { 1.0 } else { 0.0 };
+                assert!((ztz.at(i, j) - e).abs() < 1e-13, "Z'Z");
+            }
+        }
+        // A = Z T Z'.
+        let zt = mul(&s.z, false, &s.t, false);
+        let back = mul(&zt, false, &s.z, true);
+        let scale = a.norm_fro().max(1.0);
+        for i in 0..n {
+            for j in 0..n {
+                assert!(
+                    (back.at(i, j) - a.at(i, j)).abs() < 1e-13 * scale * n as f64,
+                    "ZTZ' != A at ({i},{j})"
+                );
+            }
+        }
+        // Quasi-triangular, and 2x2 blocks carry complex pairs.
+        for j in 0..n {
+            for i in j + 2..n {
+                assert_eq!(s.t.at(i, j), 0.0);
+            }
+        }
+        for (start, size) in diagonal_blocks(&s.t) {
+            if size == 2 {
+                assert!(s.eig_im[start] != 0.0);
+                assert!(s.t.at(start + 1, start) * s.t.at(start, start + 1) < 0.0);
+            }
+        }
+        // Eigenvalues match faer's.
+        let mut ours: Vec<(f64, f64)> = s
+            .eig_re
+            .iter()
+            .copied()
+            .zip(s.eig_im.iter().copied())
+            .collect();
+        let mut theirs: Vec<(f64, f64)> = a
+            .to_faer()
+            .eigenvalues()
+            .unwrap()
+            .iter()
+            .map(|c| (c.re, c.im))
+            .collect();
+        let key =
+            |v: &(f64, f64)| (v.0 * 1e6).round() as i64 * 1_000_000 + (v.1 * 1e3).round() as i64;
+        ours.sort_by_key(key);
+        theirs.sort_by_key(key);
+        for (o, t) in ours.iter().zip(&theirs) {
+            assert!((o.0 - t.0).abs() < 1e-8 * scale && (o.1 - t.1).abs() < 1e-8 * scale);
+        }
+    }
+
+    fn sample(n: usize, seed: u64) -> Dense {
+        let mut s = seed;
+        let mut m = Dense::zeros(n, n);
+        for v in m.data.iter_mut() {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            *v = ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5;
+        }
+        m
+    }
+
+    #[test]
+    fn random_matrices_factor_exactly() {
+        for n in [1, 2, 3, 4, 7, 10, 20, 50] {
+            for seed in 0..3 {
+                check(&sample(n, 100 * n as u64 + seed));
+            }
+        }
+    }
+
+    #[test]
+    fn structured_matrices_factor_exactly() {
+        // Rotation generator (pure imaginary pair), a Jordan block, and a zero matrix.
+        let mut rot = Dense::zeros(2, 2);
+        *rot.at_mut(0, 1) = 1.0;
+        *rot.at_mut(1, 0) = -1.0;
+        check(&rot);
+        let mut jordan = Dense::zeros(4, 4);
+        for i in 0..4 {
+            *jordan.at_mut(i, i) = -1.0;
+            if i + 1 < 4 {
+                *jordan.at_mut(i, i + 1) = 1.0;
+            }
+        }
+        check(&jordan);
+        check(&Dense::zeros(3, 3));
+        // Companion matrix with roots 1..6 (graded, poorly conditioned eigenvalues).
+        let coeffs = [-720.0, 1764.0, -1624.0, 735.0, -175.0, 21.0];
+        let mut c = Dense::zeros(6, 6);
+        for i in 0..5 {
+            *c.at_mut(i + 1, i) = 1.0;
+        }
+        for (i, &v) in coeffs.iter().enumerate() {
+            *c.at_mut(i, 5) = -v;
+        }
+        check(&c);
+    }
+}
