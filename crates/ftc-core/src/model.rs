@@ -232,6 +232,9 @@ fn check_names(
     Ok(())
 }
 
+/// `(E, F)` of one norm-bounded factorization, both present or both absent.
+type FactorPair = (Option<Mat<f64>>, Option<Mat<f64>>);
+
 fn uncertainty_from(
     section: UncertaintySection,
     n: usize,
@@ -243,7 +246,7 @@ fn uncertainty_from(
                 f_name: &'static str,
                 f_cols: usize,
                 f_why: String|
-     -> Result<(Option<Mat<f64>>, Option<Mat<f64>>), ModelError> {
+     -> Result<FactorPair, ModelError> {
         match (e, f) {
             (None, None) => Ok((None, None)),
             (Some(_), None) => Err(ModelError::UnpairedFactor {

@@ -1,1 +1,37 @@
-//! ftc
+//! # ftc
+//!
+//! The thin orchestrating crate: it reads the user's files and flags, calls the numerical
+//! crates, and turns their typed results into reports (human-readable text or one JSON
+//! document). It holds no numerics of its own; every number it prints was computed and
+//! verified by `riccati` (and, as they are built, `lft-uncertainty`, `lmi-synthesis`,
+//! `fdi-observer`, `b747-dynamics` and `montecarlo`).
+//!
+//! ## Brief overview
+//! - [`inputs`]: CARE problem files (`A`, `B`, `Q`, `R` as arrays of rows), model files
+//!   (with the thesis's Appendix B model embedded as the default), and the parsing of
+//!   flag values such as `--actuator rudder,aileron --fault 0.8,0.5`.
+//! - [`commands`]: one function per subcommand that returns a serialisable report.
+//! - [`report`]: the JSON shapes documented in `docs/cli.md` and their text rendering.
+//!
+//! ```
+//! let model = ftc::inputs::load_model(None).unwrap(); // the embedded Appendix B model
+//! assert_eq!(model.n_states(), 10);
+//! assert_eq!(model.input_index("rudder"), Some(2));
+//! ```
+
+pub mod commands;
+pub mod inputs;
+pub mod report;
+
+use thiserror::Error;
+
+/// Errors of the tool: bad input files or flags, or a failed computation.
+#[derive(Debug, Error)]
+pub enum FtcError {
+    #[error("{0}")]
+    Input(String),
+    #[error(transparent)]
+    Model(#[from] ftc_core::ModelError),
+    #[error("{0}")]
+    Riccati(String),
+}

@@ -1,1 +1,131 @@
-fn main() {}
+//! The `ftc` command line. Parses flags, calls `ftc::commands`, prints the report.
+
+use clap::{Parser, Subcommand, ValueEnum};
+use ftc::commands::{self, DesignMethod, DesignRequest};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "ftc",
+    version,
+    about = "Robust fault-tolerant flight control (B747 case study)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Solve A'X + XA - XBR⁻¹B'X + Q = 0 for the stabilizing X (and K = -R⁻¹B'X).
+    Care {
+        /// TOML file with top-level A, B, Q, R as arrays of rows.
+        file: PathBuf,
+        /// Print one JSON document instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Design a state-feedback controller on a linear model and verify it.
+    Design {
+        /// Model file (default: the thesis's Appendix B B747 model, embedded).
+        #[arg(long)]
+        model: Option<PathBuf>,
+        #[arg(long, value_enum, default_value = "nominal")]
+        method: Method,
+        /// Faulty actuators by input name (reconfigurable), e.g. rudder or aileron,rudder.
+        #[arg(long, value_delimiter = ',')]
+        actuator: Vec<String>,
+        /// Worst loss of effectiveness in [0, 1], one for all actuators or one each.
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        fault: Vec<f64>,
+        /// Diagonal of Q, one value per state or one for all (default: Q = I).
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        q_diag: Vec<f64>,
+        /// Diagonal of R, one value per input or one for all (default: R = I).
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        r_diag: Vec<f64>,
+        /// Initial state for the cost bound x0'Xx0 (default: worst unit-norm x0).
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        x0: Option<Vec<f64>>,
+        /// Points per faulty actuator in the verification sweep over [0, eps_max].
+        #[arg(long, default_value_t = 11)]
+        grid: usize,
+        /// Print one JSON document instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Method {
+    Nominal,
+    Reconfigurable,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Care { file, json } => commands::care(&file).map(|out| {
+            let text = if json {
+                serde_json::to_string_pretty(&out).unwrap_or_default()
+            } else {
+                out.to_text()
+            };
+            (text, true)
+        }),
+        Command::Design {
+            model,
+            method,
+            actuator,
+            fault,
+            q_diag,
+            r_diag,
+            x0,
+            grid,
+            json,
+        } => {
+            if grid < 2 {
+                eprintln!("error: --grid must be at least 2 (both ends of [0, eps_max])");
+                return ExitCode::from(1);
+            }
+            let request = DesignRequest {
+                model: model.as_deref(),
+                method: match method {
+                    Method::Nominal => DesignMethod::Nominal,
+                    Method::Reconfigurable => DesignMethod::Reconfigurable,
+                },
+                actuators: actuator,
+                faults: fault,
+                q_diag,
+                r_diag,
+                x0,
+                grid_points: grid,
+            };
+            commands::design(&request).map(|out| {
+                let passed = out.verification.passed;
+                let text = if json {
+                    serde_json::to_string_pretty(&out).unwrap_or_default()
+                } else {
+                    out.to_text()
+                };
+                (text, passed)
+            })
+        }
+    };
+    match result {
+        Ok((text, passed)) => {
+            println!("{text}");
+            if passed {
+                ExitCode::SUCCESS
+            } else {
+                eprintln!("error: the design did not pass its verification (see the report)");
+                ExitCode::from(2)
+            }
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}

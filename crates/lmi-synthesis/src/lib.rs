@@ -6,12 +6,9 @@
 //! solver. Not built yet (issue 4).
 //!
 //! What is here today is the link to a BLAS/LAPACK that Clarabel's SDP support needs: the
-//! system OpenBLAS through `openblas-src` with its `system` feature (Debian:
-//! `libopenblas-dev`), instead of `clarabel/sdp-openblas`, which downloads and builds
-//! OpenBLAS and so cannot work offline. The test `tests/sdp_link.rs` solves a small SDP
-//! with a known optimum to prove that the link works.
-
-// Nothing references the crate's items; this keeps the linker from dropping OpenBLAS.
-extern crate openblas_src as _;
+//! system OpenBLAS (Debian: `libopenblas-dev`), linked by `build.rs`, instead of
+//! `clarabel/sdp-openblas`, which downloads and builds OpenBLAS and so cannot work offline.
+//! The test `tests/sdp_link.rs` solves a small SDP with a known optimum to prove that the
+//! link works.
 
 pub use clarabel;

@@ -1,6 +1,9 @@
 //! Proves that Clarabel's SDP cone works with the system OpenBLAS: a 2x2 SDP whose optimum
 //! is known in closed form.
 
+// Linking this crate brings in the system OpenBLAS (see build.rs).
+extern crate lmi_synthesis;
+
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,

@@ -481,7 +481,7 @@ fn newton_refine(
         }
         trial.symmetrize();
         let (trial_res, trial_rel) = residual(a, g, q, &trial);
-        if !(trial_rel < rel) {
+        if trial_rel.is_nan() || trial_rel >= rel {
             break;
         }
         steps += 1;
@@ -525,5 +525,38 @@ fn diagnose(
         })
     } else {
         None
+    }
+}
+
+impl LqrSolution {
+    /// The optimal cost `J = x0'Xx0` (4.6), or `λ_max(X)` (the worst unit-norm `x0`) when
+    /// `x0` is `None`.
+    pub fn cost_bound(&self, x0: Option<&[f64]>) -> Result<f64, RiccatiError> {
+        cost_bound(&self.x, x0)
+    }
+}
+
+pub(crate) fn cost_bound(x: &Mat<f64>, x0: Option<&[f64]>) -> Result<f64, RiccatiError> {
+    let n = x.nrows();
+    match x0 {
+        Some(x0) if x0.len() != n => Err(RiccatiError::InitialStateLength {
+            expected: n,
+            found: x0.len(),
+        }),
+        Some(x0) => {
+            let mut s = 0.0;
+            for j in 0..n {
+                for i in 0..n {
+                    s += x0[i] * x[(i, j)] * x0[j];
+                }
+            }
+            Ok(s)
+        }
+        None => Ok(x
+            .self_adjoint_eigenvalues(Side::Lower)
+            .map_err(|_| RiccatiError::SchurFailed { n })?
+            .last()
+            .copied()
+            .unwrap_or(0.0)),
     }
 }

@@ -230,6 +230,19 @@ pub(crate) fn invert_in_place(a: &mut Dense, perm: &mut [usize], col: &mut [f64]
     Some(log_det)
 }
 
+impl Dense {
+    #[inline(always)]
+    pub fn from_fn(rows: usize, cols: usize, f: impl Fn(usize, usize) -> f64) -> Self {
+        let mut data = Vec::with_capacity(rows * cols);
+        for j in 0..cols {
+            for i in 0..rows {
+                data.push(f(i, j));
+            }
+        }
+        Self { rows, cols, data }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -300,18 +313,5 @@ mod tests {
         let mut perm = vec![0; 3];
         let mut col = vec![0.0; 3];
         assert!(invert_in_place(&mut a, &mut perm, &mut col).is_none());
-    }
-}
-
-impl Dense {
-    #[inline(always)]
-    pub fn from_fn(rows: usize, cols: usize, f: impl Fn(usize, usize) -> f64) -> Self {
-        let mut data = Vec::with_capacity(rows * cols);
-        for j in 0..cols {
-            for i in 0..rows {
-                data.push(f(i, j));
-            }
-        }
-        Self { rows, cols, data }
     }
 }

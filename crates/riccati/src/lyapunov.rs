@@ -1,5 +1,8 @@
 //! Continuous Lyapunov equation `A' X + X A + Q = 0` by Bartels-Stewart.
 
+// Index loops mirror the published algorithms line by line, which is what makes them checkable.
+#![allow(clippy::needless_range_loop)]
+
 use crate::dense::{gemm, mul, Dense};
 use crate::schur::{diagonal_blocks, real_schur, RealSchur};
 use crate::{check_finite, check_square, RiccatiError};

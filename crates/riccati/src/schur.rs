@@ -6,6 +6,9 @@
 //! (EISPACK `orthes`/`hqr2`, as in JAMA), with negligible subdiagonals set to zero on
 //! deflation and real 2x2 pairs split, so that every remaining 2x2 block has a complex pair.
 
+// Index loops mirror the published algorithms line by line, which is what makes them checkable.
+#![allow(clippy::needless_range_loop)]
+
 use crate::dense::Dense;
 
 /// `T` and `Z` with `A = Z T Z'`; `eig_re`, `eig_im` are the eigenvalues in diagonal order.

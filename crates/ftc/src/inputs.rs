@@ -1,0 +1,129 @@
+//! Files and flag values, checked with errors that name the file, key and reason.
+
+use crate::FtcError;
+use faer::Mat;
+use ftc_core::matrix::from_rows;
+use ftc_core::{ActuatorFault, LinearModel};
+use serde::Deserialize;
+use std::path::Path;
+
+/// The thesis's Appendix B model, compiled into the binary so that the tool works from
+/// any directory.
+pub const APPENDIX_B_MODEL: &str = include_str!("../../../configs/models/b747_appendix_b.toml");
+
+/// A CARE problem `A'X + XA - XBR⁻¹B'X + Q = 0` read from TOML.
+pub struct CareProblem {
+    pub a: Mat<f64>,
+    pub b: Mat<f64>,
+    pub q: Mat<f64>,
+    pub r: Mat<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CareFile {
+    #[serde(rename = "A")]
+    a: Vec<Vec<f64>>,
+    #[serde(rename = "B")]
+    b: Vec<Vec<f64>>,
+    #[serde(rename = "Q")]
+    q: Vec<Vec<f64>>,
+    #[serde(rename = "R")]
+    r: Vec<Vec<f64>>,
+}
+
+/// Reads a CARE problem file with top-level keys `A`, `B`, `Q`, `R`.
+pub fn load_care_problem(path: &Path) -> Result<CareProblem, FtcError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| FtcError::Input(format!("cannot read {}: {e}", path.display())))?;
+    let file: CareFile = toml::from_str(&text)
+        .map_err(|e| FtcError::Input(format!("{}: {}", path.display(), e.message())))?;
+    let in_file = |e: ftc_core::MatrixError| FtcError::Input(format!("{}: {e}", path.display()));
+    Ok(CareProblem {
+        a: from_rows("A", &file.a).map_err(in_file)?,
+        b: from_rows("B", &file.b).map_err(in_file)?,
+        q: from_rows("Q", &file.q).map_err(in_file)?,
+        r: from_rows("R", &file.r).map_err(in_file)?,
+    })
+}
+
+/// The model at `path`, or the embedded Appendix B model.
+pub fn load_model(path: Option<&Path>) -> Result<LinearModel, FtcError> {
+    match path {
+        Some(p) => Ok(LinearModel::from_file(p)?),
+        None => Ok(LinearModel::from_toml_str(APPENDIX_B_MODEL)?),
+    }
+}
+
+/// `--actuator rudder,aileron` with `--fault 0.8,0.5` (or one value for all).
+pub fn fault_set(
+    model: &LinearModel,
+    actuators: &[String],
+    faults: &[f64],
+) -> Result<Vec<ActuatorFault>, FtcError> {
+    if actuators.is_empty() {
+        return Err(FtcError::Input(format!(
+            "--method reconfigurable needs --actuator NAME[,NAME..]; the model's inputs are {}",
+            model.input_names().join(", ")
+        )));
+    }
+    if faults.is_empty() {
+        return Err(FtcError::Input(
+            "--method reconfigurable needs --fault EPS[,EPS..], the worst loss of effectiveness in [0, 1]".into(),
+        ));
+    }
+    if faults.len() != 1 && faults.len() != actuators.len() {
+        return Err(FtcError::Input(format!(
+            "{} actuators but {} --fault values; give one value for all or one per actuator",
+            actuators.len(),
+            faults.len()
+        )));
+    }
+    actuators
+        .iter()
+        .enumerate()
+        .map(|(k, name)| {
+            let input = model.input_index(name).ok_or_else(|| {
+                FtcError::Input(format!(
+                    "actuator `{name}` is not an input of model `{}`; its inputs are {}",
+                    model.name,
+                    model.input_names().join(", ")
+                ))
+            })?;
+            let eps = if faults.len() == 1 { faults[0] } else { faults[k] };
+            ActuatorFault::new(input, eps).map_err(|_| {
+                FtcError::Input(format!(
+                    "--fault {eps} for `{name}` is outside [0, 1] (it is the loss of effectiveness: 0 healthy, 1 dead)"
+                ))
+            })
+        })
+        .collect()
+}
+
+/// A diagonal weight from `--q-diag`/`--r-diag`, or the identity (the thesis's choice).
+pub fn diagonal_weight(flag: &str, values: &[f64], n: usize) -> Result<Mat<f64>, FtcError> {
+    if values.is_empty() {
+        return Ok(Mat::identity(n, n));
+    }
+    let values: Vec<f64> = if values.len() == 1 {
+        vec![values[0]; n]
+    } else {
+        values.to_vec()
+    };
+    if values.len() != n {
+        return Err(FtcError::Input(format!(
+            "{flag} has {} values but {n} are needed (or one for all)",
+            values.len()
+        )));
+    }
+    if let Some(v) = values.iter().find(|v| !v.is_finite()) {
+        return Err(FtcError::Input(format!(
+            "{flag} has a non-finite value {v}"
+        )));
+    }
+    Ok(Mat::from_fn(
+        n,
+        n,
+        |i, j| if i == j { values[i] } else { 0.0 },
+    ))
+}
