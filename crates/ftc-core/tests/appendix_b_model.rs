@@ -43,7 +43,16 @@ fn names_and_shapes() {
     );
     assert_eq!(
         m.input_names(),
-        ["elevator", "aileron", "rudder", "stabilizer", "engine1", "engine2", "engine3", "engine4"]
+        [
+            "elevator",
+            "aileron",
+            "rudder",
+            "stabilizer",
+            "engine1",
+            "engine2",
+            "engine3",
+            "engine4"
+        ]
     );
     let u = m.uncertainty.as_ref().expect("uncertainty present");
     let shape = |x: &Option<Mat<f64>>| x.as_ref().map(|x| (x.nrows(), x.ncols())).unwrap();
@@ -71,17 +80,18 @@ fn a0_structure_matches_the_state_names() {
 fn open_loop_modes_are_those_of_data_notes() {
     let eig = model().a.eigenvalues().unwrap();
     let expected = [
-        (-0.085, 1.145),  // dutch roll
-        (-0.599, 1.094),  // short period
-        (-0.871, 0.0),    // roll
+        (-0.085, 1.145),   // dutch roll
+        (-0.599, 1.094),   // short period
+        (-0.871, 0.0),     // roll
         (-0.0021, 0.0539), // phugoid
-        (-0.0091, 0.0),   // spiral
-        (0.0, 0.0),       // psi, h
+        (-0.0091, 0.0),    // spiral
+        (0.0, 0.0),        // psi, h
     ];
     for (re, im) in expected as [(f64, f64); 6] {
         let tol = 5e-4_f64.max(0.006 * re.abs());
         assert!(
-            eig.iter().any(|z| (z.re - re).abs() < tol && (z.im.abs() - im).abs() < 1e-3),
+            eig.iter()
+                .any(|z| (z.re - re).abs() < tol && (z.im.abs() - im).abs() < 1e-3),
             "mode {re} ± {im}i not found in {eig:?}"
         );
     }
@@ -95,10 +105,19 @@ fn f1_is_rebuilt_so_every_perturbed_entry_is_a_nonzero_of_a0() {
     let ch = channels(&e1, &f1);
     // F1's rows pick p x3, q x3, r x5, V x3, alpha x4, beta x3, phi x2, theta x2.
     let picks: Vec<usize> = ch.iter().map(|&(_, j)| j).collect();
-    let expected: Vec<usize> = [(0, 3), (1, 3), (2, 5), (3, 3), (4, 4), (5, 3), (6, 2), (7, 2)]
-        .iter()
-        .flat_map(|&(state, count)| std::iter::repeat_n(state, count))
-        .collect();
+    let expected: Vec<usize> = [
+        (0, 3),
+        (1, 3),
+        (2, 5),
+        (3, 3),
+        (4, 4),
+        (5, 3),
+        (6, 2),
+        (7, 2),
+    ]
+    .iter()
+    .flat_map(|&(state, count)| std::iter::repeat_n(state, count))
+    .collect();
     assert_eq!(picks, expected);
     for (k, &(i, j)) in ch.iter().enumerate() {
         assert!(m.a[(i, j)] != 0.0, "channel {k} perturbs A0({i},{j}) = 0");

@@ -75,14 +75,14 @@ pub enum RiccatiError {
     RNotPositiveDefinite { min_eigenvalue: f64 },
     #[error("Theorems 2 and 3 need a diagonal R (Assumption 4.2), but R({row},{col}) = {value:e}")]
     RNotDiagonal { row: usize, col: usize, value: f64 },
-    #[error("(A, B) is not stabilizable: the mode at λ = {re:.6e} {im:+.6e}i (largest in state {dominant_state}) is not reached by B (σ_min[A - λI, B] / ‖[A, B]‖ = {relative_sigma_min:.1e})", re = eigenvalue.re, im = eigenvalue.im)]
+    #[error("(A, B) is not stabilizable: the mode at λ = {re:.6e} {im:+.6e}i (largest in state {dominant_state}) is not reached by B (σ_min[A - λI, B] / √2‖A‖ with B scaled to ‖A‖ = {relative_sigma_min:.1e})", re = eigenvalue.re, im = eigenvalue.im)]
     NotStabilizable {
         eigenvalue: c64,
         /// 1-based index of the state with the largest weight in the uncontrollable direction.
         dominant_state: usize,
         relative_sigma_min: f64,
     },
-    #[error("(Q, A) is not detectable (Assumption 4.3): the mode at λ = {re:.6e} {im:+.6e}i (largest in state {dominant_state}) is not seen by Q (σ_min[A - λI; Q] / ‖[A; Q]‖ = {relative_sigma_min:.1e})", re = eigenvalue.re, im = eigenvalue.im)]
+    #[error("(Q, A) is not detectable (Assumption 4.3): the mode at λ = {re:.6e} {im:+.6e}i (largest in state {dominant_state}) is not seen by Q (σ_min[A - λI; Q] / √2‖A‖ with Q scaled to ‖A‖ = {relative_sigma_min:.1e})", re = eigenvalue.re, im = eigenvalue.im)]
     NotDetectable {
         eigenvalue: c64,
         /// 1-based index of the state with the largest weight in the unobservable mode.

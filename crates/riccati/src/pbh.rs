@@ -11,7 +11,8 @@ pub struct PbhMode {
     /// 1-based index of the state with the largest weight in the mode's direction (the left
     /// null vector for controllability, the eigenvector for observability).
     pub dominant_state: usize,
-    /// `σ_min` of the PBH matrix divided by the norm of the data; below the tolerance.
+    /// `σ_min` of the PBH matrix (with `B` or `C` scaled to the norm of `A`) divided by
+    /// `√2 ‖A‖_F`; below the tolerance.
     pub relative_sigma_min: f64,
 }
 
@@ -38,11 +39,14 @@ pub fn uncontrollable_modes(
     check_finite("A", a)?;
     check_finite("B", b)?;
     let m = b.ncols();
-    let scale = frobenius(a).hypot(frobenius(b)).max(f64::MIN_POSITIVE);
+    // Stabilizability does not change when B is scaled, so B is brought to the size of A
+    // first; otherwise a large B would make every σ_min look small relative to the data.
+    let a_norm = nonzero_norm(a);
+    let b_factor = a_norm / nonzero_norm(b);
+    let scale = a_norm * std::f64::consts::SQRT_2;
     pbh_modes(
         a,
         only_unstable,
-        scale,
         |lambda| {
             let pbh = Mat::<c64>::from_fn(n, n + m, |i, j| {
                 if j < n {
@@ -53,7 +57,7 @@ pub fn uncontrollable_modes(
                         v
                     }
                 } else {
-                    c64::new(b[(i, j - n)], 0.0)
+                    c64::new(b[(i, j - n)] * b_factor, 0.0)
                 }
             });
             let svd = pbh.svd().ok()?;
@@ -104,11 +108,13 @@ pub fn check_detectable(
     check_finite("A", a)?;
     check_finite("Q", c)?;
     let p = c.nrows();
-    let scale = frobenius(a).hypot(frobenius(c)).max(f64::MIN_POSITIVE);
+    // As for stabilizability: C is brought to the size of A first.
+    let a_norm = nonzero_norm(a);
+    let c_factor = a_norm / nonzero_norm(c);
+    let scale = a_norm * std::f64::consts::SQRT_2;
     let modes = pbh_modes(
         a,
         true,
-        scale,
         |lambda| {
             let pbh = Mat::<c64>::from_fn(n + p, n, |i, j| {
                 if i < n {
@@ -119,7 +125,7 @@ pub fn check_detectable(
                         v
                     }
                 } else {
-                    c64::new(c[(i - n, j)], 0.0)
+                    c64::new(c[(i - n, j)] * c_factor, 0.0)
                 }
             });
             let svd = pbh.svd().ok()?;
@@ -146,7 +152,6 @@ pub fn check_detectable(
 fn pbh_modes(
     a: MatRef<'_, f64>,
     only_unstable: bool,
-    scale: f64,
     test: impl Fn(c64) -> Option<(f64, usize)>,
     tolerance: f64,
 ) -> Result<Vec<PbhMode>, RiccatiError> {
@@ -154,7 +159,10 @@ fn pbh_modes(
     let eigenvalues = a
         .eigenvalues()
         .map_err(|_| RiccatiError::SchurFailed { n })?;
-    let margin = 1e-9 * scale.max(1.0);
+    // Eigenvalue comparisons are on the scale of A alone: B or Q being large says nothing
+    // about how close two eigenvalues of A are or how stable a mode is.
+    let a_scale = nonzero_norm(a);
+    let margin = 1e-9 * a_scale;
     let mut modes = Vec::new();
     for (k, &lambda) in eigenvalues.iter().enumerate() {
         if only_unstable && lambda.re < -margin {
@@ -167,7 +175,7 @@ fn pbh_modes(
         // Repeated eigenvalues are tested once.
         if eigenvalues[..k]
             .iter()
-            .any(|mu| (mu - lambda).norm() <= 1e-7 * scale.max(1.0))
+            .any(|mu| (mu - lambda).norm() <= 1e-7 * a_scale)
         {
             continue;
         }
@@ -182,6 +190,16 @@ fn pbh_modes(
         }
     }
     Ok(modes)
+}
+
+/// Frobenius norm, or 1 for a zero matrix (so that ratios stay finite).
+fn nonzero_norm(m: MatRef<'_, f64>) -> f64 {
+    let v = frobenius(m);
+    if v > 0.0 && v.is_finite() {
+        v
+    } else {
+        1.0
+    }
 }
 
 fn frobenius(m: MatRef<'_, f64>) -> f64 {
