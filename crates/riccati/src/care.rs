@@ -140,6 +140,32 @@ pub fn solve_care_with(
     r: MatRef<'_, f64>,
     options: &CareOptions,
 ) -> Result<CareSolution, RiccatiError> {
+    check_lq_data(a, b, q, r)?;
+    expect_symmetric("Q", q, options.symmetry_tolerance)?;
+    expect_symmetric("R", r, options.symmetry_tolerance)?;
+    let g = input_weight(b, r)?;
+    let ad = Dense::from_faer(a);
+    let mut qd = Dense::from_faer(q);
+    qd.symmetrize();
+    let outcome = care_core(&ad, &g, &qd, options);
+    match outcome {
+        Ok(sol) if sol.report.max_closed_loop_real_part < 0.0 => Ok(sol),
+        Ok(sol) => Err(diagnose(a, b, &ad, &g, &qd, options).unwrap_or(
+            RiccatiError::NotStabilizing {
+                max_real_part: sol.report.max_closed_loop_real_part,
+            },
+        )),
+        Err(e) => Err(diagnose(a, b, &ad, &g, &qd, options).unwrap_or(e)),
+    }
+}
+
+/// Shapes and finiteness of the data of a linear-quadratic problem; returns `(n, m)`.
+pub(crate) fn check_lq_data(
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+    q: MatRef<'_, f64>,
+    r: MatRef<'_, f64>,
+) -> Result<(usize, usize), RiccatiError> {
     let n = check_square("A", a)?;
     let m = b.ncols();
     expect_shape(
@@ -160,22 +186,7 @@ pub fn solve_care_with(
     for (name, mat) in [("A", a), ("B", b), ("Q", q), ("R", r)] {
         check_finite(name, mat)?;
     }
-    expect_symmetric("Q", q, options.symmetry_tolerance)?;
-    expect_symmetric("R", r, options.symmetry_tolerance)?;
-    let g = input_weight(b, r)?;
-    let ad = Dense::from_faer(a);
-    let mut qd = Dense::from_faer(q);
-    qd.symmetrize();
-    let outcome = care_core(&ad, &g, &qd, options);
-    match outcome {
-        Ok(sol) if sol.report.max_closed_loop_real_part < 0.0 => Ok(sol),
-        Ok(sol) => Err(diagnose(a, b, &ad, &g, &qd, options).unwrap_or(
-            RiccatiError::NotStabilizing {
-                max_real_part: sol.report.max_closed_loop_real_part,
-            },
-        )),
-        Err(e) => Err(diagnose(a, b, &ad, &g, &qd, options).unwrap_or(e)),
-    }
+    Ok((n, m))
 }
 
 /// `G = B R⁻¹ B'` (symmetric by construction).

@@ -6,7 +6,7 @@ use crate::dense::{gemm, mul, Dense};
 use crate::lyapunov::lyapunov_with_schur;
 use crate::pbh::check_detectable;
 use crate::schur::real_schur;
-use crate::{check_finite, check_square, expect_shape, RiccatiError};
+use crate::RiccatiError;
 use faer::{c64, Mat, MatRef, Side};
 use ftc_core::fault::{faulty_input_matrix, validate_fault_set, worst_case_input_matrix};
 use ftc_core::matrix::expect_symmetric;
@@ -93,26 +93,7 @@ pub fn reconfigurable_design(
     faults: &[ActuatorFault],
     options: &SweepOptions,
 ) -> Result<ReconfigurableDesign, RiccatiError> {
-    let n = check_square("A", a)?;
-    let m = b.ncols();
-    expect_shape(
-        "B",
-        b,
-        n,
-        m,
-        &format!("B needs one row per state, A is {n}x{n}"),
-    )?;
-    expect_shape("Q", q, n, n, &format!("Q must match A ({n}x{n})"))?;
-    expect_shape(
-        "R",
-        r,
-        m,
-        m,
-        &format!("R must be square with one row per input, B is {n}x{m}"),
-    )?;
-    for (name, mat) in [("A", a), ("B", b), ("Q", q), ("R", r)] {
-        check_finite(name, mat)?;
-    }
+    let (n, m) = crate::care::check_lq_data(a, b, q, r)?;
     expect_symmetric("Q", q, options.care.symmetry_tolerance)?;
     for j in 0..m {
         for i in 0..m {

@@ -1238,7 +1238,10 @@ fn pbh_ignores_stable_modes_when_q_or_b_is_large() {
     .unwrap_or_else(|e| panic!("{e}"));
     assert!(d.verification.passed, "{:?}", d.verification);
     // The stable, unobserved, unreached mode stays where it is.
-    assert!(d.closed_loop_poles.iter().any(|p| (p - c64::new(-1.0, 0.0)).norm() < 1e-9));
+    assert!(d
+        .closed_loop_poles
+        .iter()
+        .any(|p| (p - c64::new(-1.0, 0.0)).norm() < 1e-9));
 }
 
 /// Stabilizability and detectability are invariant under a change of state coordinates,
