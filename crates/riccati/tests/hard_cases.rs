@@ -1145,9 +1145,11 @@ fn theorem2_needs_detectability() {
 // scaled A must not either (known limitation, ignored with the reason).
 // ---------------------------------------------------------------------------------------
 
-/// `pbh_modes` treats eigenvalues within `1e-7 ‖[A, B]‖_F` (or `‖[A; Q]‖_F`) of an earlier
-/// eigenvalue as repeated and skips them. The threshold grows with `‖Q‖` / `‖B‖`, which say
-/// nothing about how close A's eigenvalues are, so a distinct unstable mode is skipped.
+/// Regression (fixed in 62713fe): `pbh_modes` treated eigenvalues within
+/// `1e-7 ‖[A, B]‖_F` (or `‖[A; Q]‖_F`) of an earlier eigenvalue as repeated and skipped
+/// them. That threshold grew with `‖Q‖` / `‖B‖`, which say nothing about how close A's
+/// eigenvalues are, so a distinct unstable mode was skipped and an undetectable or
+/// unstabilizable pair passed.
 #[test]
 fn pbh_does_not_merge_distinct_eigenvalues_when_q_or_b_is_large() {
     // Toy: λ = 1 lives in state 2 and is neither seen by Q nor reached by B.
@@ -1168,7 +1170,7 @@ fn pbh_does_not_merge_distinct_eigenvalues_when_q_or_b_is_large() {
             ..
         })
     ));
-    // And solve_care then names the wrong cause: HamiltonianImaginaryAxis at λ = -1
+    // And solve_care then named the wrong cause: HamiltonianImaginaryAxis at λ = -1
     // ("relative distance" 1e-16 only because ‖G‖ = 1e16), instead of NotStabilizable at +1.
     let err = solve_care(
         a.as_ref(),
@@ -1190,7 +1192,7 @@ fn pbh_does_not_merge_distinct_eigenvalues_when_q_or_b_is_large() {
 
     // B747: heading ψ (state 9) is a pure integrator (column 9 of A is zero); Q(ψ, ψ) = 0
     // makes (Q, A) undetectable. Found with Q(p, p) = 1..1e4, missed with 1e5: the λ = 0
-    // mode is then "repeated" of the spiral mode at -0.0091.
+    // mode was then "repeated" of the spiral mode at -0.0091.
     let m = b747();
     for big in [1.0, 1e5] {
         let mut q = Mat::<f64>::identity(10, 10);
@@ -1210,10 +1212,10 @@ fn pbh_does_not_merge_distinct_eigenvalues_when_q_or_b_is_large() {
     }
 }
 
-/// `pbh_modes` tests every eigenvalue with `Re λ >= -1e-9 ‖[A, B]‖_F` (or `‖[A; Q]‖_F`), so
-/// with a large `B` or `Q` it tests, and reports, clearly stable modes.
+/// Regression (fixed in 62713fe): `pbh_modes` tested every eigenvalue with
+/// `Re λ >= -1e-9 ‖[A, B]‖_F` (or `‖[A; Q]‖_F`), so with a large `B` or `Q` it tested, and
+/// reported, clearly stable modes.
 #[test]
-#[ignore = "KNOWN LIMITATION pbh.rs: the stability margin 1e-9*||A|| is not scale-invariant; on a badly scaled A (entries to 1e12) the stable mode -2.05 is tested and reported undetectable. Needs balancing of A before the PBH eigenvalues. The large-B/large-Q parts of this test pass since B and Q are scaled to ||A||."]
 fn pbh_ignores_stable_modes_when_q_or_b_is_large() {
     // λ = -1 (state 1) is unobserved / unreached, but stable: detectable and stabilizable.
     let a = diag(&[-1.0, 1.0]);
@@ -1225,7 +1227,7 @@ fn pbh_ignores_stable_modes_when_q_or_b_is_large() {
         check_stabilizable(a.as_ref(), mat![[0.0], [1e10]].as_ref(), 1e-8),
         Ok(())
     );
-    // So Theorem 2 must accept it (it refused with NotDetectable at λ = -1).
+    // So Theorem 2 must accept it (it used to refuse with NotDetectable at λ = -1).
     let b = mat![[0.0], [1.0]];
     let d = reconfigurable_design(
         a.as_ref(),
@@ -1250,7 +1252,7 @@ fn pbh_ignores_stable_modes_when_q_or_b_is_large() {
 /// the unbalanced data with a normwise tolerance, so with `D` spanning 1e6 they call the
 /// scaled pair unstabilizable / undetectable, and Theorem 2 refuses a well-posed design.
 #[test]
-#[ignore = "LIMITATION pbh.rs: PBH rank tests are not invariant under diagonal state scaling (no balancing); Theorem 2 refuses a well-posed, badly scaled problem"]
+#[ignore = "KNOWN LIMITATION pbh.rs: PBH rank tests are not invariant under diagonal state scaling (A is not balanced first); Theorem 2 refuses a well-posed, badly scaled problem"]
 fn pbh_is_invariant_under_diagonal_state_scaling() {
     let ([a1, b1, q1, r], [a_s, b_s, q_s], _) = scaled_pair(6.0);
     assert_eq!(check_stabilizable(a1.as_ref(), b1.as_ref(), 1e-8), Ok(()));
@@ -1278,4 +1280,78 @@ fn pbh_is_invariant_under_diagonal_state_scaling() {
     )
     .unwrap_or_else(|e| panic!("a detectable, stabilizable problem is refused: {e}"));
     assert!(scaled.verification.passed, "{:?}", scaled.verification);
+}
+
+/// A 3-state, single-input Theorem 2 design found by `properties.rs`. Theorem 2 holds
+/// exactly (at ε_max the cost *is* X), the closed loop at ε_max has poles -0.86 and
+/// -0.24 ± 0.03i and the Hamiltonian is far from the imaginary axis; but X ~ 2.7e5 with
+/// ‖Ω⁻¹‖ ~ 3.7e5 (Ω the closed-loop Lyapunov operator). The reference X was computed by
+/// Newton's method in 60-digit arithmetic (mpmath), started from this solver's X.
+#[test]
+#[ignore = "ACCURACY care.rs: CARE forward error 4e-9..6e-9 here (scipy 2.8e-11; the conditioning allows ~5e-11). The sweep compares lambda_max(P(eps_max)) with lambda_max(X) at a fixed 1e-9, so the sign of that error decides passed: at 62713fe passed=false (max cost 268120.51359 > bound 268120.51277)"]
+fn theorem2_moderately_ill_conditioned_3x3() {
+    let a = mat![
+        [
+            0.15114927058147953,
+            0.1866900311682074,
+            -0.027092670297293703
+        ],
+        [
+            -0.22868059428231174,
+            -0.1805980781653812,
+            -0.3240065029135553
+        ],
+        [0.2071352496384909, -0.2560010994494042, 0.35613070414915626],
+    ];
+    let b = mat![
+        [0.38916971680630813],
+        [-0.10892123752937959],
+        [-0.71299407405452]
+    ];
+    let q = mat![
+        [0.7723247061884887, -0.3637436803582659, 0.0],
+        [-0.3637436803582659, 0.8251854387089625, 0.20000536778459116],
+        [0.0, 0.20000536778459116, 0.17570551649509172],
+    ];
+    let r = mat![[0.11356057112686871]];
+    let eps = 0.5058616596085946;
+    let x_true = mat![
+        [207605.80252347584, 25768.515742652293, 109083.19489279388],
+        [25768.515742652293, 3202.2763783683636, 13538.430226853061],
+        [109083.19489279388, 13538.430226853061, 57317.43369555094],
+    ];
+    let d = reconfigurable_design(
+        a.as_ref(),
+        b.as_ref(),
+        q.as_ref(),
+        r.as_ref(),
+        &[fault(0, eps)],
+        &SweepOptions::default(),
+    )
+    .unwrap();
+    let dx = rel_diff(d.x.as_ref(), x_true.as_ref());
+    let v = &d.verification;
+    println!(
+        "|X - X_true|/|X_true| = {dx:.1e}; cost bound {:.10e}, max cost {:.10e} at {:?}",
+        v.cost_bound, v.max_cost, v.worst_cost_eps
+    );
+    let unbalanced = solve_care_with(
+        a.as_ref(),
+        d.b_min.as_ref(),
+        q.as_ref(),
+        r.as_ref(),
+        &CareOptions {
+            balance: false,
+            ..CareOptions::default()
+        },
+    )
+    .unwrap();
+    let dx_unbalanced = rel_diff(unbalanced.x.as_ref(), x_true.as_ref());
+    println!(
+        "balance = false: |X - X_true|/|X_true| = {dx_unbalanced:.1e}; passed = {}",
+        v.passed
+    );
+    // The conditioning allows ~5e-11 (‖Ω⁻¹‖ (2‖A‖‖X‖ + ‖Q‖) eps / ‖X‖); scipy reaches 2.8e-11.
+    assert!(dx < 1e-10, "forward error {dx:e}");
+    assert!(v.passed, "{v:?}");
 }

@@ -343,10 +343,12 @@ proptest! {
             v.max_cost <= v.cost_bound + allowance,
             "max cost {:e} exceeds bound {:e} by more than {:e}", v.max_cost, v.cost_bound, allowance
         );
-        // Where that allowance is within the crate's own tolerance (1e-9 relative), the
-        // verification must pass outright.
-        if allowance <= 1e-10 * v.cost_bound {
-            if std::env::var_os("COUNT_STRICT").is_some() { eprintln!("STRICT"); }
+        // Where that allowance is well within the crate's own tolerance (1e-9 relative),
+        // the verification must pass outright. (Elsewhere, about a third of these random
+        // plants, the crate's fixed 1e-9 can be tighter than the attainable accuracy: in
+        // ~0.2% of random plants `passed` is false only because λ_max(P(ε_max)) exceeds
+        // λ_max(X) by 1e-9..4e-7 relative, both being the same number in exact arithmetic.)
+        if allowance <= 5e-10 * v.cost_bound {
             prop_assert!(v.passed, "input {}, eps {}: {:?}", input, eps_max, v);
         }
     }
