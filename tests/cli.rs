@@ -25,6 +25,15 @@ fn json(out: &Output) -> Value {
     serde_json::from_slice(&out.stdout).expect("one JSON document on stdout")
 }
 
+/// Writes a CARE problem file into a per-process temporary directory.
+fn write_problem(name: &str, text: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("ftc-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join(name);
+    std::fs::write(&file, text).unwrap();
+    file
+}
+
 fn stderr_line(out: &Output) -> String {
     let text = String::from_utf8_lossy(&out.stderr).to_string();
     assert_eq!(
@@ -172,14 +181,7 @@ fn fault_out_of_range_is_refused() {
 
 #[test]
 fn unstabilizable_care_names_the_mode() {
-    let dir = std::env::temp_dir().join(format!("ftc-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let file = dir.join("unstab.toml");
-    std::fs::write(
-        &file,
-        "A = [[1.0, 0.0], [0.0, -1.0]]\nB = [[0.0], [1.0]]\nQ = [[1.0, 0.0], [0.0, 1.0]]\nR = [[1.0]]\n",
-    )
-    .unwrap();
+    let file = write_problem("unstab.toml", "A = [[1.0, 0.0], [0.0, -1.0]]\nB = [[0.0], [1.0]]\nQ = [[1.0, 0.0], [0.0, 1.0]]\nR = [[1.0]]\n");
     let out = ftc(&["care", file.to_str().unwrap(), "--json"]);
     assert_eq!(out.status.code(), Some(1));
     let line = stderr_line(&out);
@@ -191,14 +193,7 @@ fn unstabilizable_care_names_the_mode() {
 
 #[test]
 fn bad_shape_in_a_care_file_names_both_shapes() {
-    let dir = std::env::temp_dir().join(format!("ftc-cli-shape-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let file = dir.join("shape.toml");
-    std::fs::write(
-        &file,
-        "A = [[1.0, 0.0], [0.0, -1.0]]\nB = [[0.0], [1.0], [2.0]]\nQ = [[1.0, 0.0], [0.0, 1.0]]\nR = [[1.0]]\n",
-    )
-    .unwrap();
+    let file = write_problem("shape.toml", "A = [[1.0, 0.0], [0.0, -1.0]]\nB = [[0.0], [1.0], [2.0]]\nQ = [[1.0, 0.0], [0.0, 1.0]]\nR = [[1.0]]\n");
     let out = ftc(&["care", file.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(1));
     let line = stderr_line(&out);

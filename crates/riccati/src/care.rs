@@ -155,7 +155,22 @@ pub fn solve_care_with(
                 max_real_part: sol.report.max_closed_loop_real_part,
             },
         )),
-        Err(e) => Err(diagnose(a, b, &ad, &g, &qd, options).unwrap_or(e)),
+        Err(e) => Err(diagnose(a, b, &ad, &g, &qd, options).unwrap_or_else(|| {
+            // Name the Hamiltonian eigenvalue nearest the axis, which the iteration cannot know.
+            match e {
+                RiccatiError::NotConverged {
+                    iterations,
+                    last_change,
+                    ..
+                } => RiccatiError::NotConverged {
+                    iterations,
+                    last_change,
+                    nearest: hamiltonian_nearest_axis(&ad, &g, &qd)
+                        .map_or(c64::new(f64::NAN, f64::NAN), |(z, _)| z),
+                },
+                other => other,
+            }
+        })),
     }
 }
 
@@ -473,7 +488,6 @@ fn newton_refine(
     x: &mut Dense,
     max_steps: usize,
 ) -> Result<usize, RiccatiError> {
-    let n = a.rows;
     let (mut res, mut rel) = residual(a, g, q, x);
     let mut steps = 0;
     // Roundoff in evaluating the residual itself is a few eps.
@@ -505,7 +519,6 @@ fn newton_refine(
             break;
         }
     }
-    let _ = n;
     Ok(steps)
 }
 

@@ -1,7 +1,7 @@
 //! The reconfigurable designs of thesis Theorem 2 (one actuator) and Theorem 3 (several
 //! actuators failing together), verified by a sweep over the fault box.
 
-use crate::care::{care_core, lqr_gain, sort_poles, CareOptions, CareReport};
+use crate::care::{lqr_gain, CareOptions, CareReport};
 use crate::dense::{gemm, mul, Dense};
 use crate::lyapunov::lyapunov_with_schur;
 use crate::pbh::check_detectable;
@@ -121,7 +121,6 @@ pub fn reconfigurable_design(
     let sol = crate::solve_care_with(a, b_min.as_ref(), q, r, &options.care)?;
     let k = lqr_gain(b_min.as_ref(), r, sol.x.as_ref())?;
     let verification = sweep(a, b, q, r, faults, &sol.x, &k, options)?;
-    let _ = care_core;
     Ok(ReconfigurableDesign {
         faults: faults.to_vec(),
         b_min,
@@ -279,19 +278,4 @@ fn spectral_norm_sym(m: &Dense) -> f64 {
     sym_eigenvalues(m)
         .iter()
         .fold(0.0f64, |acc, v| acc.max(v.abs()))
-}
-
-#[allow(dead_code)]
-fn poles_of(m: &Dense) -> Vec<c64> {
-    let mut poles: Vec<c64> = real_schur(m, false)
-        .map(|s| {
-            s.eig_re
-                .iter()
-                .zip(&s.eig_im)
-                .map(|(&re, &im)| c64::new(re, im))
-                .collect()
-        })
-        .unwrap_or_default();
-    sort_poles(&mut poles);
-    poles
 }
