@@ -1,11 +1,13 @@
 //! The continuous algebraic Riccati equation and the LQR gain.
 
 use crate::dense::{
-    dot, gemm, invert_in_place, invert_work_len, lstsq_in_place, mul, split_exponent, Dense,
+    cholesky_in_place, cholesky_solve_in_place, dot, gemm, invert_in_place, invert_work_len,
+    lower_solve_in_place, lstsq_in_place, mul, split_exponent, Dense,
 };
+use crate::eigen_update::perturbed_eigenvalues;
 use crate::lyapunov::lyapunov_with_schur;
 use crate::pbh::{hamiltonian_nearest_axis, uncontrollable_modes};
-use crate::schur::real_schur;
+use crate::schur::{real_schur, RealSchur};
 use crate::{check_finite, check_square, expect_shape, RiccatiError};
 use faer::{c64, Mat, MatRef, Side};
 use ftc_core::matrix::expect_symmetric;
@@ -141,12 +143,31 @@ pub fn solve_care_with(
     r: MatRef<'_, f64>,
     options: &CareOptions,
 ) -> Result<CareSolution, RiccatiError> {
-    check_lq_data(a, b, q, r)?;
-    expect_symmetric("Q", q, options.symmetry_tolerance)?;
-    expect_symmetric("R", r, options.symmetry_tolerance)?;
-    let g = input_weight(b, r)?;
-    let ad = Dense::from_faer(a);
-    let mut qd = Dense::from_faer(q);
+    check_lq_shapes(a, b, q, r)?;
+    // The checks run on dense copies; the faer-based ones only explain a failure.
+    let (ad, bd, mut qd, rd) = (
+        Dense::from_faer(a),
+        Dense::from_faer(b),
+        Dense::from_faer(q),
+        Dense::from_faer(r),
+    );
+    if ![&ad, &bd, &qd, &rd].iter().all(|m| m.is_finite()) {
+        for (name, mat) in [("A", a), ("B", b), ("Q", q), ("R", r)] {
+            check_finite(name, mat)?;
+        }
+    }
+    for (name, dense, mat) in [("Q", &qd, q), ("R", &rd, r)] {
+        if !dense.is_symmetric(options.symmetry_tolerance) {
+            expect_symmetric(name, mat, options.symmetry_tolerance)?;
+        }
+    }
+    let g = input_weight(&bd, &rd).map_or_else(|| Err(cholesky(r).err()), Ok);
+    let g = match g {
+        Ok(g) => g,
+        Err(Some(e)) => return Err(e),
+        // Our factorization refused what faer's accepts (R barely definite): faer's factor.
+        Err(None) => input_weight_faer(b, r)?,
+    };
     qd.symmetrize();
     let outcome = care_core(&ad, &g, &qd, options);
     match outcome {
@@ -182,6 +203,20 @@ pub(crate) fn check_lq_data(
     q: MatRef<'_, f64>,
     r: MatRef<'_, f64>,
 ) -> Result<(usize, usize), RiccatiError> {
+    let nm = check_lq_shapes(a, b, q, r)?;
+    for (name, mat) in [("A", a), ("B", b), ("Q", q), ("R", r)] {
+        check_finite(name, mat)?;
+    }
+    Ok(nm)
+}
+
+/// Shapes of the data of a linear-quadratic problem; returns `(n, m)`.
+fn check_lq_shapes(
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+    q: MatRef<'_, f64>,
+    r: MatRef<'_, f64>,
+) -> Result<(usize, usize), RiccatiError> {
     let n = check_square("A", a)?;
     let m = b.ncols();
     // The explanations are formatted only on a mismatch (they were an allocation per solve).
@@ -206,16 +241,25 @@ pub(crate) fn check_lq_data(
             &format!("R must be square with one row per input, B is {n}x{m}"),
         )?;
     }
-    for (name, mat) in [("A", a), ("B", b), ("Q", q), ("R", r)] {
-        check_finite(name, mat)?;
-    }
     Ok((n, m))
 }
 
-/// `G = B R⁻¹ B'` (symmetric by construction).
-fn input_weight(b: MatRef<'_, f64>, r: MatRef<'_, f64>) -> Result<Dense, RiccatiError> {
+/// `G = B R⁻¹ B'` as `(L⁻¹B')'(L⁻¹B')` with `R = L L'` (symmetric by construction), or `None`
+/// when `R` (symmetrized) is not positive definite to working precision.
+fn input_weight(b: &Dense, r: &Dense) -> Option<Dense> {
+    let mut l = r.clone();
+    l.symmetrize();
+    cholesky_in_place(&mut l)?;
+    let mut lb = Dense::from_fn(b.cols, b.rows, |i, j| b.at(j, i));
+    lower_solve_in_place(&l, &mut lb);
+    let mut g = mul(&lb, true, &lb, false);
+    g.symmetrize();
+    g.is_finite().then_some(g)
+}
+
+/// [`input_weight`] through faer's Cholesky, for an `R` at the edge of definiteness.
+fn input_weight_faer(b: MatRef<'_, f64>, r: MatRef<'_, f64>) -> Result<Dense, RiccatiError> {
     let llt = cholesky(r)?;
-    // L⁻¹ B' so that G = (L⁻¹B')'(L⁻¹B').
     let mut lb = b.transpose().to_owned();
     faer::linalg::triangular_solve::solve_lower_triangular_in_place(
         llt.L(),
@@ -283,7 +327,24 @@ fn care_core_impl(
         (a.clone(), g.clone(), q.clone())
     };
     let (mut xb, sign_iterations) = sign_function_solution(&ab, &gb, &qb, options)?;
-    let (newton_steps, res) = newton_refine(&ab, &gb, &qb, &mut xb, options.max_newton_steps)?;
+    let newton = newton_refine(&ab, &gb, &qb, &mut xb, options.max_newton_steps)?;
+    let (newton_steps, res) = (newton.steps, newton.residual);
+    // The closed loop's eigenvalues from the Newton step's Schur form, moved to first order
+    // by the correction applied since: E = -Z'GΔZ in that basis (balancing is a similarity,
+    // so these are the original closed loop's eigenvalues too).
+    let updated = newton.last_schur.and_then(|(schur, applied)| {
+        let e = match applied {
+            None => Dense::zeros(n, n),
+            Some(delta) => {
+                let gd = mul(&gb, false, &delta, false);
+                let zgd = mul(&schur.z, true, &gd, false);
+                let mut e = Dense::zeros(n, n);
+                gemm(-1.0, &zgd, false, &schur.z, false, 0.0, &mut e);
+                e
+            }
+        };
+        perturbed_eigenvalues(&schur, &e)
+    });
     let x = if balanced {
         Dense::from_fn(n, n, |i, j| xb.at(i, j) / (d[i] * d[j]))
     } else {
@@ -307,14 +368,19 @@ fn care_core_impl(
     } else {
         residual(a, g, q, &x).1
     };
-    // Closed loop A - G X on the original data.
-    let mut acl = a.clone();
-    gemm(-1.0, g, false, &x, false, 1.0, &mut acl);
-    let schur = real_schur(&acl, false).map_err(|_| RiccatiError::SchurFailed { n })?;
-    let mut poles: Vec<c64> = schur
-        .eig_re
+    let (eig_re, eig_im) = match updated {
+        Some(eigenvalues) => eigenvalues,
+        None => {
+            // Closed loop A - G X on the original data, afresh.
+            let mut acl = a.clone();
+            gemm(-1.0, g, false, &x, false, 1.0, &mut acl);
+            let schur = real_schur(&acl, false).map_err(|_| RiccatiError::SchurFailed { n })?;
+            (schur.eig_re, schur.eig_im)
+        }
+    };
+    let mut poles: Vec<c64> = eig_re
         .iter()
-        .zip(&schur.eig_im)
+        .zip(&eig_im)
         .map(|(&re, &im)| c64::new(re, im))
         .collect();
     sort_poles(&mut poles);
@@ -475,6 +541,19 @@ fn sign_function_solution(
             last_change,
             nearest: c64::new(f64::NAN, f64::NAN),
         });
+    }
+    // At convergence -W12 = 2 (X - Y)⁻¹ with Y the anti-stabilizing solution, symmetric
+    // positive definite, so the top half of the system alone, -W12 X = W11 + I, is a
+    // Cholesky solve (0.3 us against 2 us for the least squares on the B747). It loses
+    // accuracy with cond(-W12), which the Newton step then recovers; when -W12 is not
+    // definite or its Cholesky diagonal spans more than three decades (cond beyond about
+    // 1e6), the least squares over both halves.
+    let mut top = Dense::from_fn(n, n, |i, j| -0.5 * (z.at(i, j + n) + z.at(j, i + n)));
+    let mut x = Dense::from_fn(n, n, |i, j| z.at(i, j) + if i == j { 1.0 } else { 0.0 });
+    if cholesky_solve_in_place(&mut top, &mut x).is_some_and(|ratio| ratio >= 1e-3) && x.is_finite()
+    {
+        x.symmetrize();
+        return Ok((x, iterations));
     }
     // Least squares [W12; W22 + I] X = -[W11 + I; W21].
     let mut lhs = Dense::from_fn(nn, n, |i, j| {
@@ -708,10 +787,11 @@ fn newton_refine(
     q: &Dense,
     x: &mut Dense,
     max_steps: usize,
-) -> Result<(usize, Residual), RiccatiError> {
+) -> Result<NewtonOutcome, RiccatiError> {
     let mut r_acc = accurate_residual(a, g, q, x);
     let mut plain: Option<Residual> = None;
     let mut steps = 0;
+    let mut last_schur: Option<(RealSchur, Option<Dense>)> = None;
     // Each entry of a plain residual is a sum of about 2n products: its own rounding floor.
     let roundoff_floor = 2.0 * a.rows as f64 * f64::EPSILON;
     let g_norm = g.norm_fro();
@@ -724,6 +804,8 @@ fn newton_refine(
         let Ok(delta) = lyapunov_with_schur(&schur, &r_acc) else {
             break;
         };
+        // Until the step is accepted, the Schur form is that of the current closed loop.
+        last_schur = Some((schur, None));
         let mut trial = x.clone();
         for (t, d) in trial.data.iter_mut().zip(&delta.data) {
             *t += d;
@@ -750,16 +832,33 @@ fn newton_refine(
         } else {
             0.0
         };
+        if let Some((_, applied)) = &mut last_schur {
+            *applied = Some(delta);
+        }
         if d_norm <= 1e-4 * x_norm && quadratic <= 1e-2 * f64::EPSILON * x_norm {
             break;
         }
         r_acc = accurate_residual(a, g, q, x);
     }
-    let res = match plain {
+    let residual = match plain {
         Some(res) => res,
         None => residual(a, g, q, x).0,
     };
-    Ok((steps, res))
+    Ok(NewtonOutcome {
+        steps,
+        residual,
+        last_schur,
+    })
+}
+
+/// What [`newton_refine`] leaves behind.
+struct NewtonOutcome {
+    steps: usize,
+    /// The plain residual of the final `X` (the one reported).
+    residual: Residual,
+    /// The real Schur form of the last closed loop the refinement factored, with the
+    /// correction applied to `X` since (`None`: it is the final `X`'s closed loop).
+    last_schur: Option<(RealSchur, Option<Dense>)>,
 }
 
 /// Explains a failed solve: an uncontrollable unstable mode, or a Hamiltonian eigenvalue
@@ -856,7 +955,7 @@ mod tests {
         let r = Mat::from_fn(2, 2, |i, j| if i == j { 1.0 + i as f64 } else { 0.2 });
         let sol = solve_care(a.as_ref(), b.as_ref(), q.as_ref(), r.as_ref()).unwrap();
         assert!(sol.report.balanced);
-        let g = input_weight(b.as_ref(), r.as_ref()).unwrap();
+        let g = input_weight(&Dense::from_faer(b.as_ref()), &Dense::from_faer(r.as_ref())).unwrap();
         let mut qd = Dense::from_faer(q.as_ref());
         qd.symmetrize();
         let direct = residual(

@@ -36,6 +36,12 @@ impl Dense {
     pub fn from_faer(m: MatRef<'_, f64>) -> Self {
         let (rows, cols) = (m.nrows(), m.ncols());
         let mut data = Vec::with_capacity(rows * cols);
+        if let Some(cm) = m.try_as_col_major() {
+            for j in 0..cols {
+                data.extend_from_slice(cm.col(j).as_slice());
+            }
+            return Self { rows, cols, data };
+        }
         for j in 0..cols {
             for i in 0..rows {
                 data.push(m[(i, j)]);
@@ -83,6 +89,21 @@ impl Dense {
                 self.data[i * n + j] = v;
             }
         }
+    }
+
+    /// Whether `|m_ij - m_ji| <= rel_tol max|m|` everywhere (the test of
+    /// `ftc_core::matrix::expect_symmetric`, without its explanation).
+    pub fn is_symmetric(&self, rel_tol: f64) -> bool {
+        let n = self.rows;
+        if self.cols != n {
+            return false;
+        }
+        let scale = self
+            .data
+            .iter()
+            .fold(0.0f64, |m, v| m.max(v.abs()))
+            .max(f64::MIN_POSITIVE);
+        (0..n).all(|j| (0..j).all(|i| (self.at(i, j) - self.at(j, i)).abs() <= rel_tol * scale))
     }
 
     pub fn is_finite(&self) -> bool {
@@ -474,6 +495,75 @@ pub(crate) fn lstsq_in_place(a: &mut Dense, b: &mut Dense) -> Option<Dense> {
     Some(x)
 }
 
+/// Cholesky factor `A = L L'` of a symmetric positive definite `a` in place (lower triangle
+/// read, `L` written there; the strict upper triangle is left alone). Returns the smallest
+/// over the largest diagonal entry of `L` (their square is a cheap lower bound on
+/// `1 / cond(A)`'s scale), or `None` when a pivot is not positive (not definite to working
+/// precision).
+#[inline(always)]
+pub(crate) fn cholesky_in_place(a: &mut Dense) -> Option<f64> {
+    let n = a.rows;
+    debug_assert_eq!(a.cols, n);
+    let d = &mut a.data;
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    // Right-looking: column k is scaled, then subtracted from the trailing columns.
+    for k in 0..n {
+        let pivot = d[k * n + k];
+        if !(pivot > 0.0 && pivot.is_finite()) {
+            return None;
+        }
+        let l_kk = pivot.sqrt();
+        lo = lo.min(l_kk);
+        hi = hi.max(l_kk);
+        let inv = 1.0 / l_kk;
+        d[k * n + k] = l_kk;
+        for v in &mut d[k * n + k + 1..(k + 1) * n] {
+            *v *= inv;
+        }
+        let (head, tail) = d.split_at_mut((k + 1) * n);
+        let col = &head[k * n..];
+        for (jj, cj) in tail.chunks_exact_mut(n).enumerate() {
+            let j = k + 1 + jj;
+            let f = col[j];
+            if f != 0.0 {
+                axpy(-f, &col[j..], &mut cj[j..]);
+            }
+        }
+    }
+    Some(if n == 0 { 1.0 } else { lo / hi })
+}
+
+/// `b = L⁻¹ b` for the factor of [`cholesky_in_place`], column by column.
+#[inline(always)]
+pub(crate) fn lower_solve_in_place(l: &Dense, b: &mut Dense) {
+    let n = l.rows;
+    for c in b.data.chunks_exact_mut(n) {
+        for k in 0..n {
+            let y = c[k] / l.data[k * n + k];
+            c[k] = y;
+            axpy(-y, &l.data[k * n + k + 1..(k + 1) * n], &mut c[k + 1..]);
+        }
+    }
+}
+
+/// Solves `A X = B` for symmetric positive definite `A` by Cholesky (`a` overwritten by its
+/// factor, `b` by `X`). Returns what [`cholesky_in_place`] returns.
+#[inline(always)]
+pub(crate) fn cholesky_solve_in_place(a: &mut Dense, b: &mut Dense) -> Option<f64> {
+    let ratio = cholesky_in_place(a)?;
+    lower_solve_in_place(a, b);
+    let n = a.rows;
+    let d = &a.data;
+    for c in b.data.chunks_exact_mut(n) {
+        // L' x = y, dot products down the columns of L.
+        for k in (0..n).rev() {
+            let s = dot(&d[k * n + k + 1..(k + 1) * n], &c[k + 1..]);
+            c[k] = (c[k] - s) / d[k * n + k];
+        }
+    }
+    Some(ratio)
+}
+
 impl Dense {
     #[inline(always)]
     pub fn from_fn(rows: usize, cols: usize, f: impl Fn(usize, usize) -> f64) -> Self {
@@ -570,6 +660,33 @@ mod tests {
         }
         let mut rank_deficient = Dense::from_fn(6, 2, |i, _| i as f64);
         assert!(lstsq_in_place(&mut rank_deficient, &mut Dense::zeros(6, 1)).is_none());
+    }
+
+    #[test]
+    fn cholesky_solve_matches_faer_and_refuses_indefinite_matrices() {
+        for n in [1, 3, 10, 13] {
+            let m = sample(n, 40 + n as u64);
+            // M'M + I: symmetric positive definite.
+            let mut a = mul(&m, true, &m, false);
+            for i in 0..n {
+                *a.at_mut(i, i) += 1.0;
+            }
+            let b = Dense::from_fn(n, 2, |i, j| (i as f64) - 0.5 * j as f64);
+            let expected = faer::linalg::solvers::Solve::solve(
+                &a.to_faer().llt(faer::Side::Lower).unwrap(),
+                b.to_faer(),
+            );
+            let (mut af, mut x) = (a.clone(), b.clone());
+            let ratio = cholesky_solve_in_place(&mut af, &mut x).unwrap();
+            assert!(ratio > 0.0 && ratio <= 1.0);
+            for i in 0..n {
+                for j in 0..2 {
+                    assert!((x.at(i, j) - expected[(i, j)]).abs() < 1e-12, "n={n}");
+                }
+            }
+        }
+        let mut indefinite = Dense::from_fn(2, 2, |i, j| if i == j { 1.0 } else { 2.0 });
+        assert!(cholesky_solve_in_place(&mut indefinite, &mut Dense::zeros(2, 1)).is_none());
     }
 
     #[test]

@@ -41,6 +41,7 @@
 
 mod care;
 mod dense;
+mod eigen_update;
 mod lyapunov;
 mod pbh;
 mod reconfigurable;
