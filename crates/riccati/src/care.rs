@@ -928,6 +928,36 @@ pub(crate) fn cost_bound(x: &Mat<f64>, x0: Option<&[f64]>) -> Result<f64, Riccat
 mod tests {
     use super::*;
 
+    /// The poles come from the Newton step's Schur form moved to first order; they must be
+    /// the eigenvalues of the returned closed loop, here computed afresh by faer (dense
+    /// `B B'X`, no balancing, a different QR).
+    #[test]
+    fn closed_loop_poles_are_the_eigenvalues_of_the_returned_closed_loop() {
+        let mut seed = 7u64;
+        let mut next = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        for (n, m) in [(4, 1), (6, 2), (10, 3), (10, 8), (13, 4)] {
+            let a = Mat::from_fn(n, n, |_, _| 3.0 * next());
+            let b = Mat::from_fn(n, m, |_, _| next());
+            let q = Mat::<f64>::identity(n, n);
+            let r = Mat::<f64>::identity(m, m);
+            let sol = solve_care(a.as_ref(), b.as_ref(), q.as_ref(), r.as_ref()).unwrap();
+            let acl = &a - &b * (b.transpose() * &sol.x);
+            let mut fresh: Vec<c64> = acl.eigenvalues().unwrap();
+            sort_poles(&mut fresh);
+            let scale = acl.norm_l2();
+            for (p, f) in sol.closed_loop_poles.iter().zip(&fresh) {
+                // Both within roundoff (1.3e-14 seen); without the first-order move, up to
+                // 1.8e-13 on these problems.
+                assert!((p - f).norm() < 5e-14 * scale, "n={n}: {p} vs {f}");
+            }
+        }
+    }
+
     #[test]
     fn reported_residual_is_the_direct_residual_on_the_original_data() {
         // Badly scaled states, so that balancing changes the problem.
