@@ -317,10 +317,12 @@ fn care_core_impl(
         vec![1.0; n]
     };
     let balanced = d.iter().any(|&v| v != 1.0);
+    let d_inv: Vec<f64> = d.iter().map(|v| 1.0 / v).collect();
     let (ab, gb, qb) = if balanced {
         (
-            Dense::from_fn(n, n, |i, j| a.at(i, j) * d[j] / d[i]),
-            Dense::from_fn(n, n, |i, j| g.at(i, j) / (d[i] * d[j])),
+            // Multiplying by the exact inverse powers of two rounds as dividing would.
+            Dense::from_fn(n, n, |i, j| a.at(i, j) * d[j] * d_inv[i]),
+            Dense::from_fn(n, n, |i, j| g.at(i, j) * (d_inv[i] * d_inv[j])),
             Dense::from_fn(n, n, |i, j| q.at(i, j) * d[i] * d[j]),
         )
     } else {
@@ -346,7 +348,7 @@ fn care_core_impl(
         perturbed_eigenvalues(&schur, &e)
     });
     let x = if balanced {
-        Dense::from_fn(n, n, |i, j| xb.at(i, j) / (d[i] * d[j]))
+        Dense::from_fn(n, n, |i, j| xb.at(i, j) * (d_inv[i] * d_inv[j]))
     } else {
         xb
     };
@@ -363,7 +365,6 @@ fn care_core_impl(
     let relative_residual = if !balanced {
         res.relative(&qb, None)
     } else if moderate {
-        let d_inv: Vec<f64> = d.iter().map(|v| 1.0 / v).collect();
         res.relative(&qb, Some(&d_inv))
     } else {
         residual(a, g, q, &x).1
