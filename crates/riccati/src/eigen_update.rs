@@ -50,7 +50,8 @@ pub(crate) fn perturbed_eigenvalues(s: &RealSchur, e: &Dense) -> Option<(Vec<f64
         left_eigenvector(t, k, size, lambda, tiny, &mut w)?;
         let end = k + size;
         // w'x: w vanishes above the block and x below it.
-        let wx = w.dot(&x, k, end);
+        let complex = size == 2;
+        let wx = w.dot(&x, k, end, complex);
         // (E x) on w's support, then w'(E x).
         ex.re[k..].fill(0.0);
         ex.im[k..].fill(0.0);
@@ -61,8 +62,8 @@ pub(crate) fn perturbed_eigenvalues(s: &RealSchur, e: &Dense) -> Option<(Vec<f64
                 axpy(x.im[j], ej, &mut ex.im[k..]);
             }
         }
-        let wex = w.dot(&ex, k, n);
-        let condition2 = x.norm2(0, end) * w.norm2(k, n) / wx.norm_sqr();
+        let wex = w.dot(&ex, k, n, complex);
+        let condition2 = x.norm2(0, end, complex) * w.norm2(k, n, complex) / wx.norm_sqr();
         let shift_bound2 = condition2 * e_norm * e_norm;
         // Second-order terms are about shift_bound² / gap: demand both ratios tiny.
         let mut gap2 = f64::INFINITY;
@@ -113,19 +114,23 @@ impl Split {
         self.im[i] = v.im;
     }
 
-    /// `Σ self_i other_i` over `lo..hi` (no conjugation).
-    fn dot(&self, other: &Split, lo: usize, hi: usize) -> c64 {
-        let (ar, ai, br, bi) = (
-            &self.re[lo..hi],
-            &self.im[lo..hi],
-            &other.re[lo..hi],
-            &other.im[lo..hi],
-        );
+    /// `Σ self_i other_i` over `lo..hi` (no conjugation); the imaginary parts are read only
+    /// when `complex`.
+    fn dot(&self, other: &Split, lo: usize, hi: usize, complex: bool) -> c64 {
+        let (ar, br) = (&self.re[lo..hi], &other.re[lo..hi]);
+        if !complex {
+            return c64::new(dot(ar, br), 0.0);
+        }
+        let (ai, bi) = (&self.im[lo..hi], &other.im[lo..hi]);
         c64::new(dot(ar, br) - dot(ai, bi), dot(ar, bi) + dot(ai, br))
     }
 
-    fn norm2(&self, lo: usize, hi: usize) -> f64 {
-        let (r, i) = (&self.re[lo..hi], &self.im[lo..hi]);
+    fn norm2(&self, lo: usize, hi: usize, complex: bool) -> f64 {
+        let r = &self.re[lo..hi];
+        if !complex {
+            return dot(r, r);
+        }
+        let i = &self.im[lo..hi];
         dot(r, r) + dot(i, i)
     }
 }
@@ -143,8 +148,11 @@ fn right_eigenvector(
     x: &mut Split,
 ) -> Option<()> {
     let n = t.rows;
+    let complex = size == 2;
     x.re.fill(0.0);
-    x.im.fill(0.0);
+    if complex {
+        x.im.fill(0.0);
+    }
     if size == 1 {
         x.re[k] = 1.0;
     } else {
@@ -153,7 +161,6 @@ fn right_eigenvector(
         x.set(k + 1, lambda - t.at(k, k));
     }
     // x[..i] accumulates -Σ_j T[.., j] x_j over the solved entries j.
-    let complex = size == 2;
     let subtract_column = |x: &mut Split, j: usize, upto: usize| {
         let tj = &t.data[j * n..j * n + upto];
         let (xr, xi) = (x.re[j], x.im[j]);
@@ -172,25 +179,21 @@ fn right_eigenvector(
         } else {
             (i - 1, 1)
         };
-        let rhs = [
-            x.get(i0),
-            if p == 2 {
-                x.get(i0 + 1)
-            } else {
-                c64::new(0.0, 0.0)
-            },
-        ];
-        let sol = solve_shifted(t, i0, p, lambda, rhs, false, tiny)?;
-        for a in 0..p {
-            x.set(i0 + a, sol[a]);
+        if complex {
+            let rhs = [x.get(i0), x.get(i0 + p - 1)];
+            let sol = solve_shifted(t, i0, p, lambda, rhs, false, tiny)?;
+            for a in 0..p {
+                x.set(i0 + a, sol[a]);
+            }
+        } else {
+            let rhs = [x.re[i0], x.re[i0 + p - 1]];
+            let sol = solve_shifted_real(t, i0, p, lambda.re, rhs, false, tiny)?;
+            x.re[i0..i0 + p].copy_from_slice(&sol[..p]);
         }
         for j in i0..i0 + p {
             subtract_column(x, j, i0);
         }
         i = i0;
-    }
-    if !complex {
-        x.im.fill(0.0);
     }
     Some(())
 }
@@ -208,8 +211,11 @@ fn left_eigenvector(
     w: &mut Split,
 ) -> Option<()> {
     let n = t.rows;
+    let complex = size == 2;
     w.re.fill(0.0);
-    w.im.fill(0.0);
+    if complex {
+        w.im.fill(0.0);
+    }
     if size == 1 {
         w.re[k] = 1.0;
     } else {
@@ -224,14 +230,23 @@ fn left_eigenvector(
         } else {
             1
         };
-        let mut rhs = [c64::new(0.0, 0.0); 2];
-        for b in 0..q {
-            let col = &t.data[(j0 + b) * n + k..(j0 + b) * n + j0];
-            rhs[b] = -c64::new(dot(&w.re[k..j0], col), dot(&w.im[k..j0], col));
-        }
-        let sol = solve_shifted(t, j0, q, lambda, rhs, true, tiny)?;
-        for b in 0..q {
-            w.set(j0 + b, sol[b]);
+        let column = |b: usize| &t.data[(j0 + b) * n + k..(j0 + b) * n + j0];
+        if complex {
+            let mut rhs = [c64::new(0.0, 0.0); 2];
+            for b in 0..q {
+                rhs[b] = -c64::new(dot(&w.re[k..j0], column(b)), dot(&w.im[k..j0], column(b)));
+            }
+            let sol = solve_shifted(t, j0, q, lambda, rhs, true, tiny)?;
+            for b in 0..q {
+                w.set(j0 + b, sol[b]);
+            }
+        } else {
+            let mut rhs = [0.0; 2];
+            for b in 0..q {
+                rhs[b] = -dot(&w.re[k..j0], column(b));
+            }
+            let sol = solve_shifted_real(t, j0, q, lambda.re, rhs, true, tiny)?;
+            w.re[j0..j0 + q].copy_from_slice(&sol[..q]);
         }
         j0 += q;
     }
@@ -267,6 +282,38 @@ fn solve_shifted(
     let det = a * d - b * c;
     let scale = a.norm() + d.norm() + b.abs() + c.abs();
     if det.norm() <= tiny * scale {
+        return None;
+    }
+    Some([(r[0] * d - r[1] * b) / det, (r[1] * a - r[0] * c) / det])
+}
+
+/// [`solve_shifted`] for a real `λ` (the eigenvectors of a real eigenvalue are real).
+#[inline(always)]
+fn solve_shifted_real(
+    t: &Dense,
+    i0: usize,
+    p: usize,
+    lambda: f64,
+    r: [f64; 2],
+    transpose: bool,
+    tiny: f64,
+) -> Option<[f64; 2]> {
+    if p == 1 {
+        let d = t.at(i0, i0) - lambda;
+        if d.abs() <= tiny {
+            return None;
+        }
+        return Some([r[0] / d, 0.0]);
+    }
+    let a = t.at(i0, i0) - lambda;
+    let d = t.at(i0 + 1, i0 + 1) - lambda;
+    let (b, c) = if transpose {
+        (t.at(i0 + 1, i0), t.at(i0, i0 + 1))
+    } else {
+        (t.at(i0, i0 + 1), t.at(i0 + 1, i0))
+    };
+    let det = a * d - b * c;
+    if det.abs() <= tiny * (a.abs() + d.abs() + b.abs() + c.abs()) {
         return None;
     }
     Some([(r[0] * d - r[1] * b) / det, (r[1] * a - r[0] * c) / det])
