@@ -57,6 +57,13 @@ fn hessenberg(h: &mut Dense, v: &mut Dense, want_v: bool) {
     if n < 3 {
         return;
     }
+    // The closed loops of flight-control models are this small: whole columns in registers.
+    match n {
+        8 => return hessenberg_fixed::<8>(h, v, want_v),
+        10 => return hessenberg_fixed::<10>(h, v, want_v),
+        12 => return hessenberg_fixed::<12>(h, v, want_v),
+        _ => {}
+    }
     let high = n - 1;
     let mut ort = vec![0.0; n];
     let mut f = vec![0.0; n];
@@ -122,6 +129,77 @@ fn hessenberg(h: &mut Dense, v: &mut Dense, want_v: bool) {
     for j in 0..n {
         for i in j + 2..n {
             *h.at_mut(i, j) = 0.0;
+        }
+    }
+}
+
+/// [`hessenberg`] for `N x N`: the same reflectors, applied to whole columns of fixed length
+/// (the reflector is zero above row `m`), so that each column operation is a few vector
+/// instructions instead of a short loop; `v` accumulates them forwards, `V ← V (I - uu'/hh)`.
+#[inline(always)]
+fn hessenberg_fixed<const N: usize>(h: &mut Dense, v: &mut Dense, want_v: bool) {
+    debug_assert_eq!(h.rows, N);
+    fn column<const N: usize>(d: &mut [f64], j: usize) -> &mut [f64; N] {
+        (&mut d[j * N..(j + 1) * N])
+            .try_into()
+            .expect("column of N rows")
+    }
+    for m in 1..N - 1 {
+        let hm = *column::<N>(&mut h.data, m - 1);
+        let scale: f64 = hm[m..].iter().map(|x| x.abs()).sum();
+        if scale == 0.0 {
+            continue;
+        }
+        let mut u = [0.0f64; N];
+        let mut hh = 0.0;
+        for i in (m..N).rev() {
+            u[i] = hm[i] / scale;
+            hh += u[i] * u[i];
+        }
+        let mut g = hh.sqrt();
+        if u[m] > 0.0 {
+            g = -g;
+        }
+        hh -= u[m] * g;
+        u[m] -= g;
+        let inv_hh = 1.0 / hh;
+        // H = (I - u u'/hh) H: columns m.. (the ones before have zeros where u lives).
+        for j in m..N {
+            let col = column::<N>(&mut h.data, j);
+            let mut f = 0.0;
+            for i in 0..N {
+                f += u[i] * col[i];
+            }
+            let f = f * inv_hh;
+            for i in 0..N {
+                col[i] -= f * u[i];
+            }
+        }
+        // H = H (I - u u'/hh), and V likewise.
+        let right = |d: &mut [f64]| {
+            let mut f = [0.0f64; N];
+            for j in m..N {
+                let col = column::<N>(d, j);
+                for i in 0..N {
+                    f[i] += u[j] * col[i];
+                }
+            }
+            for j in m..N {
+                let col = column::<N>(d, j);
+                let s = u[j] * inv_hh;
+                for i in 0..N {
+                    col[i] -= s * f[i];
+                }
+            }
+        };
+        right(&mut h.data);
+        if want_v {
+            right(&mut v.data);
+        }
+        let hm = column::<N>(&mut h.data, m - 1);
+        hm[m] = scale * g;
+        for x in &mut hm[m + 1..] {
+            *x = 0.0;
         }
     }
 }
