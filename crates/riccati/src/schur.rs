@@ -377,7 +377,10 @@ fn francis_qr(
                 }
                 m -= 1;
             }
-            for i in m + 2..=nu {
+            // The bulge of earlier sweeps leaves stale entries two and three below the
+            // diagonal; they are treated as zero, and cleared here, also below the active
+            // window where the whole-column reflections below would otherwise read them.
+            for i in m + 2..nn {
                 *h.at_mut(i, i - 2) = 0.0;
                 if i > m + 2 {
                     *h.at_mut(i, i - 3) = 0.0;
@@ -419,7 +422,14 @@ fn francis_qr(
                     let j_end = if want_v { nn } else { nu + 1 };
                     reflect_rows(h, k, notlast, j_end, [x, y, z, q, r]);
                     let i_start = if want_v { 0 } else { l };
-                    reflect_columns(h, k, notlast, i_start, nu.min(k + 3) + 1, [x, y, z, q, r]);
+                    // Below row k + 3 (and below row nu) these columns are zero, which the
+                    // reflector leaves zero: at the fixed sizes whole columns are cheaper.
+                    let i_end = if want_v && matches!(nn, 8 | 10 | 12) {
+                        nn
+                    } else {
+                        nu.min(k + 3) + 1
+                    };
+                    reflect_columns(h, k, notlast, i_start, i_end, [x, y, z, q, r]);
                     if want_v {
                         reflect_columns(v, k, notlast, 0, nn, [x, y, z, q, r]);
                     }
@@ -470,6 +480,14 @@ fn reflect_rows(m: &mut Dense, k: usize, notlast: bool, j_end: usize, c: [f64; 5
 /// loop vectorises: `p = x m_k + y m_k1 + z m_k2`, `m_k -= p`, `m_k1 -= p q`, `m_k2 -= p r`.
 #[inline(always)]
 fn reflect_columns(m: &mut Dense, k: usize, notlast: bool, i0: usize, i1: usize, c: [f64; 5]) {
+    if i0 == 0 && i1 == m.rows {
+        match m.rows {
+            8 => return reflect_whole_columns::<8>(m, k, notlast, c),
+            10 => return reflect_whole_columns::<10>(m, k, notlast, c),
+            12 => return reflect_whole_columns::<12>(m, k, notlast, c),
+            _ => {}
+        }
+    }
     let [x, y, z, q, r] = c;
     let rows = m.rows;
     let (left, right) = m.data.split_at_mut((k + 1) * rows);
@@ -489,6 +507,32 @@ fn reflect_columns(m: &mut Dense, k: usize, notlast: bool, i0: usize, i1: usize,
             let p = x * *a + y * *b;
             *a -= p;
             *b -= p * q;
+        }
+    }
+}
+
+/// [`reflect_columns`] on whole columns of an `N x N` matrix (fixed length, so each column
+/// is a few vector registers).
+#[inline(always)]
+fn reflect_whole_columns<const N: usize>(m: &mut Dense, k: usize, notlast: bool, c: [f64; 5]) {
+    let [x, y, z, q, r] = c;
+    let (left, right) = m.data.split_at_mut((k + 1) * N);
+    let ck: &mut [f64; N] = (&mut left[k * N..]).try_into().expect("column of N rows");
+    let (c1, rest) = right.split_at_mut(N);
+    let ck1: &mut [f64; N] = c1.try_into().expect("column of N rows");
+    if notlast {
+        let ck2: &mut [f64; N] = (&mut rest[..N]).try_into().expect("column of N rows");
+        for i in 0..N {
+            let p = x * ck[i] + y * ck1[i] + z * ck2[i];
+            ck2[i] -= p * r;
+            ck[i] -= p;
+            ck1[i] -= p * q;
+        }
+    } else {
+        for i in 0..N {
+            let p = x * ck[i] + y * ck1[i];
+            ck[i] -= p;
+            ck1[i] -= p * q;
         }
     }
 }
