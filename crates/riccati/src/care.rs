@@ -411,43 +411,67 @@ pub(crate) fn sort_poles(poles: &mut [c64]) {
 fn symplectic_balance(a: &Dense, g: &Dense, q: &Dense) -> Vec<f64> {
     let n = a.rows;
     let mut d = vec![1.0f64; n];
-    let mut d_inv = vec![1.0f64; n];
     // Column sums of |A| (off the diagonal) and |Q| against row sums of |A| and |G|, all with
     // the current scaling: c_i = d_i (sum_j |a_ji| / d_j + sum_j |q_ji| d_j),
-    // r_i = (sum_j |a_ij| d_j + sum_j |g_ij| / d_j) / d_i. |A| is kept transposed so that
-    // both sums run down contiguous columns.
-    let abs_a = Dense::from_fn(n, n, |i, j| if i == j { 0.0 } else { a.at(i, j).abs() });
-    let abs_at = Dense::from_fn(n, n, |i, j| abs_a.at(j, i));
-    let abs_q = Dense::from_fn(n, n, |i, j| q.at(i, j).abs());
-    let abs_g = Dense::from_fn(n, n, |i, j| g.at(i, j).abs());
-    fn column(m: &Dense, i: usize) -> &[f64] {
-        &m.data[i * m.rows..(i + 1) * m.rows]
+    // r_i = (sum_j |a_ij| d_j + sum_j |g_ij| / d_j) / d_i. Each is one dot product of length
+    // 2n: column i of [|A|; |Q|] against [1/d; d], and column i of [|A|'; |G|] against
+    // [d; 1/d] (|A| transposed there, so that both run down contiguous columns).
+    let nn = 2 * n;
+    let mut col_weights = vec![0.0f64; nn * n];
+    let mut row_weights = vec![0.0f64; nn * n];
+    for i in 0..n {
+        let (cw, rw) = (
+            &mut col_weights[i * nn..(i + 1) * nn],
+            &mut row_weights[i * nn..(i + 1) * nn],
+        );
+        for j in 0..n {
+            let off_diagonal = |v: f64| if i == j { 0.0 } else { v.abs() };
+            cw[j] = off_diagonal(a.at(j, i));
+            cw[n + j] = q.at(j, i).abs();
+            rw[j] = off_diagonal(a.at(i, j));
+            rw[n + j] = g.at(j, i).abs();
+        }
     }
+    // [1/d; d] and [d; 1/d], kept in step with d.
+    let mut inv_then_d = vec![1.0f64; nn];
+    let mut d_then_inv = vec![1.0f64; nn];
     for _sweep in 0..30 {
         let mut changed = false;
         for i in 0..n {
-            let c = d[i] * (dot(column(&abs_a, i), &d_inv) + dot(column(&abs_q, i), &d));
-            let r = d_inv[i] * (dot(column(&abs_at, i), &d) + dot(column(&abs_g, i), &d_inv));
+            let c = d[i] * dot(&col_weights[i * nn..(i + 1) * nn], &inv_then_d);
+            let r = inv_then_d[i] * dot(&row_weights[i * nn..(i + 1) * nn], &d_then_inv);
             if c == 0.0 || r == 0.0 || !c.is_finite() || !r.is_finite() {
                 continue;
             }
-            // The power of two nearest sqrt(r / c) (in the logarithm) equalises the two after
-            // scaling.
-            let (m, e) = split_exponent((r / c).sqrt());
-            let power = if m > std::f64::consts::SQRT_2 {
-                e + 1
+            // The power of two nearest sqrt(r / c) in the logarithm equalises the two after
+            // scaling: with r / c = m 2^e (m in [1, 2)), half of e + log2(m), rounded with
+            // ties down, without the square root.
+            let ratio = r / c;
+            if !(ratio > 0.0 && ratio.is_finite()) {
+                continue;
+            }
+            let (m, e) = split_exponent(ratio);
+            let power = if e % 2 == 0 {
+                e / 2
+            } else if m > 1.0 {
+                (e + 1) / 2
             } else {
-                e
+                (e - 1) / 2
             };
             if power == 0 || !(-1000..=1000).contains(&power) {
                 continue;
             }
-            let f = 2f64.powi(power as i32);
-            if c * f + r / f < 0.95 * (c + r) {
+            let f = f64::from_bits(((1023 + power) as u64) << 52);
+            let f_inv = f64::from_bits(((1023 - power) as u64) << 52);
+            if c * f + r * f_inv < 0.95 * (c + r) {
                 let new = d[i] * f;
                 if (1e-150..1e150).contains(&new) {
                     d[i] = new;
-                    d_inv[i] = 1.0 / new;
+                    let new_inv = inv_then_d[i] * f_inv;
+                    inv_then_d[i] = new_inv;
+                    inv_then_d[n + i] = new;
+                    d_then_inv[i] = new;
+                    d_then_inv[n + i] = new_inv;
                     changed = true;
                 }
             }
