@@ -11,16 +11,111 @@
 // Index loops mirror the substitutions, which is what makes them checkable.
 #![allow(clippy::needless_range_loop)]
 
-use crate::dense::{axpy, dot, Dense};
+use crate::dense::Dense;
 use crate::schur::RealSchur;
 use faer::c64;
 
 /// Eigenvalues of `T + E` in `T`'s diagonal order (`(re, im)` pairs as [`RealSchur`] keeps
 /// them), or `None` when first-order perturbation cannot be trusted to working accuracy:
 /// an eigenvalue whose condition number times `‖E‖` is not far below both `‖T‖` and its
-/// distance to the other eigenvalues (then the caller computes them afresh).
+/// distance to the other eigenvalues, or `n > 64` (then the caller computes them afresh).
 #[inline(always)]
 pub(crate) fn perturbed_eigenvalues(s: &RealSchur, e: &Dense) -> Option<(Vec<f64>, Vec<f64>)> {
+    // Vectors of a fixed length N >= n (zero-padded), so that every column operation of the
+    // substitutions is a few whole vector instructions.
+    match s.t.rows {
+        10 => update::<10>(s, e),
+        0..=4 => update::<4>(s, e),
+        5..=8 => update::<8>(s, e),
+        11..=12 => update::<12>(s, e),
+        13..=16 => update::<16>(s, e),
+        17..=24 => update::<24>(s, e),
+        25..=32 => update::<32>(s, e),
+        33..=48 => update::<48>(s, e),
+        49..=64 => update::<64>(s, e),
+        _ => None,
+    }
+}
+
+/// A column of a matrix zero-padded to `N` rows.
+#[inline(always)]
+fn padded<const N: usize>(m: &Dense, j: usize) -> [f64; N] {
+    let mut c = [0.0; N];
+    c[..m.rows].copy_from_slice(&m.data[j * m.rows..(j + 1) * m.rows]);
+    c
+}
+
+#[inline(always)]
+fn dot_n<const N: usize>(x: &[f64; N], y: &[f64; N]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    for i in 0..N {
+        acc[i % 4] += x[i] * y[i];
+    }
+    (acc[0] + acc[2]) + (acc[1] + acc[3])
+}
+
+#[inline(always)]
+fn axpy_n<const N: usize>(alpha: f64, x: &[f64; N], y: &mut [f64; N]) {
+    for i in 0..N {
+        y[i] += alpha * x[i];
+    }
+}
+
+/// A complex vector as its real and imaginary parts (the imaginary part unused, and zero,
+/// for a real eigenvalue).
+struct Split<const N: usize> {
+    re: [f64; N],
+    im: [f64; N],
+}
+
+impl<const N: usize> Split<N> {
+    fn zero() -> Self {
+        Self {
+            re: [0.0; N],
+            im: [0.0; N],
+        }
+    }
+
+    fn get(&self, i: usize) -> c64 {
+        c64::new(self.re[i], self.im[i])
+    }
+
+    fn set(&mut self, i: usize, v: c64) {
+        self.re[i] = v.re;
+        self.im[i] = v.im;
+    }
+
+    /// `Σ self_i other_i` (no conjugation).
+    fn dot(&self, other: &Split<N>, complex: bool) -> c64 {
+        if !complex {
+            return c64::new(dot_n(&self.re, &other.re), 0.0);
+        }
+        c64::new(
+            dot_n(&self.re, &other.re) - dot_n(&self.im, &other.im),
+            dot_n(&self.re, &other.im) + dot_n(&self.im, &other.re),
+        )
+    }
+
+    fn norm2(&self, complex: bool) -> f64 {
+        let r = dot_n(&self.re, &self.re);
+        if complex {
+            r + dot_n(&self.im, &self.im)
+        } else {
+            r
+        }
+    }
+
+    /// `self -= v · column` on the whole (padded) length.
+    fn subtract(&mut self, v: c64, column: &[f64; N], complex: bool) {
+        axpy_n(-v.re, column, &mut self.re);
+        if complex {
+            axpy_n(-v.im, column, &mut self.im);
+        }
+    }
+}
+
+#[inline(always)]
+fn update<const N: usize>(s: &RealSchur, e: &Dense) -> Option<(Vec<f64>, Vec<f64>)> {
     let t = &s.t;
     let n = t.rows;
     let e_norm = e.norm_fro();
@@ -33,37 +128,22 @@ pub(crate) fn perturbed_eigenvalues(s: &RealSchur, e: &Dense) -> Option<(Vec<f64
         return Some((re, im));
     }
     let tiny = f64::EPSILON * t_norm;
-    // Complex vectors as separate real and imaginary parts, so that the substitutions are
-    // real column operations.
-    let mut x = Split::zeros(n);
-    let mut w = Split::zeros(n);
-    let mut ex = Split::zeros(n);
-    let mut k = 0;
-    while k < n {
-        let size = if k + 1 < n && t.at(k + 1, k) != 0.0 {
-            2
-        } else {
-            1
-        };
-        let lambda = c64::new(s.eig_re[k], s.eig_im[k]);
-        right_eigenvector(t, k, size, lambda, tiny, &mut x)?;
-        left_eigenvector(t, k, size, lambda, tiny, &mut w)?;
-        let end = k + size;
-        // w'x: w vanishes above the block and x below it.
+    let t_cols: Vec<[f64; N]> = (0..n).map(|j| padded(t, j)).collect();
+    let e_cols: Vec<[f64; N]> = (0..n).map(|j| padded(e, j)).collect();
+    let blocks = blocks_of(t);
+    for (bi, &(k, size)) in blocks.iter().enumerate() {
         let complex = size == 2;
-        let wx = w.dot(&x, k, end, complex);
-        // (E x) on w's support, then w'(E x).
-        ex.re[k..].fill(0.0);
-        ex.im[k..].fill(0.0);
-        for j in 0..end {
-            let ej = &e.data[j * n + k..(j + 1) * n];
-            axpy(x.re[j], ej, &mut ex.re[k..]);
-            if size == 2 {
-                axpy(x.im[j], ej, &mut ex.im[k..]);
-            }
+        let lambda = c64::new(s.eig_re[k], s.eig_im[k]);
+        let x = right_eigenvector(t, &t_cols, &blocks, bi, lambda, tiny)?;
+        let w = left_eigenvector(t, &t_cols, &blocks, bi, lambda, tiny)?;
+        // w vanishes above the block and x below it; E x on the whole length.
+        let wx = w.dot(&x, complex);
+        let mut ex = Split::<N>::zero();
+        for j in 0..k + size {
+            ex.subtract(-x.get(j), &e_cols[j], complex);
         }
-        let wex = w.dot(&ex, k, n, complex);
-        let condition2 = x.norm2(0, end, complex) * w.norm2(k, n, complex) / wx.norm_sqr();
+        let wex = w.dot(&ex, complex);
+        let condition2 = x.norm2(complex) * w.norm2(complex) / wx.norm_sqr();
         let shift_bound2 = condition2 * e_norm * e_norm;
         // Second-order terms are about shift_bound² / gap: demand both ratios tiny.
         let mut gap2 = f64::INFINITY;
@@ -86,136 +166,93 @@ pub(crate) fn perturbed_eigenvalues(s: &RealSchur, e: &Dense) -> Option<(Vec<f64
             re[k + 1] = moved.re;
             im[k + 1] = -moved.im;
         }
-        k = end;
     }
     Some((re, im))
 }
 
-/// A complex vector as its real and imaginary parts.
-struct Split {
-    re: Vec<f64>,
-    im: Vec<f64>,
+/// `(start, size)` of the diagonal blocks of the quasi-triangular `t`.
+fn blocks_of(t: &Dense) -> Vec<(usize, usize)> {
+    let n = t.rows;
+    let mut blocks = Vec::with_capacity(n);
+    let mut k = 0;
+    while k < n {
+        let size = if k + 1 < n && t.at(k + 1, k) != 0.0 {
+            2
+        } else {
+            1
+        };
+        blocks.push((k, size));
+        k += size;
+    }
+    blocks
 }
 
-impl Split {
-    fn zeros(n: usize) -> Self {
-        Self {
-            re: vec![0.0; n],
-            im: vec![0.0; n],
-        }
-    }
-
-    fn get(&self, i: usize) -> c64 {
-        c64::new(self.re[i], self.im[i])
-    }
-
-    fn set(&mut self, i: usize, v: c64) {
-        self.re[i] = v.re;
-        self.im[i] = v.im;
-    }
-
-    /// `Σ self_i other_i` over `lo..hi` (no conjugation); the imaginary parts are read only
-    /// when `complex`.
-    fn dot(&self, other: &Split, lo: usize, hi: usize, complex: bool) -> c64 {
-        let (ar, br) = (&self.re[lo..hi], &other.re[lo..hi]);
-        if !complex {
-            return c64::new(dot(ar, br), 0.0);
-        }
-        let (ai, bi) = (&self.im[lo..hi], &other.im[lo..hi]);
-        c64::new(dot(ar, br) - dot(ai, bi), dot(ar, bi) + dot(ai, br))
-    }
-
-    fn norm2(&self, lo: usize, hi: usize, complex: bool) -> f64 {
-        let r = &self.re[lo..hi];
-        if !complex {
-            return dot(r, r);
-        }
-        let i = &self.im[lo..hi];
-        dot(r, r) + dot(i, i)
-    }
-}
-
-/// `x` with `(T - λI) x = 0` for the block of `size` at `k`, nonzero only down to the block's
-/// end, by column-oriented back substitution through the blocks above. `None` when a block
-/// above has an eigenvalue within roundoff of `λ`.
+/// `x` with `(T - λI) x = 0` for block `bi`, nonzero only down to the block's end, by
+/// back substitution through the blocks above. Each solved block's columns are subtracted
+/// from the whole vector (zero below the block; the block's own entries are put back), and
+/// what remains above is the next block's right-hand side. `None` when a block above has
+/// an eigenvalue within roundoff of `λ`.
 #[inline(always)]
-fn right_eigenvector(
+fn right_eigenvector<const N: usize>(
     t: &Dense,
-    k: usize,
-    size: usize,
+    t_cols: &[[f64; N]],
+    blocks: &[(usize, usize)],
+    bi: usize,
     lambda: c64,
     tiny: f64,
-    x: &mut Split,
-) -> Option<()> {
-    let n = t.rows;
+) -> Option<Split<N>> {
+    let (k, size) = blocks[bi];
     let complex = size == 2;
-    x.re.fill(0.0);
-    if complex {
-        x.im.fill(0.0);
-    }
+    let mut x = Split::<N>::zero();
+    let mut solved = [c64::new(0.0, 0.0); 2];
     if size == 1 {
-        x.re[k] = 1.0;
+        solved[0] = c64::new(1.0, 0.0);
     } else {
         // (t_kk - λ) x_k + t_k,k+1 x_k+1 = 0; t_k,k+1 is nonzero in a complex block.
-        x.re[k] = t.at(k, k + 1);
-        x.set(k + 1, lambda - t.at(k, k));
+        solved = [c64::new(t.at(k, k + 1), 0.0), lambda - t.at(k, k)];
     }
-    // x[..i] accumulates -Σ_j T[.., j] x_j over the solved entries j.
-    let subtract_column = |x: &mut Split, j: usize, upto: usize| {
-        let tj = &t.data[j * n..j * n + upto];
-        let (xr, xi) = (x.re[j], x.im[j]);
-        axpy(-xr, tj, &mut x.re[..upto]);
-        if complex {
-            axpy(-xi, tj, &mut x.im[..upto]);
-        }
-    };
-    for j in k..k + size {
-        subtract_column(x, j, k);
+    // Above the block, x accumulates -Σ T[.., j] x_j over the solved columns j: first the
+    // block's own, then each block's as it is solved. The columns also touch the block they
+    // belong to, whose solved entries are put back.
+    for a in 0..size {
+        x.subtract(solved[a], &t_cols[k + a], complex);
     }
-    let mut i = k;
-    while i > 0 {
-        let (i0, p) = if i >= 2 && t.at(i - 1, i - 2) != 0.0 {
-            (i - 2, 2)
+    for a in 0..size {
+        x.set(k + a, solved[a]);
+    }
+    for &(i0, p) in blocks[..bi].iter().rev() {
+        let rhs = [x.get(i0), x.get(i0 + p - 1)];
+        let sol = if complex {
+            solve_shifted(t, i0, p, lambda, rhs, false, tiny)?
         } else {
-            (i - 1, 1)
+            let r = solve_shifted_real(t, i0, p, lambda.re, [rhs[0].re, rhs[1].re], false, tiny)?;
+            [c64::new(r[0], 0.0), c64::new(r[1], 0.0)]
         };
-        if complex {
-            let rhs = [x.get(i0), x.get(i0 + p - 1)];
-            let sol = solve_shifted(t, i0, p, lambda, rhs, false, tiny)?;
-            for a in 0..p {
-                x.set(i0 + a, sol[a]);
-            }
-        } else {
-            let rhs = [x.re[i0], x.re[i0 + p - 1]];
-            let sol = solve_shifted_real(t, i0, p, lambda.re, rhs, false, tiny)?;
-            x.re[i0..i0 + p].copy_from_slice(&sol[..p]);
+        for a in 0..p {
+            x.subtract(sol[a], &t_cols[i0 + a], complex);
         }
-        for j in i0..i0 + p {
-            subtract_column(x, j, i0);
+        for a in 0..p {
+            x.set(i0 + a, sol[a]);
         }
-        i = i0;
     }
-    Some(())
+    Some(x)
 }
 
 /// `w` with `w'(T - λI) = 0` (no conjugation: `w'` is the left eigenvector's transpose),
-/// nonzero only from the start of the block at `k`, by forward substitution (dot products
-/// down the columns of `T`).
+/// nonzero only from the start of block `bi`, by forward substitution (dot products of the
+/// zero-padded `w` with whole columns of `T`).
 #[inline(always)]
-fn left_eigenvector(
+fn left_eigenvector<const N: usize>(
     t: &Dense,
-    k: usize,
-    size: usize,
+    t_cols: &[[f64; N]],
+    blocks: &[(usize, usize)],
+    bi: usize,
     lambda: c64,
     tiny: f64,
-    w: &mut Split,
-) -> Option<()> {
-    let n = t.rows;
+) -> Option<Split<N>> {
+    let (k, size) = blocks[bi];
     let complex = size == 2;
-    w.re.fill(0.0);
-    if complex {
-        w.im.fill(0.0);
-    }
+    let mut w = Split::<N>::zero();
     if size == 1 {
         w.re[k] = 1.0;
     } else {
@@ -223,34 +260,28 @@ fn left_eigenvector(
         w.re[k] = t.at(k + 1, k);
         w.set(k + 1, lambda - t.at(k, k));
     }
-    let mut j0 = k + size;
-    while j0 < n {
-        let q = if j0 + 1 < n && t.at(j0 + 1, j0) != 0.0 {
-            2
-        } else {
-            1
-        };
-        let column = |b: usize| &t.data[(j0 + b) * n + k..(j0 + b) * n + j0];
-        if complex {
-            let mut rhs = [c64::new(0.0, 0.0); 2];
-            for b in 0..q {
-                rhs[b] = -c64::new(dot(&w.re[k..j0], column(b)), dot(&w.im[k..j0], column(b)));
-            }
-            let sol = solve_shifted(t, j0, q, lambda, rhs, true, tiny)?;
-            for b in 0..q {
-                w.set(j0 + b, sol[b]);
-            }
-        } else {
-            let mut rhs = [0.0; 2];
-            for b in 0..q {
-                rhs[b] = -dot(&w.re[k..j0], column(b));
-            }
-            let sol = solve_shifted_real(t, j0, q, lambda.re, rhs, true, tiny)?;
-            w.re[j0..j0 + q].copy_from_slice(&sol[..q]);
+    for &(j0, q) in &blocks[bi + 1..] {
+        // The unsolved entries of w are still zero, so whole-column dots sum over k..j0.
+        let mut rhs = [c64::new(0.0, 0.0); 2];
+        for b in 0..q {
+            let col = &t_cols[j0 + b];
+            rhs[b] = if complex {
+                -c64::new(dot_n(&w.re, col), dot_n(&w.im, col))
+            } else {
+                c64::new(-dot_n(&w.re, col), 0.0)
+            };
         }
-        j0 += q;
+        let sol = if complex {
+            solve_shifted(t, j0, q, lambda, rhs, true, tiny)?
+        } else {
+            let r = solve_shifted_real(t, j0, q, lambda.re, [rhs[0].re, rhs[1].re], true, tiny)?;
+            [c64::new(r[0], 0.0), c64::new(r[1], 0.0)]
+        };
+        for b in 0..q {
+            w.set(j0 + b, sol[b]);
+        }
     }
-    Some(())
+    Some(w)
 }
 
 /// Solves `(T_bb - λI) v = r` (or its transpose) for the diagonal block at `i0` of size `p`.
@@ -269,7 +300,9 @@ fn solve_shifted(
         if d.norm_sqr() <= tiny * tiny {
             return None;
         }
-        return Some([r[0] / d, c64::new(0.0, 0.0)]);
+        // The reciprocal does not depend on r, so it is computed off the substitution's
+        // serial chain, which then carries a multiplication instead of a division.
+        return Some([r[0] * d.inv(), c64::new(0.0, 0.0)]);
     }
     let a = t.at(i0, i0) - lambda;
     let d = t.at(i0 + 1, i0 + 1) - lambda;
@@ -284,7 +317,11 @@ fn solve_shifted(
     if det.norm() <= tiny * scale {
         return None;
     }
-    Some([(r[0] * d - r[1] * b) / det, (r[1] * a - r[0] * c) / det])
+    let inv_det = det.inv();
+    Some([
+        (r[0] * d - r[1] * b) * inv_det,
+        (r[1] * a - r[0] * c) * inv_det,
+    ])
 }
 
 /// [`solve_shifted`] for a real `λ` (the eigenvectors of a real eigenvalue are real).
@@ -303,7 +340,7 @@ fn solve_shifted_real(
         if d.abs() <= tiny {
             return None;
         }
-        return Some([r[0] / d, 0.0]);
+        return Some([r[0] * (1.0 / d), 0.0]);
     }
     let a = t.at(i0, i0) - lambda;
     let d = t.at(i0 + 1, i0 + 1) - lambda;
@@ -316,7 +353,11 @@ fn solve_shifted_real(
     if det.abs() <= tiny * (a.abs() + d.abs() + b.abs() + c.abs()) {
         return None;
     }
-    Some([(r[0] * d - r[1] * b) / det, (r[1] * a - r[0] * c) / det])
+    let inv_det = 1.0 / det;
+    Some([
+        (r[0] * d - r[1] * b) * inv_det,
+        (r[1] * a - r[0] * c) * inv_det,
+    ])
 }
 
 #[cfg(test)]
