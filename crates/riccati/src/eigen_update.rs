@@ -37,6 +37,15 @@ pub(crate) fn perturbed_eigenvalues(s: &RealSchur, e: &Dense) -> Option<(Vec<f64
     }
 }
 
+/// The columns of `m` zero-padded to `N` rows (at `N` rows, `m`'s own storage).
+fn columns<const N: usize>(m: &Dense) -> std::borrow::Cow<'_, [[f64; N]]> {
+    if m.rows == N {
+        std::borrow::Cow::Borrowed(m.data.as_chunks::<N>().0)
+    } else {
+        std::borrow::Cow::Owned((0..m.cols).map(|j| padded(m, j)).collect())
+    }
+}
+
 /// A column of a matrix zero-padded to `N` rows.
 #[inline(always)]
 fn padded<const N: usize>(m: &Dense, j: usize) -> [f64; N] {
@@ -128,8 +137,7 @@ fn update<const N: usize>(s: &RealSchur, e: &Dense) -> Option<(Vec<f64>, Vec<f64
         return Some((re, im));
     }
     let tiny = f64::EPSILON * t_norm;
-    let t_cols: Vec<[f64; N]> = (0..n).map(|j| padded(t, j)).collect();
-    let e_cols: Vec<[f64; N]> = (0..n).map(|j| padded(e, j)).collect();
+    let (t_cols, e_cols) = (columns::<N>(t), columns::<N>(e));
     let blocks = blocks_of(t);
     for (bi, &(k, size)) in blocks.iter().enumerate() {
         let complex = size == 2;
