@@ -37,12 +37,27 @@ pub(crate) fn perturbed_eigenvalues(s: &RealSchur, e: &Dense) -> Option<(Vec<f64
     }
 }
 
-/// The columns of `m` zero-padded to `N` rows (at `N` rows, `m`'s own storage).
-fn columns<const N: usize>(m: &Dense) -> std::borrow::Cow<'_, [[f64; N]]> {
-    if m.rows == N {
-        std::borrow::Cow::Borrowed(m.data.as_chunks::<N>().0)
-    } else {
-        std::borrow::Cow::Owned((0..m.cols).map(|j| padded(m, j)).collect())
+/// The columns of a matrix zero-padded to `N` rows (at `N` rows, its own storage).
+enum Columns<'a, const N: usize> {
+    Own(&'a [f64]),
+    Padded(Vec<[f64; N]>),
+}
+
+impl<'a, const N: usize> Columns<'a, N> {
+    fn of(m: &'a Dense) -> Self {
+        if m.rows == N {
+            Self::Own(&m.data)
+        } else {
+            Self::Padded((0..m.cols).map(|j| padded(m, j)).collect())
+        }
+    }
+
+    #[inline(always)]
+    fn col(&self, j: usize) -> &[f64; N] {
+        match self {
+            Self::Own(d) => d[j * N..(j + 1) * N].try_into().expect("column of N rows"),
+            Self::Padded(v) => &v[j],
+        }
     }
 }
 
@@ -137,7 +152,7 @@ fn update<const N: usize>(s: &RealSchur, e: &Dense) -> Option<(Vec<f64>, Vec<f64
         return Some((re, im));
     }
     let tiny = f64::EPSILON * t_norm;
-    let (t_cols, e_cols) = (columns::<N>(t), columns::<N>(e));
+    let (t_cols, e_cols) = (Columns::<N>::of(t), Columns::<N>::of(e));
     let blocks = blocks_of(t);
     for (bi, &(k, size)) in blocks.iter().enumerate() {
         let complex = size == 2;
@@ -148,7 +163,7 @@ fn update<const N: usize>(s: &RealSchur, e: &Dense) -> Option<(Vec<f64>, Vec<f64
         let wx = w.dot(&x, complex);
         let mut ex = Split::<N>::zero();
         for j in 0..k + size {
-            ex.subtract(-x.get(j), &e_cols[j], complex);
+            ex.subtract(-x.get(j), e_cols.col(j), complex);
         }
         let wex = w.dot(&ex, complex);
         let condition2 = x.norm2(complex) * w.norm2(complex) / wx.norm_sqr();
@@ -203,7 +218,7 @@ fn blocks_of(t: &Dense) -> Vec<(usize, usize)> {
 #[inline(always)]
 fn right_eigenvector<const N: usize>(
     t: &Dense,
-    t_cols: &[[f64; N]],
+    t_cols: &Columns<N>,
     blocks: &[(usize, usize)],
     bi: usize,
     lambda: c64,
@@ -223,7 +238,7 @@ fn right_eigenvector<const N: usize>(
     // block's own, then each block's as it is solved. The columns also touch the block they
     // belong to, whose solved entries are put back.
     for a in 0..size {
-        x.subtract(solved[a], &t_cols[k + a], complex);
+        x.subtract(solved[a], t_cols.col(k + a), complex);
     }
     for a in 0..size {
         x.set(k + a, solved[a]);
@@ -237,7 +252,7 @@ fn right_eigenvector<const N: usize>(
             [c64::new(r[0], 0.0), c64::new(r[1], 0.0)]
         };
         for a in 0..p {
-            x.subtract(sol[a], &t_cols[i0 + a], complex);
+            x.subtract(sol[a], t_cols.col(i0 + a), complex);
         }
         for a in 0..p {
             x.set(i0 + a, sol[a]);
@@ -252,7 +267,7 @@ fn right_eigenvector<const N: usize>(
 #[inline(always)]
 fn left_eigenvector<const N: usize>(
     t: &Dense,
-    t_cols: &[[f64; N]],
+    t_cols: &Columns<N>,
     blocks: &[(usize, usize)],
     bi: usize,
     lambda: c64,
@@ -272,7 +287,7 @@ fn left_eigenvector<const N: usize>(
         // The unsolved entries of w are still zero, so whole-column dots sum over k..j0.
         let mut rhs = [c64::new(0.0, 0.0); 2];
         for b in 0..q {
-            let col = &t_cols[j0 + b];
+            let col = t_cols.col(j0 + b);
             rhs[b] = if complex {
                 -c64::new(dot_n(&w.re, col), dot_n(&w.im, col))
             } else {
