@@ -244,15 +244,57 @@ fn check_lq_shapes(
     Ok((n, m))
 }
 
-/// `G = B R⁻¹ B'` as `(L⁻¹B')'(L⁻¹B')` with `R = L L'` (symmetric by construction), or `None`
-/// when `R` (symmetrized) is not positive definite to working precision.
+/// `G = B R⁻¹ B'` as `M M'` with `M = B L⁻ᵀ`, `R = L L'` (symmetric by construction), or
+/// `None` when `R` (symmetrized) is not positive definite to working precision. On x86-64
+/// it runs compiled for AVX2 and FMA when the CPU has them, like the solve.
 fn input_weight(b: &Dense, r: &Dense) -> Option<Dense> {
-    let mut l = r.clone();
-    l.symmetrize();
-    cholesky_in_place(&mut l)?;
-    let mut lb = Dense::from_fn(b.cols, b.rows, |i, j| b.at(j, i));
-    lower_solve_in_place(&l, &mut lb);
-    let mut g = mul(&lb, true, &lb, false);
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU supports the features this copy was compiled for.
+            return unsafe { input_weight_avx2(b, r) };
+        }
+    }
+    input_weight_impl(b, r)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn input_weight_avx2(b: &Dense, r: &Dense) -> Option<Dense> {
+    input_weight_impl(b, r)
+}
+
+#[inline(always)]
+fn input_weight_impl(b: &Dense, r: &Dense) -> Option<Dense> {
+    let (n, m) = (b.rows, b.cols);
+    let diagonal = (0..m).all(|j| (0..m).all(|i| i == j || r.at(i, j) == 0.0));
+    let bl = if diagonal {
+        // R = diag(r): L⁻¹ = diag(1/√r), as the general path below computes it, so the
+        // thesis's R = I costs no factorization.
+        let mut bl = b.clone();
+        for (j, col) in bl.data.chunks_exact_mut(n).enumerate() {
+            let r_jj = r.at(j, j);
+            if !(r_jj > 0.0 && r_jj.is_finite()) {
+                return None;
+            }
+            let s = 1.0 / r_jj.sqrt();
+            col.iter_mut().for_each(|v| *v *= s);
+        }
+        bl
+    } else {
+        let mut l = r.clone();
+        l.symmetrize();
+        cholesky_in_place(&mut l)?;
+        // L⁻¹, then the product as an n-row product with a transposed right factor (the
+        // small-matrix kernel's fast path).
+        let mut l_inv = Dense::identity(m);
+        lower_solve_in_place(&l, &mut l_inv);
+        let mut bl = Dense::zeros(n, m);
+        gemm(1.0, b, false, &l_inv, true, 0.0, &mut bl);
+        bl
+    };
+    let mut g = Dense::zeros(n, n);
+    gemm(1.0, &bl, false, &bl, true, 0.0, &mut g);
     g.symmetrize();
     g.is_finite().then_some(g)
 }
@@ -952,6 +994,38 @@ pub(crate) fn cost_bound(x: &Mat<f64>, x0: Option<&[f64]>) -> Result<f64, Riccat
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `G = B R⁻¹ B'` on both paths (diagonal `R` without a factorization, general `R` by
+    /// Cholesky) against faer's dense inverse, and a non-definite `R` refused.
+    #[test]
+    fn input_weight_matches_a_dense_inverse_on_both_paths() {
+        let b = Mat::from_fn(5, 3, |i, j| {
+            ((i * 3 + j * 7) % 5) as f64 - 1.5 + 0.25 * j as f64
+        });
+        let diagonal = Mat::from_fn(3, 3, |i, j| if i == j { 0.5 + i as f64 } else { 0.0 });
+        let general = Mat::from_fn(3, 3, |i, j| if i == j { 2.0 + i as f64 } else { 0.3 });
+        for r in [diagonal, general] {
+            let r_inv_bt =
+                faer::linalg::solvers::Solve::solve(&r.partial_piv_lu(), b.transpose().to_owned());
+            let expected = &b * r_inv_bt;
+            let g =
+                input_weight(&Dense::from_faer(b.as_ref()), &Dense::from_faer(r.as_ref())).unwrap();
+            for i in 0..5 {
+                for j in 0..5 {
+                    assert!((g.at(i, j) - expected[(i, j)]).abs() < 1e-13, "{i},{j}");
+                    assert_eq!(g.at(i, j), g.at(j, i));
+                }
+            }
+        }
+        let not_definite =
+            Mat::from_fn(2, 2, |i, j| if i == j { 1.0 - 2.0 * i as f64 } else { 0.0 });
+        let b2 = Mat::from_fn(3, 2, |i, j| (i + j) as f64);
+        assert!(input_weight(
+            &Dense::from_faer(b2.as_ref()),
+            &Dense::from_faer(not_definite.as_ref())
+        )
+        .is_none());
+    }
 
     /// The poles come from the Newton step's Schur form moved to first order; they must be
     /// the eigenvalues of the returned closed loop, here computed afresh by faer (dense

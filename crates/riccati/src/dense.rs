@@ -107,7 +107,13 @@ impl Dense {
     }
 
     pub fn is_finite(&self) -> bool {
-        self.data.iter().all(|v| v.is_finite())
+        // Non-finite values have all exponent bits set; an integer maximum over the exponent
+        // fields has no early exit and is associative, so it vectorises.
+        const EXPONENT: u64 = 0x7ff << 52;
+        self.data
+            .iter()
+            .fold(0u64, |m, v| m.max(v.to_bits() & EXPONENT))
+            < EXPONENT
     }
 }
 
@@ -537,9 +543,12 @@ pub(crate) fn cholesky_in_place(a: &mut Dense) -> Option<f64> {
 #[inline(always)]
 pub(crate) fn lower_solve_in_place(l: &Dense, b: &mut Dense) {
     let n = l.rows;
+    // Reciprocals once, so that the substitution's serial chain multiplies instead of
+    // dividing.
+    let inv_diag: Vec<f64> = (0..n).map(|k| 1.0 / l.data[k * n + k]).collect();
     for c in b.data.chunks_exact_mut(n) {
         for k in 0..n {
-            let y = c[k] / l.data[k * n + k];
+            let y = c[k] * inv_diag[k];
             c[k] = y;
             axpy(-y, &l.data[k * n + k + 1..(k + 1) * n], &mut c[k + 1..]);
         }
