@@ -502,7 +502,7 @@ pub(crate) fn lstsq_in_place(a: &mut Dense, b: &mut Dense) -> Option<Dense> {
 }
 
 /// Cholesky factor `A = L L'` of a symmetric positive definite `a` in place (lower triangle
-/// read, `L` written there; the strict upper triangle is left alone). Returns the smallest
+/// read, `L` written there; the strict upper triangle is scratch afterwards). Returns the smallest
 /// over the largest diagonal entry of `L` (their square is a cheap lower bound on
 /// `1 / cond(A)`'s scale), or `None` when a pivot is not positive (not definite to working
 /// precision).
@@ -510,6 +510,12 @@ pub(crate) fn lstsq_in_place(a: &mut Dense, b: &mut Dense) -> Option<Dense> {
 pub(crate) fn cholesky_in_place(a: &mut Dense) -> Option<f64> {
     let n = a.rows;
     debug_assert_eq!(a.cols, n);
+    match n {
+        8 => return cholesky_fixed::<8>(a),
+        10 => return cholesky_fixed::<10>(a),
+        12 => return cholesky_fixed::<12>(a),
+        _ => {}
+    }
     let d = &mut a.data;
     let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
     // Right-looking: column k is scaled, then subtracted from the trailing columns.
@@ -539,6 +545,44 @@ pub(crate) fn cholesky_in_place(a: &mut Dense) -> Option<f64> {
     Some(if n == 0 { 1.0 } else { lo / hi })
 }
 
+/// [`cholesky_in_place`] for `N x N` on whole columns: the updates also run over the strict
+/// upper triangle (which only ever receives scratch values), so each is a fixed-length
+/// vector operation.
+#[inline(always)]
+fn cholesky_fixed<const N: usize>(a: &mut Dense) -> Option<f64> {
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    for k in 0..N {
+        let (head, tail) = a.data.split_at_mut((k + 1) * N);
+        let col: &mut [f64; N] = (&mut head[k * N..]).try_into().expect("column of N rows");
+        let pivot = col[k];
+        if !(pivot > 0.0 && pivot.is_finite()) {
+            return None;
+        }
+        let l_kk = pivot.sqrt();
+        lo = lo.min(l_kk);
+        hi = hi.max(l_kk);
+        let inv = 1.0 / l_kk;
+        for v in col.iter_mut() {
+            *v *= inv;
+        }
+        col[k] = l_kk;
+        // Rows above k of this column are scratch: zero them so the updates below read
+        // only the factor's column.
+        for v in &mut col[..k] {
+            *v = 0.0;
+        }
+        let col: [f64; N] = *col;
+        for (jj, cj) in tail.chunks_exact_mut(N).enumerate() {
+            let f = col[k + 1 + jj];
+            let cj: &mut [f64; N] = cj.try_into().expect("column of N rows");
+            for i in 0..N {
+                cj[i] -= f * col[i];
+            }
+        }
+    }
+    Some(lo / hi)
+}
+
 /// `b = L⁻¹ b` for the factor of [`cholesky_in_place`], column by column.
 #[inline(always)]
 pub(crate) fn lower_solve_in_place(l: &Dense, b: &mut Dense) {
@@ -560,6 +604,15 @@ pub(crate) fn lower_solve_in_place(l: &Dense, b: &mut Dense) {
 #[inline(always)]
 pub(crate) fn cholesky_solve_in_place(a: &mut Dense, b: &mut Dense) -> Option<f64> {
     let ratio = cholesky_in_place(a)?;
+    if b.cols == a.rows {
+        // Square right-hand sides at the fixed sizes: the substitutions on whole rows.
+        match a.rows {
+            8 => return Some(cholesky_substitute_rows::<8>(a, b, ratio)),
+            10 => return Some(cholesky_substitute_rows::<10>(a, b, ratio)),
+            12 => return Some(cholesky_substitute_rows::<12>(a, b, ratio)),
+            _ => {}
+        }
+    }
     lower_solve_in_place(a, b);
     let n = a.rows;
     let d = &a.data;
@@ -571,6 +624,46 @@ pub(crate) fn cholesky_solve_in_place(a: &mut Dense, b: &mut Dense) -> Option<f6
         }
     }
     Some(ratio)
+}
+
+/// `b = L⁻ᵀ L⁻¹ b` for an `N x N` `b` and the factor in `l`, returning `ratio`. The
+/// substitutions run over the rows of `b` (the columns of its transpose), each a fixed-length
+/// vector update, instead of a short update per entry and column.
+#[inline(always)]
+fn cholesky_substitute_rows<const N: usize>(l: &Dense, b: &mut Dense, ratio: f64) -> f64 {
+    let at = |i: usize, j: usize| l.data[j * N + i];
+    let inv_diag: [f64; N] = std::array::from_fn(|k| 1.0 / at(k, k));
+    // rows[i] = row i of b.
+    let mut rows: [[f64; N]; N] =
+        std::array::from_fn(|i| std::array::from_fn(|j| b.data[j * N + i]));
+    // L Y = B: row k of Y, then subtracted from the rows below.
+    for k in 0..N {
+        let yk: [f64; N] = std::array::from_fn(|j| rows[k][j] * inv_diag[k]);
+        rows[k] = yk;
+        for i in k + 1..N {
+            let f = at(i, k);
+            for j in 0..N {
+                rows[i][j] -= f * yk[j];
+            }
+        }
+    }
+    // L' X = Y: row k of X, then subtracted from the rows above.
+    for k in (0..N).rev() {
+        let xk: [f64; N] = std::array::from_fn(|j| rows[k][j] * inv_diag[k]);
+        rows[k] = xk;
+        for i in 0..k {
+            let f = at(k, i);
+            for j in 0..N {
+                rows[i][j] -= f * xk[j];
+            }
+        }
+    }
+    for (j, col) in b.data.chunks_exact_mut(N).enumerate() {
+        for (i, v) in col.iter_mut().enumerate() {
+            *v = rows[i][j];
+        }
+    }
+    ratio
 }
 
 impl Dense {
@@ -673,14 +766,26 @@ mod tests {
 
     #[test]
     fn cholesky_solve_matches_faer_and_refuses_indefinite_matrices() {
-        for n in [1, 3, 10, 13] {
+        // Square right-hand sides at 8, 10 and 12 take the row-oriented path.
+        for (n, k) in [
+            (1, 2),
+            (3, 2),
+            (10, 2),
+            (13, 2),
+            (8, 8),
+            (10, 10),
+            (12, 12),
+            (13, 13),
+        ] {
             let m = sample(n, 40 + n as u64);
             // M'M + I: symmetric positive definite.
             let mut a = mul(&m, true, &m, false);
             for i in 0..n {
                 *a.at_mut(i, i) += 1.0;
             }
-            let b = Dense::from_fn(n, 2, |i, j| (i as f64) - 0.5 * j as f64);
+            let b = Dense::from_fn(n, k, |i, j| {
+                (i as f64) - 0.5 * j as f64 + 0.1 * (i * j) as f64
+            });
             let expected = faer::linalg::solvers::Solve::solve(
                 &a.to_faer().llt(faer::Side::Lower).unwrap(),
                 b.to_faer(),
@@ -689,7 +794,7 @@ mod tests {
             let ratio = cholesky_solve_in_place(&mut af, &mut x).unwrap();
             assert!(ratio > 0.0 && ratio <= 1.0);
             for i in 0..n {
-                for j in 0..2 {
+                for j in 0..k {
                     assert!((x.at(i, j) - expected[(i, j)]).abs() < 1e-12, "n={n}");
                 }
             }
