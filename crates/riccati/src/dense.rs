@@ -548,6 +548,7 @@ pub(crate) fn cholesky_in_place(a: &mut Dense) -> Option<f64> {
 /// [`cholesky_in_place`] for `N x N` on whole columns: the updates also run over the strict
 /// upper triangle (which only ever receives scratch values), so each is a fixed-length
 /// vector operation.
+#[allow(clippy::needless_range_loop)]
 #[inline(always)]
 fn cholesky_fixed<const N: usize>(a: &mut Dense) -> Option<f64> {
     let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
@@ -629,6 +630,8 @@ pub(crate) fn cholesky_solve_in_place(a: &mut Dense, b: &mut Dense) -> Option<f6
 /// `b = L⁻ᵀ L⁻¹ b` for an `N x N` `b` and the factor in `l`, returning `ratio`. The
 /// substitutions run over the rows of `b` (the columns of its transpose), each a fixed-length
 /// vector update, instead of a short update per entry and column.
+// Index loops mirror the substitution's formulas.
+#[allow(clippy::needless_range_loop)]
 #[inline(always)]
 fn cholesky_substitute_rows<const N: usize>(l: &Dense, b: &mut Dense, ratio: f64) -> f64 {
     let at = |i: usize, j: usize| l.data[j * N + i];
