@@ -17,8 +17,9 @@ use faer::c64;
 
 /// Eigenvalues of `T + E` in `T`'s diagonal order (`(re, im)` pairs as [`RealSchur`] keeps
 /// them), or `None` when first-order perturbation cannot be trusted to working accuracy:
-/// an eigenvalue whose condition number times `‖E‖` is not far below both `‖T‖` and its
-/// distance to the other eigenvalues, or `n > 64` (then the caller computes them afresh).
+/// an eigenvalue whose first-order shift bound `κ‖E‖` (`κ` its condition number), squared
+/// over its distance to the other eigenvalues, is not below a tenth of a rounding of `‖T‖`,
+/// or `n > 64` (then the caller computes them afresh).
 #[inline(always)]
 pub(crate) fn perturbed_eigenvalues(s: &RealSchur, e: &Dense) -> Option<(Vec<f64>, Vec<f64>)> {
     // Vectors of a fixed length N >= n (zero-padded), so that every column operation of the
@@ -168,15 +169,14 @@ fn update<const N: usize>(s: &RealSchur, e: &Dense) -> Option<(Vec<f64>, Vec<f64
         let wex = w.dot(&ex, complex);
         let condition2 = x.norm2(complex) * w.norm2(complex) / wx.norm_sqr();
         let shift_bound2 = condition2 * e_norm * e_norm;
-        // Second-order terms are about shift_bound² / gap: demand both ratios tiny.
+        // The neglected second-order term is about shift_bound² / gap (gap: the distance to
+        // the nearest other eigenvalue): it must stay below a tenth of one rounding of
+        // ‖T‖, the accuracy a fresh QR would give.
         let mut gap2 = f64::INFINITY;
         for j in (0..n).filter(|&j| j != k) {
             gap2 = gap2.min((c64::new(s.eig_re[j], s.eig_im[j]) - lambda).norm_sqr());
         }
-        if !shift_bound2.is_finite()
-            || shift_bound2 > 1e-16 * t_norm * t_norm
-            || shift_bound2 > 1e-12 * gap2
-        {
+        if !(shift_bound2 <= 0.1 * f64::EPSILON * t_norm * gap2.sqrt()) {
             return None;
         }
         let moved = lambda + wex / wx;
@@ -416,7 +416,7 @@ mod tests {
             let s = real_schur(&a, true).unwrap();
             let e_small = sample(n, seed + 100);
             let mut e = e_small.clone();
-            e.data.iter_mut().for_each(|v| *v *= 1e-9);
+            e.data.iter_mut().for_each(|v| *v *= 3e-11);
             // A + Z E Z' has Schur-basis matrix T + E.
             let ze = mul(&s.z, false, &e, false);
             let mut perturbed = a.clone();
@@ -430,13 +430,13 @@ mod tests {
             );
             let mut moved = 0.0f64;
             for ((g, w), o) in got.iter().zip(&want).zip(&old) {
-                // Second-order terms are of order 1e-18 here, roundoff of order 1e-15.
-                assert!((g - w).norm() < 1e-13, "n={n}: {g} vs {w}");
+                // Second-order terms are of order 1e-20 here, roundoff of order 1e-15.
+                assert!((g - w).norm() < 2e-14, "n={n}: {g} vs {w}");
                 moved = moved.max((o - w).norm());
             }
             // The perturbation itself is far above that tolerance.
             assert!(
-                moved > 1e-11,
+                moved > 1e-12,
                 "n={n}: the test perturbation moved nothing ({moved})"
             );
         }
