@@ -176,7 +176,8 @@ fn update<const N: usize>(s: &RealSchur, e: &Dense) -> Option<(Vec<f64>, Vec<f64
         for j in (0..n).filter(|&j| j != k) {
             gap2 = gap2.min((c64::new(s.eig_re[j], s.eig_im[j]) - lambda).norm_sqr());
         }
-        if !(shift_bound2 <= 0.1 * f64::EPSILON * t_norm * gap2.sqrt()) {
+        let allowed = 0.1 * f64::EPSILON * t_norm * gap2.sqrt();
+        if shift_bound2.is_nan() || shift_bound2 > allowed {
             return None;
         }
         let moved = lambda + wex / wx;
