@@ -263,8 +263,25 @@ pub(crate) const fn invert_work_len(n: usize) -> usize {
 /// Returns `log|det A|`, or `None` when a pivot is exactly zero or the matrix is singular to
 /// working precision (pivot below `n * eps * ||A||_1`). `perm` (length `n`) and `work`
 /// (length [`invert_work_len`]) are scratch space so that iterative callers allocate once.
+///
+/// On x86-64 CPUs with AVX-512F, `9 <= n <= 32` goes to the kernel in [`crate::avx512`]
+/// (same contract; FMAs and no row swaps, so the last bits differ from the portable code).
 #[inline(always)]
 pub(crate) fn invert_in_place(a: &mut Dense, perm: &mut [usize], work: &mut [f64]) -> Option<f64> {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(result) = crate::avx512::invert(&mut a.data, a.rows) {
+        return result;
+    }
+    invert_in_place_portable(a, perm, work)
+}
+
+/// [`invert_in_place`] without the AVX-512 kernel.
+#[inline(always)]
+pub(crate) fn invert_in_place_portable(
+    a: &mut Dense,
+    perm: &mut [usize],
+    work: &mut [f64],
+) -> Option<f64> {
     let n = a.rows;
     debug_assert_eq!(a.cols, n);
     let tiny = (n as f64) * f64::EPSILON * a.norm_1();
@@ -531,7 +548,9 @@ mod tests {
 
     #[test]
     fn inverse_times_matrix_is_identity_and_log_det_matches_lu() {
-        for n in [1, 2, 3, 7, 8, 12, 16, 20, 23, 24, 28, 32] {
+        for n in [
+            1, 2, 3, 7, 8, 9, 10, 12, 15, 16, 17, 20, 23, 24, 25, 28, 31, 32, 33, 40,
+        ] {
             let a = sample(n, n as u64 + 10);
             let mut inv = a.clone();
             let mut perm = vec![0; n];

@@ -39,6 +39,8 @@
 //! assert!(lqr.report.max_closed_loop_real_part < 0.0);
 //! ```
 
+#[cfg(target_arch = "x86_64")]
+mod avx512;
 mod care;
 mod dense;
 mod lyapunov;
@@ -138,4 +140,66 @@ fn expect_shape(
 
 fn check_finite(name: &str, m: MatRef<'_, f64>) -> Result<(), RiccatiError> {
     Ok(expect_finite(name, m)?)
+}
+
+/// The dense kernels behind [`solve_care`], exposed for `benches/dense.rs` only (not part of
+/// the API: no stability promise).
+#[doc(hidden)]
+pub mod bench_support {
+    use crate::dense::{invert_in_place_portable, invert_work_len, Dense};
+
+    /// An `n x n` Gauss-Jordan inverse with its scratch space, as the sign iteration holds it.
+    pub struct Inverter {
+        m: Dense,
+        perm: Vec<usize>,
+        work: Vec<f64>,
+    }
+
+    impl Inverter {
+        pub fn new(n: usize) -> Self {
+            Self {
+                m: Dense::zeros(n, n),
+                perm: vec![0; n],
+                work: vec![0.0; invert_work_len(n)],
+            }
+        }
+
+        /// The inverse computed by the last call, column-major.
+        pub fn inverse(&self) -> &[f64] {
+            &self.m.data
+        }
+
+        /// Copies the column-major `a` in and inverts it with the portable kernel, as the CARE
+        /// solver runs it (compiled for AVX2 and FMA when the CPU has them); returns
+        /// `log|det A|` or `None` when singular.
+        pub fn invert_portable(&mut self, a: &[f64]) -> Option<f64> {
+            self.m.data.copy_from_slice(a);
+            #[cfg(target_arch = "x86_64")]
+            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+                // SAFETY: the CPU supports the features `portable_avx2` is compiled for.
+                return unsafe { portable_avx2(&mut self.m, &mut self.perm, &mut self.work) };
+            }
+            invert_in_place_portable(&mut self.m, &mut self.perm, &mut self.work)
+        }
+
+        /// The same with the AVX-512 kernel (`9 <= n <= 32`): `None` when the CPU lacks
+        /// AVX-512F or `n` is out of range, else `Some` of what the portable kernel returns.
+        pub fn invert_avx512(&mut self, a: &[f64]) -> Option<Option<f64>> {
+            self.m.data.copy_from_slice(a);
+            #[cfg(target_arch = "x86_64")]
+            {
+                crate::avx512::invert(&mut self.m.data, self.m.rows)
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            {
+                None
+            }
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn portable_avx2(m: &mut Dense, perm: &mut [usize], work: &mut [f64]) -> Option<f64> {
+        invert_in_place_portable(m, perm, work)
+    }
 }
