@@ -155,20 +155,28 @@ fn gauss_jordan<const C: usize>(a: &mut [f64], n: usize) -> Option<f64> {
     // Chunk `i` of column `j` of the working copy.
     let at = |j: usize, i: usize| j * stride + 8 * i;
 
-    // Copy in, with the column sums of |A| for the singularity threshold.
+    // Copy in, with the column sums of |A| for the singularity threshold. The last
+    // `t = n - 8 (C - 1)` rows of a column are the top lanes of the eight-row window ending
+    // it, moved down: whole loads and stores only (masked ones keep loads that overlap them
+    // from being forwarded, and the caller has just written or is about to read `a`).
+    let t = n - 8 * (C - 1);
+    let shift_down = _mm512_add_epi64(
+        _mm512_set_epi64(7, 6, 5, 4, 3, 2, 1, 0),
+        _mm512_set1_epi64(8 - t as i64),
+    );
     let mut norm_1 = 0.0f64;
     for j in 0..n {
         let src = a[j * n..(j + 1) * n].as_ptr();
         let mut sum = _mm512_setzero_pd();
         for i in 0..C {
-            // SAFETY: chunk i < C - 1 reads 8 entries of column j (8 i + 8 <= 8 (C - 1) < n),
-            // the last one only the `n - 8 (C - 1)` entries left in it (masked); the store is
-            // an aligned chunk of `padded` (at(j, i) + 8 <= 8 C n <= MAX_N^2).
+            // SAFETY: chunk i < C - 1 reads entries 8 i..8 i + 8 <= 8 (C - 1) < n of column
+            // j, the last one entries n - 8..n (n > 8); the store is an aligned chunk of
+            // `padded` (at(j, i) + 8 <= 8 C n <= MAX_N^2).
             let v = unsafe {
                 let v = if i + 1 < C {
                     _mm512_loadu_pd(src.add(8 * i))
                 } else {
-                    _mm512_maskz_loadu_pd(tail, src.add(8 * i))
+                    _mm512_maskz_permutexvar_pd(tail, shift_down, _mm512_loadu_pd(src.add(n - 8)))
                 };
                 _mm512_store_pd(m.add(at(j, i)), v);
                 v
@@ -269,11 +277,14 @@ fn gauss_jordan<const C: usize>(a: &mut [f64], n: usize) -> Option<f64> {
     // Step k pivoted on row r_k, so the working copy M is the inverse with rows and columns
     // relabelled: inv(A)[k, r_j] = M[r_k, j]. Column r_j of the inverse gathers column j of
     // M at rows r_0, r_1, ..: a permutation within the C registers of a column.
+    // Output chunk o covers rows 8 o.., the last one rows n - 8..n (overlapping the one
+    // before it with the same values: whole stores, for the reason of the copy-in).
+    let out_row = |o: usize| if o + 1 < C { 8 * o } else { n - 8 };
     let mut index = [_mm512_setzero_si512(); C];
     let mut high = [0 as __mmask8; C];
     for (o, (idx, hi)) in index.iter_mut().zip(high.iter_mut()).enumerate() {
-        // SAFETY: 8 entries of `pivot_rows` (8 o + 8 <= 8 C <= MAX_N).
-        *idx = unsafe { _mm512_loadu_si512(pivot_rows.as_ptr().add(8 * o).cast()) };
+        // SAFETY: 8 entries of `pivot_rows` (out_row(o) + 8 <= n <= MAX_N).
+        *idx = unsafe { _mm512_loadu_si512(pivot_rows.as_ptr().add(out_row(o)).cast()) };
         *hi = _mm512_test_epi64_mask(*idx, _mm512_set1_epi64(16));
     }
     for j in 0..n {
@@ -293,15 +304,8 @@ fn gauss_jordan<const C: usize>(a: &mut [f64], n: usize) -> Option<f64> {
             } else {
                 low
             };
-            // SAFETY: chunk o of a column of `a` (the last one masked to the n - 8 (C - 1)
-            // rows left).
-            unsafe {
-                if o + 1 < C {
-                    _mm512_storeu_pd(dst.add(8 * o), v);
-                } else {
-                    _mm512_mask_storeu_pd(dst.add(8 * o), tail, v);
-                }
-            }
+            // SAFETY: rows out_row(o)..out_row(o) + 8 <= n of a column of `a`.
+            unsafe { _mm512_storeu_pd(dst.add(out_row(o)), v) };
         }
     }
     Some(_mm_cvtsd_f64(det_mantissa).ln() + _mm_cvtsd_f64(det_exponent) * std::f64::consts::LN_2)
@@ -331,37 +335,41 @@ pub(crate) fn sign_update(
 fn sign_update_avx512(z: &mut [f64], inv: &[f64], n: usize, h1: f64, h2: f64) -> (f64, f64) {
     let (h1v, h2v) = (_mm512_set1_pd(h1), _mm512_set1_pd(h2));
     let full = n / 8;
-    let tail = lanes(n % 8);
+    let left = n % 8;
+    // The last n % 8 rows are the top lanes of the eight-row window ending the column: a
+    // whole load and store (a masked store would stall the next column's loads, which
+    // overlap its masked-off lanes, until it reaches the cache).
+    let window = (0xffu32 << (8 - left)) as __mmask8;
     let (mut diff_norm, mut new_norm) = (0.0f64, 0.0f64);
     for (zc, ic) in z.chunks_exact_mut(n).zip(inv.chunks_exact(n)) {
         let (zp, ip) = (zc.as_mut_ptr(), ic.as_ptr());
         let (mut dsum, mut nsum) = (_mm512_setzero_pd(), _mm512_setzero_pd());
-        let mut step = |zv: __m512d, iv: __m512d| {
-            let new = _mm512_add_pd(_mm512_mul_pd(h1v, zv), _mm512_mul_pd(h2v, iv));
-            dsum = _mm512_add_pd(dsum, _mm512_abs_pd(_mm512_sub_pd(new, zv)));
-            nsum = _mm512_add_pd(nsum, _mm512_abs_pd(new));
-            new
+        let new_of = |zv: __m512d, iv: __m512d| {
+            _mm512_add_pd(_mm512_mul_pd(h1v, zv), _mm512_mul_pd(h2v, iv))
         };
+        // The window first, from the old entries (the last whole chunk overlaps it).
+        let tail = (left != 0).then(|| {
+            // SAFETY: entries n - 8..n of the columns zc and ic (n >= 8).
+            let zv = unsafe { _mm512_loadu_pd(zp.add(n - 8)) };
+            let new = new_of(zv, unsafe { _mm512_loadu_pd(ip.add(n - 8)) });
+            dsum = _mm512_mask_abs_pd(_mm512_setzero_pd(), window, _mm512_sub_pd(new, zv));
+            nsum = _mm512_mask_abs_pd(_mm512_setzero_pd(), window, new);
+            new
+        });
         for c in 0..full {
             // SAFETY: entries 8 c..8 c + 8 <= n of the columns zc and ic (length n).
             unsafe {
-                let new = step(
-                    _mm512_loadu_pd(zp.add(8 * c)),
-                    _mm512_loadu_pd(ip.add(8 * c)),
-                );
+                let zv = _mm512_loadu_pd(zp.add(8 * c));
+                let new = new_of(zv, _mm512_loadu_pd(ip.add(8 * c)));
+                dsum = _mm512_add_pd(dsum, _mm512_abs_pd(_mm512_sub_pd(new, zv)));
+                nsum = _mm512_add_pd(nsum, _mm512_abs_pd(new));
                 _mm512_storeu_pd(zp.add(8 * c), new);
             }
         }
-        if tail != 0 {
-            // SAFETY: the n % 8 entries left in the columns (masked loads and store); the
-            // masked-off lanes are zeros and add nothing to the sums.
-            unsafe {
-                let new = step(
-                    _mm512_maskz_loadu_pd(tail, zp.add(8 * full)),
-                    _mm512_maskz_loadu_pd(tail, ip.add(8 * full)),
-                );
-                _mm512_mask_storeu_pd(zp.add(8 * full), tail, new);
-            }
+        if let Some(new) = tail {
+            // SAFETY: entries n - 8..n of the column zc; the rows it shares with the last
+            // whole chunk get the same values again.
+            unsafe { _mm512_storeu_pd(zp.add(n - 8), new) };
         }
         diff_norm = diff_norm.max(_mm512_reduce_add_pd(dsum));
         new_norm = new_norm.max(_mm512_reduce_add_pd(nsum));

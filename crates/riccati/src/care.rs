@@ -1,7 +1,8 @@
 //! The continuous algebraic Riccati equation and the LQR gain.
 
 use crate::dense::{
-    dot, gemm, invert_in_place, invert_work_len, lstsq_in_place, mul, split_exponent, Dense,
+    dot, gemm, invert_in_place, invert_work_len, lstsq_in_place, mul, sign_update, split_exponent,
+    Dense,
 };
 use crate::lyapunov::lyapunov_with_schur;
 use crate::pbh::{hamiltonian_nearest_axis, uncontrollable_modes};
@@ -436,19 +437,7 @@ fn sign_function_solution(
             1.0
         };
         let (h1, h2) = (0.5 * mu, 0.5 / mu);
-        let mut diff_norm = 0.0f64;
-        let mut new_norm = 0.0f64;
-        for (zc, ic) in z.data.chunks_exact_mut(nn).zip(inv.data.chunks_exact(nn)) {
-            let (mut dcol, mut ncol) = (0.0, 0.0);
-            for (zv, iv) in zc.iter_mut().zip(ic) {
-                let new = h1 * *zv + h2 * iv;
-                dcol += (new - *zv).abs();
-                ncol += new.abs();
-                *zv = new;
-            }
-            diff_norm = diff_norm.max(dcol);
-            new_norm = new_norm.max(ncol);
-        }
+        let (diff_norm, new_norm) = sign_update(&mut z, &inv, h1, h2);
         let change = diff_norm / new_norm;
         if !change.is_finite() {
             break;

@@ -361,6 +361,40 @@ pub(crate) fn invert_in_place_portable(
     Some(det_mantissa.ln() + det_exponent as f64 * std::f64::consts::LN_2)
 }
 
+/// The sign iteration's step `Z <- h1 Z + h2 inv` (`inv` = `Z⁻¹`), returning the 1-norms
+/// `(‖new - old‖_1, ‖new‖_1)` for its convergence test. With AVX-512F (and `n >= 8`) the
+/// column sums run in eight lanes ([`crate::avx512::sign_update`]); the new entries are the
+/// same either way.
+#[inline(always)]
+pub(crate) fn sign_update(z: &mut Dense, inv: &Dense, h1: f64, h2: f64) -> (f64, f64) {
+    let n = z.rows;
+    #[cfg(target_arch = "x86_64")]
+    if let Some(norms) = crate::avx512::sign_update(&mut z.data, &inv.data, n, h1, h2) {
+        return norms;
+    }
+    sign_update_portable(z, inv, h1, h2)
+}
+
+/// [`sign_update`] without the AVX-512 kernel.
+#[inline(always)]
+pub(crate) fn sign_update_portable(z: &mut Dense, inv: &Dense, h1: f64, h2: f64) -> (f64, f64) {
+    let n = z.rows;
+    let mut diff_norm = 0.0f64;
+    let mut new_norm = 0.0f64;
+    for (zc, ic) in z.data.chunks_exact_mut(n).zip(inv.data.chunks_exact(n)) {
+        let (mut dcol, mut ncol) = (0.0, 0.0);
+        for (zv, iv) in zc.iter_mut().zip(ic) {
+            let new = h1 * *zv + h2 * iv;
+            dcol += (new - *zv).abs();
+            ncol += new.abs();
+            *zv = new;
+        }
+        diff_norm = diff_norm.max(dcol);
+        new_norm = new_norm.max(ncol);
+    }
+    (diff_norm, new_norm)
+}
+
 /// `max_i |v_i|` over the entries that are not NaN (0 for none), in four lanes.
 #[inline(always)]
 fn abs_max_ignoring_nan(v: &[f64]) -> f64 {

@@ -197,6 +197,61 @@ pub mod bench_support {
         }
     }
 
+    /// The sign iteration's update `z <- h1 z + h2 inv` on a column-major `n x n` pair,
+    /// returning the 1-norms of the change and of the new `z`.
+    pub struct Update {
+        z: Dense,
+        inv: Dense,
+    }
+
+    impl Update {
+        pub fn new(z: &[f64], inv: &[f64], n: usize) -> Self {
+            let dense = |v: &[f64]| Dense {
+                rows: n,
+                cols: n,
+                data: v.to_vec(),
+            };
+            Self {
+                z: dense(z),
+                inv: dense(inv),
+            }
+        }
+
+        /// The portable loop, compiled for AVX2 and FMA when the CPU has them.
+        pub fn portable(&mut self, h1: f64, h2: f64) -> (f64, f64) {
+            portable_update(&mut self.z, &self.inv, h1, h2)
+        }
+
+        /// The AVX-512 loop (`None` when the CPU lacks AVX-512F or `n < 8`).
+        pub fn avx512(&mut self, h1: f64, h2: f64) -> Option<(f64, f64)> {
+            #[cfg(target_arch = "x86_64")]
+            {
+                let n = self.z.rows;
+                crate::avx512::sign_update(&mut self.z.data, &self.inv.data, n, h1, h2)
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            {
+                let _ = (h1, h2);
+                None
+            }
+        }
+    }
+
+    fn portable_update(z: &mut Dense, inv: &Dense, h1: f64, h2: f64) -> (f64, f64) {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU supports the features `portable_update_avx2` is compiled for.
+            return unsafe { portable_update_avx2(z, inv, h1, h2) };
+        }
+        crate::dense::sign_update_portable(z, inv, h1, h2)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn portable_update_avx2(z: &mut Dense, inv: &Dense, h1: f64, h2: f64) -> (f64, f64) {
+        crate::dense::sign_update_portable(z, inv, h1, h2)
+    }
+
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     fn portable_avx2(m: &mut Dense, perm: &mut [usize], work: &mut [f64]) -> Option<f64> {
