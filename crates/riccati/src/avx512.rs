@@ -79,14 +79,21 @@ struct Step {
 }
 
 impl Step {
-    /// With `c` column `k` (`col`) with a zero in row `r`: every column `j != k` gets
-    /// `col_j -= m[r, j] (c / pivot)` and then `m[r, j] = m[r, j] / pivot`, and column `k`
-    /// becomes `-c / pivot` with `1 / pivot` in row `r`. `R = r / 8` is the chunk that holds
-    /// row `r` (the only one that needs the masked move). Returns column `k + 1` updated
-    /// (not stored: it is the next step's pivot column), or zeros after the last step.
+    /// With `c` column `k` (`col`) with a zero in row `r`, divided by the pivot: every column
+    /// `j != k` gets `col_j -= m[r, j] c`, and column `k` becomes `-c` with 1 in row `r`.
+    ///
+    /// This is the Gauss-Jordan step with the division of row `r` by the pivot deferred:
+    /// the working copy holds the pivoted rows unscaled, and their scale (`1 / pivot`, each
+    /// row is pivoted on once) is applied when the inverse is written back. Candidate rows
+    /// have scale 1, and in the update of row `i` its own scale cancels, so every other
+    /// entry is computed as before; row `r` is simply left alone, which spares a masked
+    /// move per chunk of every column (the update is one broadcast and `C` FMAs).
+    ///
+    /// Returns column `k + 1` updated (not stored: it is the next step's pivot column), or
+    /// zeros after the last step.
     #[inline]
     #[target_feature(enable = "avx512f")]
-    fn eliminate<const C: usize, const R: usize>(&self, col: &[__m512d; C]) -> [__m512d; C] {
+    fn eliminate<const C: usize>(&self, col: &[__m512d; C]) -> [__m512d; C] {
         let Step {
             m,
             n,
@@ -96,14 +103,12 @@ impl Step {
         } = *self;
         let stride = 8 * C;
         let zero = _mm512_setzero_pd();
-        let row_mask = chunk_mask(1u32 << r, R);
-        // c / pivot, so that a column's update is one FMA per chunk on its broadcast row-r
-        // entry, and the multiplier itself (for row r) one product.
         let inv_v = _mm512_set1_pd(inv_pivot);
-        let mut c = *col;
-        c[R] = _mm512_mask_mov_pd(col[R], row_mask, zero);
-        for v in c.iter_mut() {
-            *v = _mm512_mul_pd(*v, inv_v);
+        let mut c = [zero; C];
+        let mut row_mask = [0 as __mmask8; C];
+        for i in 0..C {
+            row_mask[i] = chunk_mask(1u32 << r, i);
+            c[i] = _mm512_mul_pd(_mm512_mask_mov_pd(col[i], row_mask[i], zero), inv_v);
         }
         // Column j updated, in registers.
         let update = |j: usize| -> [__m512d; C] {
@@ -115,7 +120,6 @@ impl Step {
                 for i in 0..C {
                     v[i] = _mm512_fnmadd_pd(a_r, c[i], _mm512_load_pd(p.add(8 * i)));
                 }
-                v[R] = _mm512_mask_mov_pd(v[R], row_mask, _mm512_mul_pd(a_r, inv_v));
                 v
             }
         };
@@ -132,12 +136,12 @@ impl Step {
         for j in k + 2..n {
             store(j, &update(j));
         }
-        // -c / pivot (negation is exact).
+        // -c (negation is exact), 1 in row r.
+        let one = _mm512_set1_pd(1.0);
         let mut v = [zero; C];
         for i in 0..C {
-            v[i] = _mm512_sub_pd(zero, c[i]);
+            v[i] = _mm512_mask_mov_pd(_mm512_sub_pd(zero, c[i]), row_mask[i], one);
         }
-        v[R] = _mm512_mask_mov_pd(v[R], row_mask, inv_v);
         store(k, &v);
         next
     }
@@ -193,6 +197,7 @@ fn gauss_jordan<const C: usize>(a: &mut [f64], n: usize) -> Option<f64> {
 
     let mut candidates: u32 = ((1u64 << n) - 1) as u32;
     let mut pivot_rows = [0i64; MAX_N];
+    let mut inv_pivots = [0.0f64; MAX_N];
     let (mut det_mantissa, mut det_exponent) = (_mm_set_sd(1.0), _mm_setzero_pd());
     let zero = _mm512_setzero_pd();
     // The pivot column of the coming step lives in registers: step k updates column k + 1
@@ -259,6 +264,7 @@ fn gauss_jordan<const C: usize>(a: &mut [f64], n: usize) -> Option<f64> {
             _mm_add_sd(_mm_getexp_sd(b, b), _mm_getexp_sd(product, product)),
         );
         det_mantissa = _mm_getmant_sd::<_MM_MANT_NORM_1_2, _MM_MANT_SIGN_ZERO>(product, product);
+        inv_pivots[k] = inv_pivot;
         let step = Step {
             m,
             n,
@@ -266,26 +272,27 @@ fn gauss_jordan<const C: usize>(a: &mut [f64], n: usize) -> Option<f64> {
             r,
             inv_pivot,
         };
-        col = match r / 8 {
-            0 => step.eliminate::<C, 0>(&col),
-            1 => step.eliminate::<C, 1>(&col),
-            2 => step.eliminate::<C, 2>(&col),
-            _ => step.eliminate::<C, 3>(&col),
-        };
+        col = step.eliminate::<C>(&col);
     }
 
     // Step k pivoted on row r_k, so the working copy M is the inverse with rows and columns
-    // relabelled: inv(A)[k, r_j] = M[r_k, j]. Column r_j of the inverse gathers column j of
-    // M at rows r_0, r_1, ..: a permutation within the C registers of a column.
+    // relabelled, and row r_k still to be divided by pivot k: inv(A)[k, r_j] =
+    // M[r_k, j] / pivot_k. Column r_j of the inverse gathers column j of M at rows r_0, r_1,
+    // ..: a permutation within the C registers of a column, then a product with the
+    // reciprocal pivots in step order.
     // Output chunk o covers rows 8 o.., the last one rows n - 8..n (overlapping the one
     // before it with the same values: whole stores, for the reason of the copy-in).
     let out_row = |o: usize| if o + 1 < C { 8 * o } else { n - 8 };
     let mut index = [_mm512_setzero_si512(); C];
     let mut high = [0 as __mmask8; C];
-    for (o, (idx, hi)) in index.iter_mut().zip(high.iter_mut()).enumerate() {
-        // SAFETY: 8 entries of `pivot_rows` (out_row(o) + 8 <= n <= MAX_N).
-        *idx = unsafe { _mm512_loadu_si512(pivot_rows.as_ptr().add(out_row(o)).cast()) };
-        *hi = _mm512_test_epi64_mask(*idx, _mm512_set1_epi64(16));
+    let mut scale = [zero; C];
+    for o in 0..C {
+        // SAFETY: 8 entries of `pivot_rows` and `inv_pivots` (out_row(o) + 8 <= n <= MAX_N).
+        unsafe {
+            index[o] = _mm512_loadu_si512(pivot_rows.as_ptr().add(out_row(o)).cast());
+            scale[o] = _mm512_loadu_pd(inv_pivots.as_ptr().add(out_row(o)));
+        }
+        high[o] = _mm512_test_epi64_mask(index[o], _mm512_set1_epi64(16));
     }
     for j in 0..n {
         let mut col = [zero; C];
@@ -304,6 +311,7 @@ fn gauss_jordan<const C: usize>(a: &mut [f64], n: usize) -> Option<f64> {
             } else {
                 low
             };
+            let v = _mm512_mul_pd(v, scale[o]);
             // SAFETY: rows out_row(o)..out_row(o) + 8 <= n of a column of `a`.
             unsafe { _mm512_storeu_pd(dst.add(out_row(o)), v) };
         }
