@@ -75,7 +75,9 @@ struct Step {
     n: usize,
     k: usize,
     r: usize,
-    inv_pivot: f64,
+    /// `1 / |pivot|`, and whether the pivot is negative.
+    inv_abs: f64,
+    negative: bool,
 }
 
 impl Step {
@@ -99,16 +101,22 @@ impl Step {
             n,
             k,
             r,
-            inv_pivot,
+            inv_abs,
+            negative,
         } = *self;
         let stride = 8 * C;
         let zero = _mm512_setzero_pd();
+        let inv_pivot = if negative { -inv_abs } else { inv_abs };
         let inv_v = _mm512_set1_pd(inv_pivot);
+        let inv_abs_v = _mm512_set1_pd(inv_abs);
         let mut c = [zero; C];
+        let mut c_abs = [zero; C];
         let mut row_mask = [0 as __mmask8; C];
         for i in 0..C {
             row_mask[i] = chunk_mask(1u32 << r, i);
-            c[i] = _mm512_mul_pd(_mm512_mask_mov_pd(col[i], row_mask[i], zero), inv_v);
+            let masked = _mm512_mask_mov_pd(col[i], row_mask[i], zero);
+            c[i] = _mm512_mul_pd(masked, inv_v);
+            c_abs[i] = _mm512_mul_pd(masked, inv_abs_v);
         }
         // Column j updated, in registers.
         let update = |j: usize| -> [__m512d; C] {
@@ -123,13 +131,29 @@ impl Step {
                 v
             }
         };
+        // Column k + 1 is the next pivot column: the same products with the pivot's sign
+        // moved from c to the row-r entry (exact), so that they need not wait for it.
+        let next = if k + 1 < n {
+            // SAFETY: as in `update`.
+            unsafe {
+                let p = m.add((k + 1) * stride);
+                let a = *p.add(r);
+                let a_r = _mm512_set1_pd(if negative { -a } else { a });
+                let mut v = [zero; C];
+                for i in 0..C {
+                    v[i] = _mm512_fnmadd_pd(a_r, c_abs[i], _mm512_load_pd(p.add(8 * i)));
+                }
+                v
+            }
+        } else {
+            [zero; C]
+        };
         let store = |j: usize, v: &[__m512d; C]| {
             for (i, x) in v.iter().enumerate() {
                 // SAFETY: an aligned chunk of column j < n.
                 unsafe { _mm512_store_pd(m.add(j * stride + 8 * i), *x) };
             }
         };
-        let next = if k + 1 < n { update(k + 1) } else { [zero; C] };
         for j in 0..k {
             store(j, &update(j));
         }
@@ -209,26 +233,39 @@ fn gauss_jordan<const C: usize>(a: &mut [f64], n: usize) -> Option<f64> {
         *v = unsafe { _mm512_load_pd(m.add(at(0, i))) };
     }
     for k in 0..n {
-        // The largest |entry| of column k among the rows not yet pivoted on, in every lane
-        // (a butterfly of maxima), and the rows where the column is negative or NaN.
-        let mut abs = [zero; C];
-        let mut best = zero;
+        // The largest |entry| of column k among the rows not yet pivoted on, in every lane,
+        // and the rows where the column is negative or NaN. The maximum is taken on the bit
+        // patterns (for doubles without sign, integer order is numeric order, and a NaN
+        // candidate is refused anyway): integer maxima take one cycle, vmaxpd four, and
+        // this search is the critical path of the inverse.
+        let sign = _mm512_set1_epi64(i64::MAX);
+        let mut abs = [_mm512_setzero_si512(); C];
         let mut nan_rows = 0u32;
         let mut negative_rows = 0u32;
         for i in 0..C {
-            abs[i] = _mm512_abs_pd(col[i]);
             let cand = chunk_mask(candidates, i);
+            abs[i] = _mm512_maskz_and_epi64(cand, _mm512_castpd_si512(col[i]), sign);
             nan_rows |=
-                (_mm512_mask_cmp_pd_mask::<_CMP_UNORD_Q>(cand, abs[i], abs[i]) as u32) << (8 * i);
+                (_mm512_mask_cmp_pd_mask::<_CMP_UNORD_Q>(cand, col[i], col[i]) as u32) << (8 * i);
             negative_rows |=
                 (_mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(cand, col[i], zero) as u32) << (8 * i);
-            // vmaxpd returns its second operand when either is NaN.
-            best = _mm512_mask_max_pd(best, cand, abs[i], best);
         }
-        best = _mm512_max_pd(best, _mm512_shuffle_f64x2::<0b01_00_11_10>(best, best));
-        best = _mm512_max_pd(best, _mm512_shuffle_f64x2::<0b10_11_00_01>(best, best));
-        best = _mm512_max_pd(best, _mm512_permute_pd::<0b0101_0101>(best));
-        let best_abs = _mm512_cvtsd_f64(best);
+        // A tree over the chunks, then a butterfly over the lanes.
+        let mut best = abs[0];
+        if C == 4 {
+            best = _mm512_max_epi64(
+                _mm512_max_epi64(abs[0], abs[1]),
+                _mm512_max_epi64(abs[2], abs[3 % C]),
+            );
+        } else {
+            for a in &abs[1..] {
+                best = _mm512_max_epi64(best, *a);
+            }
+        }
+        best = _mm512_max_epi64(best, _mm512_shuffle_i64x2::<0b01_00_11_10>(best, best));
+        best = _mm512_max_epi64(best, _mm512_shuffle_i64x2::<0b10_11_00_01>(best, best));
+        best = _mm512_max_epi64(best, _mm512_shuffle_epi32::<0b01_00_11_10>(best));
+        let best_abs = _mm512_cvtsd_f64(_mm512_castsi512_pd(best));
         // Started before the row is known: 1 / -x is exactly -(1 / x).
         let inv_abs = 1.0 / best_abs;
         if nan_rows != 0 {
@@ -241,7 +278,7 @@ fn gauss_jordan<const C: usize>(a: &mut [f64], n: usize) -> Option<f64> {
         let mut hits = 0u32;
         for i in 0..C {
             let cand = chunk_mask(candidates, i);
-            hits |= (_mm512_mask_cmp_pd_mask::<_CMP_EQ_OQ>(cand, abs[i], best) as u32) << (8 * i);
+            hits |= (_mm512_mask_cmpeq_epi64_mask(cand, abs[i], best) as u32) << (8 * i);
         }
         if hits == 0 {
             return None;
@@ -270,7 +307,8 @@ fn gauss_jordan<const C: usize>(a: &mut [f64], n: usize) -> Option<f64> {
             n,
             k,
             r,
-            inv_pivot,
+            inv_abs,
+            negative,
         };
         col = step.eliminate::<C>(&col);
     }
