@@ -69,105 +69,180 @@ fn chunk_mask(rows: u32, i: usize) -> __mmask8 {
     (rows >> (8 * i)) as __mmask8
 }
 
-/// One Gauss-Jordan step on the padded working copy: pivot in row `r` of column `k`.
-struct Step {
-    m: *mut f64,
-    n: usize,
-    k: usize,
+/// A Gauss-Jordan step, once its pivot is chosen: pivot row `r`, and column `k` with a zero
+/// in row `r` divided by the pivot (`c`) and by its absolute value (`c_abs`).
+///
+/// The division of row `r` by the pivot is deferred: the working copy holds the pivoted
+/// rows unscaled, and their scale (`1 / pivot`; each row is pivoted on once) is applied
+/// when the inverse is written back. Candidate rows have scale 1, and in the update of
+/// row `i` its own scale cancels, so every other entry is computed as with the division;
+/// row `r` is simply left alone (`c` is zero there), which spares a masked move per chunk
+/// of every column: the update of a column is one broadcast and `C` FMAs.
+#[derive(Clone, Copy)]
+struct Pivot<const C: usize> {
     r: usize,
-    /// `1 / |pivot|`, and whether the pivot is negative.
-    inv_abs: f64,
     negative: bool,
+    c: [__m512d; C],
+    c_abs: [__m512d; C],
+    row_mask: [__mmask8; C],
 }
 
-impl Step {
-    /// With `c` column `k` (`col`) with a zero in row `r`, divided by the pivot: every column
-    /// `j != k` gets `col_j -= m[r, j] c`, and column `k` becomes `-c` with 1 in row `r`.
-    ///
-    /// This is the Gauss-Jordan step with the division of row `r` by the pivot deferred:
-    /// the working copy holds the pivoted rows unscaled, and their scale (`1 / pivot`, each
-    /// row is pivoted on once) is applied when the inverse is written back. Candidate rows
-    /// have scale 1, and in the update of row `i` its own scale cancels, so every other
-    /// entry is computed as before; row `r` is simply left alone, which spares a masked
-    /// move per chunk of every column (the update is one broadcast and `C` FMAs).
-    ///
-    /// Returns column `k + 1` updated (not stored: it is the next step's pivot column), or
-    /// zeros after the last step.
+/// The pivot search of a step on its column `col` (rows in `candidates`): the first row
+/// with the largest |entry|. `None` for a NaN candidate, or a pivot that is zero, not
+/// finite or at most `tiny`. Records the row, `1 / pivot` and the pivot's `log|.|` terms.
+///
+/// # Safety
+/// The CPU must support AVX-512F. (Not a `#[target_feature]` function, which could not be
+/// `#[inline(always)]`: a call, with its `vzeroupper` and the columns spilled around it,
+/// costs as much as the search; it is always inlined into [`gauss_jordan`], which is.)
+#[inline(always)]
+unsafe fn choose_pivot<const C: usize>(
+    col: &[__m512d; C],
+    candidates: &mut u32,
+    tiny: f64,
+    log_det: &mut (__m128d, __m128d),
+) -> Option<(Pivot<C>, f64)> {
+    // SAFETY: AVX-512F is available (the caller's promise).
+    unsafe {
+        let zero = _mm512_setzero_pd();
+        // The maximum is taken on the bit patterns (for doubles without sign, integer order is
+        // numeric order, and a NaN candidate is refused anyway): integer maxima take one
+        // cycle, vmaxpd four, and this search is the critical path of the inverse.
+        let sign = _mm512_set1_epi64(i64::MAX);
+        let mut abs = [_mm512_setzero_si512(); C];
+        let mut nan_rows = 0u32;
+        let mut negative_rows = 0u32;
+        for i in 0..C {
+            let cand = chunk_mask(*candidates, i);
+            abs[i] = _mm512_maskz_and_epi64(cand, _mm512_castpd_si512(col[i]), sign);
+            nan_rows |=
+                (_mm512_mask_cmp_pd_mask::<_CMP_UNORD_Q>(cand, col[i], col[i]) as u32) << (8 * i);
+            negative_rows |=
+                (_mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(cand, col[i], zero) as u32) << (8 * i);
+        }
+        // A tree over the chunks, then a butterfly over the lanes.
+        let mut best = if C == 4 {
+            _mm512_max_epi64(
+                _mm512_max_epi64(abs[0], abs[1 % C]),
+                _mm512_max_epi64(abs[2 % C], abs[3 % C]),
+            )
+        } else {
+            let mut b = abs[0];
+            for a in &abs[1..] {
+                b = _mm512_max_epi64(b, *a);
+            }
+            b
+        };
+        best = _mm512_max_epi64(best, _mm512_shuffle_i64x2::<0b01_00_11_10>(best, best));
+        best = _mm512_max_epi64(best, _mm512_shuffle_i64x2::<0b10_11_00_01>(best, best));
+        best = _mm512_max_epi64(best, _mm512_shuffle_epi32::<0b01_00_11_10>(best));
+        let best_abs = _mm512_cvtsd_f64(_mm512_castsi512_pd(best));
+        // Started before the row is known: 1 / -x is exactly -(1 / x).
+        let inv_abs = 1.0 / best_abs;
+        if nan_rows != 0 || best_abs == 0.0 || best_abs <= tiny || !best_abs.is_finite() {
+            return None;
+        }
+        let mut hits = 0u32;
+        for i in 0..C {
+            let cand = chunk_mask(*candidates, i);
+            hits |= (_mm512_mask_cmpeq_epi64_mask(cand, abs[i], best) as u32) << (8 * i);
+        }
+        if hits == 0 {
+            return None;
+        }
+        let r = hits.trailing_zeros() as usize;
+        *candidates &= !(1u32 << r);
+        let negative = negative_rows & (1u32 << r) != 0;
+        let inv_pivot = if negative { -inv_abs } else { inv_abs };
+        // log|det| as a mantissa in [1, 2) and a sum of exponents (vgetmant / vgetexp: exact,
+        // subnormals included, and no call that would clear the upper halves of the registers
+        // holding the columns).
+        let (mantissa, exponent) = log_det;
+        let b = _mm_set_sd(best_abs);
+        let product = _mm_mul_sd(
+            *mantissa,
+            _mm_getmant_sd::<_MM_MANT_NORM_1_2, _MM_MANT_SIGN_ZERO>(b, b),
+        );
+        *exponent = _mm_add_sd(
+            *exponent,
+            _mm_add_sd(_mm_getexp_sd(b, b), _mm_getexp_sd(product, product)),
+        );
+        *mantissa = _mm_getmant_sd::<_MM_MANT_NORM_1_2, _MM_MANT_SIGN_ZERO>(product, product);
+
+        let (inv_v, inv_abs_v) = (_mm512_set1_pd(inv_pivot), _mm512_set1_pd(inv_abs));
+        let mut pivot = Pivot {
+            r,
+            negative,
+            c: [zero; C],
+            c_abs: [zero; C],
+            row_mask: [0; C],
+        };
+        for i in 0..C {
+            pivot.row_mask[i] = chunk_mask(1u32 << r, i);
+            let masked = _mm512_mask_mov_pd(col[i], pivot.row_mask[i], zero);
+            pivot.c[i] = _mm512_mul_pd(masked, inv_v);
+            pivot.c_abs[i] = _mm512_mul_pd(masked, inv_abs_v);
+        }
+        Some((pivot, inv_pivot))
+    }
+}
+
+impl<const C: usize> Pivot<C> {
+    /// `col -= col[r] c`, for a column held in registers.
     #[inline]
     #[target_feature(enable = "avx512f")]
-    fn eliminate<const C: usize>(&self, col: &[__m512d; C]) -> [__m512d; C] {
-        let Step {
-            m,
-            n,
-            k,
-            r,
-            inv_abs,
-            negative,
-        } = *self;
-        let stride = 8 * C;
-        let zero = _mm512_setzero_pd();
-        let inv_pivot = if negative { -inv_abs } else { inv_abs };
-        let inv_v = _mm512_set1_pd(inv_pivot);
-        let inv_abs_v = _mm512_set1_pd(inv_abs);
-        let mut c = [zero; C];
-        let mut c_abs = [zero; C];
-        let mut row_mask = [0 as __mmask8; C];
-        for i in 0..C {
-            row_mask[i] = chunk_mask(1u32 << r, i);
-            let masked = _mm512_mask_mov_pd(col[i], row_mask[i], zero);
-            c[i] = _mm512_mul_pd(masked, inv_v);
-            c_abs[i] = _mm512_mul_pd(masked, inv_abs_v);
-        }
-        // Column j updated, in registers.
-        let update = |j: usize| -> [__m512d; C] {
-            // SAFETY: row r and the aligned chunks of column j < n, written by the copy-in.
-            unsafe {
-                let p = m.add(j * stride);
-                let a_r = _mm512_set1_pd(*p.add(r));
-                let mut v = [zero; C];
-                for i in 0..C {
-                    v[i] = _mm512_fnmadd_pd(a_r, c[i], _mm512_load_pd(p.add(8 * i)));
-                }
-                v
-            }
-        };
-        // Column k + 1 is the next pivot column: the same products with the pivot's sign
-        // moved from c to the row-r entry (exact), so that they need not wait for it.
-        let next = if k + 1 < n {
-            // SAFETY: as in `update`.
-            unsafe {
-                let p = m.add((k + 1) * stride);
-                let a = *p.add(r);
-                let a_r = _mm512_set1_pd(if negative { -a } else { a });
-                let mut v = [zero; C];
-                for i in 0..C {
-                    v[i] = _mm512_fnmadd_pd(a_r, c_abs[i], _mm512_load_pd(p.add(8 * i)));
-                }
-                v
-            }
+    fn update(&self, col: &[__m512d; C]) -> [__m512d; C] {
+        // Row r of the column, in every lane: a lane of one of up to four registers.
+        let lane = _mm512_set1_epi64(self.r as i64);
+        let low = _mm512_permutex2var_pd(col[0], lane, col[1 % C]);
+        let a = if C > 2 {
+            // A blend, not a branch: the pivot row is as good as random.
+            let high = _mm512_permutex2var_pd(col[2 % C], lane, col[(C - 1) % C]);
+            let upper = (0u8).wrapping_sub(((self.r >> 4) & 1) as u8);
+            _mm512_mask_blend_pd(upper, low, high)
         } else {
-            [zero; C]
+            low
         };
-        let store = |j: usize, v: &[__m512d; C]| {
-            for (i, x) in v.iter().enumerate() {
-                // SAFETY: an aligned chunk of column j < n.
-                unsafe { _mm512_store_pd(m.add(j * stride + 8 * i), *x) };
+        // The pivot's sign moved from c to the row-r entry (exact), so that this product,
+        // on the critical path, need not wait for it.
+        // (An XOR with the sign bit, not a branch: the sign is as good as random.)
+        let sign = _mm512_set1_epi64(((self.negative as u64) << 63) as i64);
+        let a = _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(a), sign));
+        let mut v = *col;
+        for i in 0..C {
+            v[i] = _mm512_fnmadd_pd(a, self.c_abs[i], col[i]);
+        }
+        v
+    }
+
+    /// `col_j -= m[r, j] c` for column `j` of the working copy `m`, stored back.
+    ///
+    /// # Safety
+    /// `m` holds at least `j + 1` columns of `8 C` entries, aligned to 64 bytes.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn update_stored(&self, m: *mut f64, j: usize) {
+        // SAFETY: the caller's promise.
+        unsafe {
+            let p = m.add(j * 8 * C);
+            let a = _mm512_set1_pd(*p.add(self.r));
+            for i in 0..C {
+                let q = p.add(8 * i);
+                _mm512_store_pd(q, _mm512_fnmadd_pd(a, self.c[i], _mm512_load_pd(q)));
             }
-        };
-        for j in 0..k {
-            store(j, &update(j));
         }
-        for j in k + 2..n {
-            store(j, &update(j));
-        }
-        // -c (negation is exact), 1 in row r.
-        let one = _mm512_set1_pd(1.0);
+    }
+
+    /// Column `k` after its own step: `-c` (negation is exact), 1 in row `r`.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn pivot_column(&self) -> [__m512d; C] {
+        let (zero, one) = (_mm512_setzero_pd(), _mm512_set1_pd(1.0));
         let mut v = [zero; C];
         for i in 0..C {
-            v[i] = _mm512_mask_mov_pd(_mm512_sub_pd(zero, c[i]), row_mask[i], one);
+            v[i] = _mm512_mask_mov_pd(_mm512_sub_pd(zero, self.c[i]), self.row_mask[i], one);
         }
-        store(k, &v);
-        next
+        v
     }
 }
 
@@ -222,96 +297,67 @@ fn gauss_jordan<const C: usize>(a: &mut [f64], n: usize) -> Option<f64> {
     let mut candidates: u32 = ((1u64 << n) - 1) as u32;
     let mut pivot_rows = [0i64; MAX_N];
     let mut inv_pivots = [0.0f64; MAX_N];
-    let (mut det_mantissa, mut det_exponent) = (_mm_set_sd(1.0), _mm_setzero_pd());
+    let mut log_det = (_mm_set_sd(1.0), _mm_setzero_pd());
     let zero = _mm512_setzero_pd();
-    // The pivot column of the coming step lives in registers: step k updates column k + 1
-    // first and keeps it, so that the chain from one pivot search to the next (the critical
-    // path of the inverse) never goes through memory.
-    let mut col = [zero; C];
-    for (i, v) in col.iter_mut().enumerate() {
-        // SAFETY: an aligned chunk of column 0, written by the copy-in.
-        *v = unsafe { _mm512_load_pd(m.add(at(0, i))) };
-    }
+    let load = |j: usize| -> [__m512d; C] {
+        let mut v = [zero; C];
+        for (i, x) in v.iter_mut().enumerate() {
+            // SAFETY: an aligned chunk of column j < n, written by the copy-in.
+            *x = unsafe { _mm512_load_pd(m.add(at(j, i))) };
+        }
+        v
+    };
+    let store = |j: usize, v: &[__m512d; C]| {
+        for (i, x) in v.iter().enumerate() {
+            // SAFETY: an aligned chunk of column j < n.
+            unsafe { _mm512_store_pd(m.add(at(j, i)), *x) };
+        }
+    };
+    // Software-pipelined by one step. The pivot searches form the critical path (search,
+    // reciprocal, update of the next pivot column, search ...), and the bulk of the work
+    // (every other column) needs only the step's pivot. So iteration k first chooses the
+    // pivot of step k + 1 and brings column k + 2 through steps k and k + 1 (in registers:
+    // it is the pivot column of step k + 2), and then applies step k to the columns
+    // outside k..=k + 2: work that is ready, and that the processor overlaps with the
+    // search and its chain. Columns k + 1 and k + 2 are never stored while they wait.
+    // SAFETY (both calls): this function runs with AVX-512F.
+    let (mut pivot, inv) =
+        unsafe { choose_pivot::<C>(&load(0), &mut candidates, tiny, &mut log_det) }?;
+    pivot_rows[0] = pivot.r as i64;
+    inv_pivots[0] = inv;
+    let mut next = if n > 1 {
+        pivot.update(&load(1))
+    } else {
+        [zero; C]
+    };
     for k in 0..n {
-        // The largest |entry| of column k among the rows not yet pivoted on, in every lane,
-        // and the rows where the column is negative or NaN. The maximum is taken on the bit
-        // patterns (for doubles without sign, integer order is numeric order, and a NaN
-        // candidate is refused anyway): integer maxima take one cycle, vmaxpd four, and
-        // this search is the critical path of the inverse.
-        let sign = _mm512_set1_epi64(i64::MAX);
-        let mut abs = [_mm512_setzero_si512(); C];
-        let mut nan_rows = 0u32;
-        let mut negative_rows = 0u32;
-        for i in 0..C {
-            let cand = chunk_mask(candidates, i);
-            abs[i] = _mm512_maskz_and_epi64(cand, _mm512_castpd_si512(col[i]), sign);
-            nan_rows |=
-                (_mm512_mask_cmp_pd_mask::<_CMP_UNORD_Q>(cand, col[i], col[i]) as u32) << (8 * i);
-            negative_rows |=
-                (_mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(cand, col[i], zero) as u32) << (8 * i);
-        }
-        // A tree over the chunks, then a butterfly over the lanes.
-        let mut best = abs[0];
-        if C == 4 {
-            best = _mm512_max_epi64(
-                _mm512_max_epi64(abs[0], abs[1]),
-                _mm512_max_epi64(abs[2], abs[3 % C]),
-            );
-        } else {
-            for a in &abs[1..] {
-                best = _mm512_max_epi64(best, *a);
+        let coming = if k + 1 < n {
+            let (p, inv) =
+                unsafe { choose_pivot::<C>(&next, &mut candidates, tiny, &mut log_det) }?;
+            pivot_rows[k + 1] = p.r as i64;
+            inv_pivots[k + 1] = inv;
+            if k + 2 < n {
+                next = p.update(&pivot.update(&load(k + 2)));
             }
-        }
-        best = _mm512_max_epi64(best, _mm512_shuffle_i64x2::<0b01_00_11_10>(best, best));
-        best = _mm512_max_epi64(best, _mm512_shuffle_i64x2::<0b10_11_00_01>(best, best));
-        best = _mm512_max_epi64(best, _mm512_shuffle_epi32::<0b01_00_11_10>(best));
-        let best_abs = _mm512_cvtsd_f64(_mm512_castsi512_pd(best));
-        // Started before the row is known: 1 / -x is exactly -(1 / x).
-        let inv_abs = 1.0 / best_abs;
-        if nan_rows != 0 {
-            return None;
-        }
-        if best_abs == 0.0 || best_abs <= tiny || !best_abs.is_finite() {
-            return None;
-        }
-        // The first candidate row holding it.
-        let mut hits = 0u32;
-        for i in 0..C {
-            let cand = chunk_mask(candidates, i);
-            hits |= (_mm512_mask_cmpeq_epi64_mask(cand, abs[i], best) as u32) << (8 * i);
-        }
-        if hits == 0 {
-            return None;
-        }
-        let r = hits.trailing_zeros() as usize;
-        candidates &= !(1u32 << r);
-        pivot_rows[k] = r as i64;
-        let negative = negative_rows & (1u32 << r) != 0;
-        let inv_pivot = if negative { -inv_abs } else { inv_abs };
-        // log|det| as a mantissa in [1, 2) and a sum of exponents (vgetmant / vgetexp: exact,
-        // subnormals included, and no call that would clear the upper halves of the
-        // registers holding the column).
-        let b = _mm_set_sd(best_abs);
-        let product = _mm_mul_sd(
-            det_mantissa,
-            _mm_getmant_sd::<_MM_MANT_NORM_1_2, _MM_MANT_SIGN_ZERO>(b, b),
-        );
-        det_exponent = _mm_add_sd(
-            det_exponent,
-            _mm_add_sd(_mm_getexp_sd(b, b), _mm_getexp_sd(product, product)),
-        );
-        det_mantissa = _mm_getmant_sd::<_MM_MANT_NORM_1_2, _MM_MANT_SIGN_ZERO>(product, product);
-        inv_pivots[k] = inv_pivot;
-        let step = Step {
-            m,
-            n,
-            k,
-            r,
-            inv_abs,
-            negative,
+            Some(p)
+        } else {
+            None
         };
-        col = step.eliminate::<C>(&col);
+        for j in 0..k {
+            // SAFETY: `m` holds n aligned columns of 8 C entries.
+            unsafe { pivot.update_stored(m, j) };
+        }
+        for j in k + 3..n {
+            // SAFETY: as above.
+            unsafe { pivot.update_stored(m, j) };
+        }
+        store(k, &pivot.pivot_column());
+        match coming {
+            Some(p) => pivot = p,
+            None => break,
+        }
     }
+    let (det_mantissa, det_exponent) = log_det;
 
     // Step k pivoted on row r_k, so the working copy M is the inverse with rows and columns
     // relabelled, and row r_k still to be divided by pivot k: inv(A)[k, r_j] =
