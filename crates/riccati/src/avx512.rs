@@ -1,16 +1,31 @@
 //! AVX-512 kernels for the sign-function iteration on `9..=32`-dimensional matrices (the
 //! Hamiltonian of a 5- to 16-state CARE; 20 x 20 for the B747).
 //!
-//! A column of such a matrix is two to four zmm registers, so a Gauss-Jordan step keeps the
-//! pivot column in registers and updates every other column with two to four FMAs. The
-//! generic kernels in [`crate::dense`] work in chunks of four (ymm) and swap rows; here the
-//! matrix is copied into a 64-byte aligned buffer with columns padded to a multiple of eight
-//! (every chunk is one cache line and a whole register), rows are never swapped (the pivot
-//! rows are remembered and the permutation is applied once, in registers, when the inverse
-//! is written back), and the row that a step pivots on is written with a masked move.
+//! A column of such a matrix is two to four zmm registers. The generic kernels in
+//! [`crate::dense`] work in chunks of four (ymm registers) and swap rows; the Gauss-Jordan
+//! inverse here instead
+//! - copies the matrix into a 64-byte aligned buffer with columns padded to a multiple of
+//!   eight rows (every chunk is one cache line and one register);
+//! - never swaps rows: the pivot rows are remembered, and the permutation is applied once,
+//!   in registers, when the inverse is written back;
+//! - defers the division of each pivot row by its pivot to that write-back, so that the
+//!   update of a column is one broadcast and two to four FMAs (no masked move for the
+//!   pivot row);
+//! - runs the pivot search on the bit patterns of |entries| (integer maxima: one cycle
+//!   each) and one step ahead of the bulk of the update, since the chain from one pivot
+//!   search to the next is the critical path.
+//!
+//! Whole loads and stores only, also at the ends of the unpadded columns the caller holds
+//! (a masked store keeps later loads that overlap it from being forwarded, which stalled
+//! the next column's loads).
 //!
 //! Chosen at run time: [`invert`] and [`sign_update`] return `None` when the CPU lacks
-//! AVX-512F or the size does not fit, and the caller uses the portable code.
+//! AVX-512F or the size does not fit, and the caller uses the portable code. FMAs and a
+//! different order of operations change the last bits against the portable code; the tests
+//! below compare the two.
+
+// The chunk loops index several arrays of registers in lockstep (`for i in 0..C`).
+#![allow(clippy::needless_range_loop)]
 
 use core::arch::x86_64::*;
 use std::mem::MaybeUninit;
@@ -39,12 +54,12 @@ pub(crate) fn invert(a: &mut [f64], n: usize) -> Option<Option<f64>> {
     Some(unsafe { invert_avx512(a, n) })
 }
 
-/// [`invert`] without the checks, for the benchmark and the tests.
+/// [`invert`] without the checks.
 ///
 /// # Safety
 /// The CPU must support AVX-512F; `9 <= n <= 32` and `a.len() == n * n`.
 #[target_feature(enable = "avx512f")]
-pub(crate) unsafe fn invert_avx512(a: &mut [f64], n: usize) -> Option<f64> {
+unsafe fn invert_avx512(a: &mut [f64], n: usize) -> Option<f64> {
     match n.div_ceil(8) {
         2 => gauss_jordan::<2>(a, n),
         3 => gauss_jordan::<3>(a, n),
