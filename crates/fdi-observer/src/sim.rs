@@ -390,7 +390,7 @@ impl TimeSeries {
 
 impl Recorder for TimeSeries {
     fn sample(&mut self, s: &Sample<'_>) {
-        let keep = self.count % self.every.max(1) == 0;
+        let keep = self.count.is_multiple_of(self.every.max(1));
         self.count += 1;
         if !keep {
             return;

@@ -39,7 +39,7 @@ impl FlightTrace {
     }
 
     pub fn push(&mut self, s: &FlightSample<'_>) {
-        if self.count % 10 == 0 {
+        if self.count.is_multiple_of(10) {
             let mut x = [0.0; 10];
             let mut xd = [0.0; 10];
             x.copy_from_slice(&s.x[..10]);

@@ -290,8 +290,25 @@ pub(crate) const fn invert_work_len(n: usize) -> usize {
 /// Returns `log|det A|`, or `None` when a pivot is exactly zero or the matrix is singular to
 /// working precision (pivot below `n * eps * ||A||_1`). `perm` (length `n`) and `work`
 /// (length [`invert_work_len`]) are scratch space so that iterative callers allocate once.
+///
+/// On x86-64 CPUs with AVX-512F, `9 <= n <= 32` goes to the kernel in [`crate::avx512`]
+/// (same contract; FMAs and no row swaps, so the last bits differ from the portable code).
 #[inline(always)]
 pub(crate) fn invert_in_place(a: &mut Dense, perm: &mut [usize], work: &mut [f64]) -> Option<f64> {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(result) = crate::avx512::invert(&mut a.data, a.rows) {
+        return result;
+    }
+    invert_in_place_portable(a, perm, work)
+}
+
+/// [`invert_in_place`] without the AVX-512 kernel.
+#[inline(always)]
+pub(crate) fn invert_in_place_portable(
+    a: &mut Dense,
+    perm: &mut [usize],
+    work: &mut [f64],
+) -> Option<f64> {
     let n = a.rows;
     debug_assert_eq!(a.cols, n);
     let tiny = (n as f64) * f64::EPSILON * a.norm_1();
@@ -369,6 +386,40 @@ pub(crate) fn invert_in_place(a: &mut Dense, perm: &mut [usize], work: &mut [f64
         }
     }
     Some(det_mantissa.ln() + det_exponent as f64 * std::f64::consts::LN_2)
+}
+
+/// The sign iteration's step `Z <- h1 Z + h2 inv` (`inv` = `Z⁻¹`), returning the 1-norms
+/// `(‖new - old‖_1, ‖new‖_1)` for its convergence test. With AVX-512F (and `n >= 8`) the
+/// column sums run in eight lanes ([`crate::avx512::sign_update`]); the new entries are the
+/// same either way.
+#[inline(always)]
+pub(crate) fn sign_update(z: &mut Dense, inv: &Dense, h1: f64, h2: f64) -> (f64, f64) {
+    let n = z.rows;
+    #[cfg(target_arch = "x86_64")]
+    if let Some(norms) = crate::avx512::sign_update(&mut z.data, &inv.data, n, h1, h2) {
+        return norms;
+    }
+    sign_update_portable(z, inv, h1, h2)
+}
+
+/// [`sign_update`] without the AVX-512 kernel.
+#[inline(always)]
+pub(crate) fn sign_update_portable(z: &mut Dense, inv: &Dense, h1: f64, h2: f64) -> (f64, f64) {
+    let n = z.rows;
+    let mut diff_norm = 0.0f64;
+    let mut new_norm = 0.0f64;
+    for (zc, ic) in z.data.chunks_exact_mut(n).zip(inv.data.chunks_exact(n)) {
+        let (mut dcol, mut ncol) = (0.0, 0.0);
+        for (zv, iv) in zc.iter_mut().zip(ic) {
+            let new = h1 * *zv + h2 * iv;
+            dcol += (new - *zv).abs();
+            ncol += new.abs();
+            *zv = new;
+        }
+        diff_norm = diff_norm.max(dcol);
+        new_norm = new_norm.max(ncol);
+    }
+    (diff_norm, new_norm)
 }
 
 /// `max_i |v_i|` over the entries that are not NaN (0 for none), in four lanes.
@@ -726,7 +777,9 @@ mod tests {
 
     #[test]
     fn inverse_times_matrix_is_identity_and_log_det_matches_lu() {
-        for n in [1, 2, 3, 7, 8, 12, 16, 20, 23, 24, 28, 32] {
+        for n in [
+            1, 2, 3, 7, 8, 9, 10, 12, 15, 16, 17, 20, 23, 24, 25, 28, 31, 32, 33, 40,
+        ] {
             let a = sample(n, n as u64 + 10);
             let mut inv = a.clone();
             let mut perm = vec![0; n];

@@ -39,6 +39,8 @@
 //! assert!(lqr.report.max_closed_loop_real_part < 0.0);
 //! ```
 
+#[cfg(target_arch = "x86_64")]
+mod avx512;
 mod care;
 mod dense;
 mod eigen_update;
@@ -139,4 +141,121 @@ fn expect_shape(
 
 fn check_finite(name: &str, m: MatRef<'_, f64>) -> Result<(), RiccatiError> {
     Ok(expect_finite(name, m)?)
+}
+
+/// The dense kernels behind [`solve_care`], exposed for `benches/dense.rs` only (not part of
+/// the API: no stability promise).
+#[doc(hidden)]
+pub mod bench_support {
+    use crate::dense::{invert_in_place_portable, invert_work_len, Dense};
+
+    /// An `n x n` Gauss-Jordan inverse with its scratch space, as the sign iteration holds it.
+    pub struct Inverter {
+        m: Dense,
+        perm: Vec<usize>,
+        work: Vec<f64>,
+    }
+
+    impl Inverter {
+        pub fn new(n: usize) -> Self {
+            Self {
+                m: Dense::zeros(n, n),
+                perm: vec![0; n],
+                work: vec![0.0; invert_work_len(n)],
+            }
+        }
+
+        /// The inverse computed by the last call, column-major.
+        pub fn inverse(&self) -> &[f64] {
+            &self.m.data
+        }
+
+        /// Copies the column-major `a` in and inverts it with the portable kernel, as the CARE
+        /// solver runs it (compiled for AVX2 and FMA when the CPU has them); returns
+        /// `log|det A|` or `None` when singular.
+        pub fn invert_portable(&mut self, a: &[f64]) -> Option<f64> {
+            self.m.data.copy_from_slice(a);
+            #[cfg(target_arch = "x86_64")]
+            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+                // SAFETY: the CPU supports the features `portable_avx2` is compiled for.
+                return unsafe { portable_avx2(&mut self.m, &mut self.perm, &mut self.work) };
+            }
+            invert_in_place_portable(&mut self.m, &mut self.perm, &mut self.work)
+        }
+
+        /// The same with the AVX-512 kernel (`9 <= n <= 32`): `None` when the CPU lacks
+        /// AVX-512F or `n` is out of range, else `Some` of what the portable kernel returns.
+        pub fn invert_avx512(&mut self, a: &[f64]) -> Option<Option<f64>> {
+            self.m.data.copy_from_slice(a);
+            #[cfg(target_arch = "x86_64")]
+            {
+                crate::avx512::invert(&mut self.m.data, self.m.rows)
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            {
+                None
+            }
+        }
+    }
+
+    /// The sign iteration's update `z <- h1 z + h2 inv` on a column-major `n x n` pair,
+    /// returning the 1-norms of the change and of the new `z`.
+    pub struct Update {
+        z: Dense,
+        inv: Dense,
+    }
+
+    impl Update {
+        pub fn new(z: &[f64], inv: &[f64], n: usize) -> Self {
+            let dense = |v: &[f64]| Dense {
+                rows: n,
+                cols: n,
+                data: v.to_vec(),
+            };
+            Self {
+                z: dense(z),
+                inv: dense(inv),
+            }
+        }
+
+        /// The portable loop, compiled for AVX2 and FMA when the CPU has them.
+        pub fn portable(&mut self, h1: f64, h2: f64) -> (f64, f64) {
+            portable_update(&mut self.z, &self.inv, h1, h2)
+        }
+
+        /// The AVX-512 loop (`None` when the CPU lacks AVX-512F or `n < 8`).
+        pub fn avx512(&mut self, h1: f64, h2: f64) -> Option<(f64, f64)> {
+            #[cfg(target_arch = "x86_64")]
+            {
+                let n = self.z.rows;
+                crate::avx512::sign_update(&mut self.z.data, &self.inv.data, n, h1, h2)
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            {
+                let _ = (h1, h2);
+                None
+            }
+        }
+    }
+
+    fn portable_update(z: &mut Dense, inv: &Dense, h1: f64, h2: f64) -> (f64, f64) {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU supports the features `portable_update_avx2` is compiled for.
+            return unsafe { portable_update_avx2(z, inv, h1, h2) };
+        }
+        crate::dense::sign_update_portable(z, inv, h1, h2)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn portable_update_avx2(z: &mut Dense, inv: &Dense, h1: f64, h2: f64) -> (f64, f64) {
+        crate::dense::sign_update_portable(z, inv, h1, h2)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn portable_avx2(m: &mut Dense, perm: &mut [usize], work: &mut [f64]) -> Option<f64> {
+        invert_in_place_portable(m, perm, work)
+    }
 }

@@ -1,0 +1,685 @@
+//! AVX-512 kernels for the sign-function iteration on `9..=32`-dimensional matrices (the
+//! Hamiltonian of a 5- to 16-state CARE; 20 x 20 for the B747).
+//!
+//! A column of such a matrix is two to four zmm registers. The generic kernels in
+//! [`crate::dense`] work in chunks of four (ymm registers) and swap rows; the Gauss-Jordan
+//! inverse here instead
+//! - copies the matrix into a 64-byte aligned buffer with columns padded to a multiple of
+//!   eight rows (every chunk is one cache line and one register);
+//! - never swaps rows: the pivot rows are remembered, and the permutation is applied once,
+//!   in registers, when the inverse is written back;
+//! - defers the division of each pivot row by its pivot to that write-back, so that the
+//!   update of a column is one broadcast and two to four FMAs (no masked move for the
+//!   pivot row);
+//! - runs the pivot search on the bit patterns of |entries| (integer maxima: one cycle
+//!   each) and one step ahead of the bulk of the update, since the chain from one pivot
+//!   search to the next is the critical path.
+//!
+//! Whole loads and stores only, also at the ends of the unpadded columns the caller holds
+//! (a masked store keeps later loads that overlap it from being forwarded, which stalled
+//! the next column's loads).
+//!
+//! Chosen at run time: [`invert`] and [`sign_update`] return `None` when the CPU lacks
+//! AVX-512F or the size does not fit, and the caller uses the portable code. FMAs and a
+//! different order of operations change the last bits against the portable code; the tests
+//! below compare the two.
+
+// The chunk loops index several arrays of registers in lockstep (`for i in 0..C`).
+#![allow(clippy::needless_range_loop)]
+
+use core::arch::x86_64::*;
+use std::mem::MaybeUninit;
+
+/// The largest dimension the kernels take (four zmm per column).
+const MAX_N: usize = 32;
+
+/// Whether the CPU runs AVX-512F (the detection is cached by `std`: one atomic load).
+#[inline(always)]
+fn available() -> bool {
+    std::is_x86_feature_detected!("avx512f")
+}
+
+/// Gauss-Jordan inverse with partial pivoting of the column-major `n x n` matrix in `a`, in
+/// place, with the contract of [`crate::dense::invert_in_place`]: `Some(log|det|)`, or
+/// `Some(None)` when a pivot is zero, below `n eps ||A||_1` or not finite, or when a
+/// candidate of a pivot search is NaN (NaN never becomes a pivot: the inverse would carry
+/// it). `None` when the AVX-512 kernel does not apply (CPU or size), so that the caller
+/// falls back to the portable code.
+#[inline(always)]
+pub(crate) fn invert(a: &mut [f64], n: usize) -> Option<Option<f64>> {
+    if !(9..=MAX_N).contains(&n) || a.len() != n * n || !available() {
+        return None;
+    }
+    // SAFETY: the CPU supports AVX-512F (checked above); the sizes are checked too.
+    Some(unsafe { invert_avx512(a, n) })
+}
+
+/// [`invert`] without the checks.
+///
+/// # Safety
+/// The CPU must support AVX-512F; `9 <= n <= 32` and `a.len() == n * n`.
+#[target_feature(enable = "avx512f")]
+unsafe fn invert_avx512(a: &mut [f64], n: usize) -> Option<f64> {
+    match n.div_ceil(8) {
+        2 => gauss_jordan::<2>(a, n),
+        3 => gauss_jordan::<3>(a, n),
+        4 => gauss_jordan::<4>(a, n),
+        _ => None,
+    }
+}
+
+/// Column-major working copy, each column padded to `8 C` entries (zeros below row `n`).
+#[repr(C, align(64))]
+struct Padded(MaybeUninit<[f64; MAX_N * MAX_N]>);
+
+/// Lane mask of the first `len` lanes (`len <= 8`).
+#[inline(always)]
+fn lanes(len: usize) -> __mmask8 {
+    ((1u32 << len) - 1) as __mmask8
+}
+
+/// The 8-lane mask of chunk `i` of a row set given as one bit per row.
+#[inline(always)]
+fn chunk_mask(rows: u32, i: usize) -> __mmask8 {
+    (rows >> (8 * i)) as __mmask8
+}
+
+/// A Gauss-Jordan step, once its pivot is chosen: pivot row `r`, and column `k` with a zero
+/// in row `r` divided by the pivot (`c`) and by its absolute value (`c_abs`).
+///
+/// The division of row `r` by the pivot is deferred: the working copy holds the pivoted
+/// rows unscaled, and their scale (`1 / pivot`; each row is pivoted on once) is applied
+/// when the inverse is written back. Candidate rows have scale 1, and in the update of
+/// row `i` its own scale cancels, so every other entry is computed as with the division;
+/// row `r` is simply left alone (`c` is zero there), which spares a masked move per chunk
+/// of every column: the update of a column is one broadcast and `C` FMAs.
+#[derive(Clone, Copy)]
+struct Pivot<const C: usize> {
+    r: usize,
+    negative: bool,
+    c: [__m512d; C],
+    c_abs: [__m512d; C],
+    row_mask: [__mmask8; C],
+}
+
+/// The pivot search of a step on its column `col` (rows in `candidates`): the first row
+/// with the largest |entry|. `None` for a NaN candidate, or a pivot that is zero, not
+/// finite or at most `tiny`. Records the row, `1 / pivot` and the pivot's `log|.|` terms.
+///
+/// # Safety
+/// The CPU must support AVX-512F. (Not a `#[target_feature]` function, which could not be
+/// `#[inline(always)]`: a call, with its `vzeroupper` and the columns spilled around it,
+/// costs as much as the search; it is always inlined into [`gauss_jordan`], which is.)
+#[inline(always)]
+unsafe fn choose_pivot<const C: usize>(
+    col: &[__m512d; C],
+    candidates: &mut u32,
+    tiny: f64,
+    log_det: &mut (__m128d, __m128d),
+) -> Option<(Pivot<C>, f64)> {
+    // SAFETY: AVX-512F is available (the caller's promise).
+    unsafe {
+        let zero = _mm512_setzero_pd();
+        // The maximum is taken on the bit patterns (for doubles without sign, integer order is
+        // numeric order, and a NaN candidate is refused anyway): integer maxima take one
+        // cycle, vmaxpd four, and this search is the critical path of the inverse.
+        let sign = _mm512_set1_epi64(i64::MAX);
+        let mut abs = [_mm512_setzero_si512(); C];
+        let mut nan_rows = 0u32;
+        let mut negative_rows = 0u32;
+        for i in 0..C {
+            let cand = chunk_mask(*candidates, i);
+            abs[i] = _mm512_maskz_and_epi64(cand, _mm512_castpd_si512(col[i]), sign);
+            nan_rows |=
+                (_mm512_mask_cmp_pd_mask::<_CMP_UNORD_Q>(cand, col[i], col[i]) as u32) << (8 * i);
+            negative_rows |=
+                (_mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(cand, col[i], zero) as u32) << (8 * i);
+        }
+        // A tree over the chunks, then a butterfly over the lanes.
+        let mut best = if C == 4 {
+            _mm512_max_epi64(
+                _mm512_max_epi64(abs[0], abs[1 % C]),
+                _mm512_max_epi64(abs[2 % C], abs[3 % C]),
+            )
+        } else {
+            let mut b = abs[0];
+            for a in &abs[1..] {
+                b = _mm512_max_epi64(b, *a);
+            }
+            b
+        };
+        best = _mm512_max_epi64(best, _mm512_shuffle_i64x2::<0b01_00_11_10>(best, best));
+        best = _mm512_max_epi64(best, _mm512_shuffle_i64x2::<0b10_11_00_01>(best, best));
+        best = _mm512_max_epi64(best, _mm512_shuffle_epi32::<0b01_00_11_10>(best));
+        let best_abs = _mm512_cvtsd_f64(_mm512_castsi512_pd(best));
+        // Started before the row is known: 1 / -x is exactly -(1 / x).
+        let inv_abs = 1.0 / best_abs;
+        if nan_rows != 0 || best_abs == 0.0 || best_abs <= tiny || !best_abs.is_finite() {
+            return None;
+        }
+        let mut hits = 0u32;
+        for i in 0..C {
+            let cand = chunk_mask(*candidates, i);
+            hits |= (_mm512_mask_cmpeq_epi64_mask(cand, abs[i], best) as u32) << (8 * i);
+        }
+        if hits == 0 {
+            return None;
+        }
+        let r = hits.trailing_zeros() as usize;
+        *candidates &= !(1u32 << r);
+        let negative = negative_rows & (1u32 << r) != 0;
+        let inv_pivot = if negative { -inv_abs } else { inv_abs };
+        // log|det| as a mantissa in [1, 2) and a sum of exponents (vgetmant / vgetexp: exact,
+        // subnormals included, and no call that would clear the upper halves of the registers
+        // holding the columns).
+        let (mantissa, exponent) = log_det;
+        let b = _mm_set_sd(best_abs);
+        let product = _mm_mul_sd(
+            *mantissa,
+            _mm_getmant_sd::<_MM_MANT_NORM_1_2, _MM_MANT_SIGN_ZERO>(b, b),
+        );
+        *exponent = _mm_add_sd(
+            *exponent,
+            _mm_add_sd(_mm_getexp_sd(b, b), _mm_getexp_sd(product, product)),
+        );
+        *mantissa = _mm_getmant_sd::<_MM_MANT_NORM_1_2, _MM_MANT_SIGN_ZERO>(product, product);
+
+        let (inv_v, inv_abs_v) = (_mm512_set1_pd(inv_pivot), _mm512_set1_pd(inv_abs));
+        let mut pivot = Pivot {
+            r,
+            negative,
+            c: [zero; C],
+            c_abs: [zero; C],
+            row_mask: [0; C],
+        };
+        for i in 0..C {
+            pivot.row_mask[i] = chunk_mask(1u32 << r, i);
+            let masked = _mm512_mask_mov_pd(col[i], pivot.row_mask[i], zero);
+            pivot.c[i] = _mm512_mul_pd(masked, inv_v);
+            pivot.c_abs[i] = _mm512_mul_pd(masked, inv_abs_v);
+        }
+        Some((pivot, inv_pivot))
+    }
+}
+
+impl<const C: usize> Pivot<C> {
+    /// `col -= col[r] c`, for a column held in registers.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn update(&self, col: &[__m512d; C]) -> [__m512d; C] {
+        // Row r of the column, in every lane: a lane of one of up to four registers.
+        let lane = _mm512_set1_epi64(self.r as i64);
+        let low = _mm512_permutex2var_pd(col[0], lane, col[1 % C]);
+        let a = if C > 2 {
+            // A blend, not a branch: the pivot row is as good as random.
+            let high = _mm512_permutex2var_pd(col[2 % C], lane, col[(C - 1) % C]);
+            let upper = (0u8).wrapping_sub(((self.r >> 4) & 1) as u8);
+            _mm512_mask_blend_pd(upper, low, high)
+        } else {
+            low
+        };
+        // The pivot's sign moved from c to the row-r entry (exact), so that this product,
+        // on the critical path, need not wait for it.
+        // (An XOR with the sign bit, not a branch: the sign is as good as random.)
+        let sign = _mm512_set1_epi64(((self.negative as u64) << 63) as i64);
+        let a = _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(a), sign));
+        let mut v = *col;
+        for i in 0..C {
+            v[i] = _mm512_fnmadd_pd(a, self.c_abs[i], col[i]);
+        }
+        v
+    }
+
+    /// `col_j -= m[r, j] c` for column `j` of the working copy `m`, stored back.
+    ///
+    /// # Safety
+    /// `m` holds at least `j + 1` columns of `8 C` entries, aligned to 64 bytes.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn update_stored(&self, m: *mut f64, j: usize) {
+        // SAFETY: the caller's promise.
+        unsafe {
+            let p = m.add(j * 8 * C);
+            let a = _mm512_set1_pd(*p.add(self.r));
+            for i in 0..C {
+                let q = p.add(8 * i);
+                _mm512_store_pd(q, _mm512_fnmadd_pd(a, self.c[i], _mm512_load_pd(q)));
+            }
+        }
+    }
+
+    /// Column `k` after its own step: `-c` (negation is exact), 1 in row `r`.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn pivot_column(&self) -> [__m512d; C] {
+        let (zero, one) = (_mm512_setzero_pd(), _mm512_set1_pd(1.0));
+        let mut v = [zero; C];
+        for i in 0..C {
+            v[i] = _mm512_mask_mov_pd(_mm512_sub_pd(zero, self.c[i]), self.row_mask[i], one);
+        }
+        v
+    }
+}
+
+/// Gauss-Jordan on an `n x n` matrix, `8 (C - 1) < n <= 8 C`.
+#[inline]
+#[target_feature(enable = "avx512f")]
+fn gauss_jordan<const C: usize>(a: &mut [f64], n: usize) -> Option<f64> {
+    debug_assert!(n > 8 * (C - 1) && n <= 8 * C && a.len() == n * n);
+    let stride = 8 * C;
+    let tail = lanes(n - 8 * (C - 1));
+    let mut padded = Padded(MaybeUninit::uninit());
+    let m = padded.0.as_mut_ptr().cast::<f64>();
+    // Chunk `i` of column `j` of the working copy.
+    let at = |j: usize, i: usize| j * stride + 8 * i;
+
+    // Copy in, with the column sums of |A| for the singularity threshold. The last
+    // `t = n - 8 (C - 1)` rows of a column are the top lanes of the eight-row window ending
+    // it, moved down: whole loads and stores only (masked ones keep loads that overlap them
+    // from being forwarded, and the caller has just written or is about to read `a`).
+    let t = n - 8 * (C - 1);
+    let shift_down = _mm512_add_epi64(
+        _mm512_set_epi64(7, 6, 5, 4, 3, 2, 1, 0),
+        _mm512_set1_epi64(8 - t as i64),
+    );
+    let mut norm_1 = 0.0f64;
+    for j in 0..n {
+        let src = a[j * n..(j + 1) * n].as_ptr();
+        let mut sum = _mm512_setzero_pd();
+        for i in 0..C {
+            // SAFETY: chunk i < C - 1 reads entries 8 i..8 i + 8 <= 8 (C - 1) < n of column
+            // j, the last one entries n - 8..n (n > 8); the store is an aligned chunk of
+            // `padded` (at(j, i) + 8 <= 8 C n <= MAX_N^2).
+            let v = unsafe {
+                let v = if i + 1 < C {
+                    _mm512_loadu_pd(src.add(8 * i))
+                } else {
+                    _mm512_maskz_permutexvar_pd(tail, shift_down, _mm512_loadu_pd(src.add(n - 8)))
+                };
+                _mm512_store_pd(m.add(at(j, i)), v);
+                v
+            };
+            sum = _mm512_add_pd(sum, _mm512_abs_pd(v));
+        }
+        let s = _mm512_reduce_add_pd(sum);
+        // NaN sums never win, as in `Dense::norm_1`.
+        if s > norm_1 {
+            norm_1 = s;
+        }
+    }
+    let tiny = (n as f64) * f64::EPSILON * norm_1;
+
+    let mut candidates: u32 = ((1u64 << n) - 1) as u32;
+    let mut pivot_rows = [0i64; MAX_N];
+    let mut inv_pivots = [0.0f64; MAX_N];
+    let mut log_det = (_mm_set_sd(1.0), _mm_setzero_pd());
+    let zero = _mm512_setzero_pd();
+    let load = |j: usize| -> [__m512d; C] {
+        let mut v = [zero; C];
+        for (i, x) in v.iter_mut().enumerate() {
+            // SAFETY: an aligned chunk of column j < n, written by the copy-in.
+            *x = unsafe { _mm512_load_pd(m.add(at(j, i))) };
+        }
+        v
+    };
+    let store = |j: usize, v: &[__m512d; C]| {
+        for (i, x) in v.iter().enumerate() {
+            // SAFETY: an aligned chunk of column j < n.
+            unsafe { _mm512_store_pd(m.add(at(j, i)), *x) };
+        }
+    };
+    // Software-pipelined by one step. The pivot searches form the critical path (search,
+    // reciprocal, update of the next pivot column, search ...), and the bulk of the work
+    // (every other column) needs only the step's pivot. So iteration k first chooses the
+    // pivot of step k + 1 and brings column k + 2 through steps k and k + 1 (in registers:
+    // it is the pivot column of step k + 2), and then applies step k to the columns
+    // outside k..=k + 2: work that is ready, and that the processor overlaps with the
+    // search and its chain. Columns k + 1 and k + 2 are never stored while they wait.
+    // SAFETY (both calls): this function runs with AVX-512F.
+    let (mut pivot, inv) =
+        unsafe { choose_pivot::<C>(&load(0), &mut candidates, tiny, &mut log_det) }?;
+    pivot_rows[0] = pivot.r as i64;
+    inv_pivots[0] = inv;
+    let mut next = if n > 1 {
+        pivot.update(&load(1))
+    } else {
+        [zero; C]
+    };
+    for k in 0..n {
+        let coming = if k + 1 < n {
+            let (p, inv) =
+                unsafe { choose_pivot::<C>(&next, &mut candidates, tiny, &mut log_det) }?;
+            pivot_rows[k + 1] = p.r as i64;
+            inv_pivots[k + 1] = inv;
+            if k + 2 < n {
+                next = p.update(&pivot.update(&load(k + 2)));
+            }
+            Some(p)
+        } else {
+            None
+        };
+        for j in 0..k {
+            // SAFETY: `m` holds n aligned columns of 8 C entries.
+            unsafe { pivot.update_stored(m, j) };
+        }
+        for j in k + 3..n {
+            // SAFETY: as above.
+            unsafe { pivot.update_stored(m, j) };
+        }
+        store(k, &pivot.pivot_column());
+        match coming {
+            Some(p) => pivot = p,
+            None => break,
+        }
+    }
+    let (det_mantissa, det_exponent) = log_det;
+
+    // Step k pivoted on row r_k, so the working copy M is the inverse with rows and columns
+    // relabelled, and row r_k still to be divided by pivot k: inv(A)[k, r_j] =
+    // M[r_k, j] / pivot_k. Column r_j of the inverse gathers column j of M at rows r_0, r_1,
+    // ..: a permutation within the C registers of a column, then a product with the
+    // reciprocal pivots in step order.
+    // Output chunk o covers rows 8 o.., the last one rows n - 8..n (overlapping the one
+    // before it with the same values: whole stores, for the reason of the copy-in).
+    let out_row = |o: usize| if o + 1 < C { 8 * o } else { n - 8 };
+    let mut index = [_mm512_setzero_si512(); C];
+    let mut high = [0 as __mmask8; C];
+    let mut scale = [zero; C];
+    for o in 0..C {
+        // SAFETY: 8 entries of `pivot_rows` and `inv_pivots` (out_row(o) + 8 <= n <= MAX_N).
+        unsafe {
+            index[o] = _mm512_loadu_si512(pivot_rows.as_ptr().add(out_row(o)).cast());
+            scale[o] = _mm512_loadu_pd(inv_pivots.as_ptr().add(out_row(o)));
+        }
+        high[o] = _mm512_test_epi64_mask(index[o], _mm512_set1_epi64(16));
+    }
+    for j in 0..n {
+        let mut col = [zero; C];
+        for (i, v) in col.iter_mut().enumerate() {
+            // SAFETY: an aligned chunk of column j < n.
+            *v = unsafe { _mm512_load_pd(m.add(at(j, i))) };
+        }
+        let dst = a[pivot_rows[j] as usize * n..][..n].as_mut_ptr();
+        for o in 0..C {
+            // Lanes choose among 16 entries by index bits 0-3 (bit 3 picks the second
+            // table), and between the two tables of 16 by bit 4.
+            let low = _mm512_permutex2var_pd(col[0], index[o], col[1.min(C - 1)]);
+            let v = if C > 2 {
+                let upper = _mm512_permutex2var_pd(col[2.min(C - 1)], index[o], col[C - 1]);
+                _mm512_mask_blend_pd(high[o], low, upper)
+            } else {
+                low
+            };
+            let v = _mm512_mul_pd(v, scale[o]);
+            // SAFETY: rows out_row(o)..out_row(o) + 8 <= n of a column of `a`.
+            unsafe { _mm512_storeu_pd(dst.add(out_row(o)), v) };
+        }
+    }
+    Some(_mm_cvtsd_f64(det_mantissa).ln() + _mm_cvtsd_f64(det_exponent) * std::f64::consts::LN_2)
+}
+
+/// The sign iteration's update `Z <- h1 Z + h2 Z⁻¹` on the column-major `n x n` matrices
+/// `z` and `inv` (`n >= 8`), returning `(max_j sum_i |new - old|, max_j sum_i |new|)`, the
+/// 1-norms of the change and of the new iterate. Each entry is computed as the portable
+/// loop computes it (`h1 z + h2 inv`, two products and a sum, no FMA); the column sums run
+/// in eight lanes. `None` when the CPU lacks AVX-512F or `n < 8`.
+#[inline(always)]
+pub(crate) fn sign_update(
+    z: &mut [f64],
+    inv: &[f64],
+    n: usize,
+    h1: f64,
+    h2: f64,
+) -> Option<(f64, f64)> {
+    if n < 8 || z.len() != n * n || inv.len() != n * n || !available() {
+        return None;
+    }
+    // SAFETY: the CPU supports AVX-512F (checked above); the sizes are checked too.
+    Some(unsafe { sign_update_avx512(z, inv, n, h1, h2) })
+}
+
+#[target_feature(enable = "avx512f")]
+fn sign_update_avx512(z: &mut [f64], inv: &[f64], n: usize, h1: f64, h2: f64) -> (f64, f64) {
+    let (h1v, h2v) = (_mm512_set1_pd(h1), _mm512_set1_pd(h2));
+    let full = n / 8;
+    let left = n % 8;
+    // The last n % 8 rows are the top lanes of the eight-row window ending the column: a
+    // whole load and store (a masked store would stall the next column's loads, which
+    // overlap its masked-off lanes, until it reaches the cache).
+    let window = (0xffu32 << (8 - left)) as __mmask8;
+    let (mut diff_norm, mut new_norm) = (0.0f64, 0.0f64);
+    for (zc, ic) in z.chunks_exact_mut(n).zip(inv.chunks_exact(n)) {
+        let (zp, ip) = (zc.as_mut_ptr(), ic.as_ptr());
+        let (mut dsum, mut nsum) = (_mm512_setzero_pd(), _mm512_setzero_pd());
+        let new_of = |zv: __m512d, iv: __m512d| {
+            _mm512_add_pd(_mm512_mul_pd(h1v, zv), _mm512_mul_pd(h2v, iv))
+        };
+        // The window first, from the old entries (the last whole chunk overlaps it).
+        let tail = (left != 0).then(|| {
+            // SAFETY: entries n - 8..n of the columns zc and ic (n >= 8).
+            let zv = unsafe { _mm512_loadu_pd(zp.add(n - 8)) };
+            let new = new_of(zv, unsafe { _mm512_loadu_pd(ip.add(n - 8)) });
+            dsum = _mm512_mask_abs_pd(_mm512_setzero_pd(), window, _mm512_sub_pd(new, zv));
+            nsum = _mm512_mask_abs_pd(_mm512_setzero_pd(), window, new);
+            new
+        });
+        for c in 0..full {
+            // SAFETY: entries 8 c..8 c + 8 <= n of the columns zc and ic (length n).
+            unsafe {
+                let zv = _mm512_loadu_pd(zp.add(8 * c));
+                let new = new_of(zv, _mm512_loadu_pd(ip.add(8 * c)));
+                dsum = _mm512_add_pd(dsum, _mm512_abs_pd(_mm512_sub_pd(new, zv)));
+                nsum = _mm512_add_pd(nsum, _mm512_abs_pd(new));
+                _mm512_storeu_pd(zp.add(8 * c), new);
+            }
+        }
+        if let Some(new) = tail {
+            // SAFETY: entries n - 8..n of the column zc; the rows it shares with the last
+            // whole chunk get the same values again.
+            unsafe { _mm512_storeu_pd(zp.add(n - 8), new) };
+        }
+        diff_norm = diff_norm.max(_mm512_reduce_add_pd(dsum));
+        new_norm = new_norm.max(_mm512_reduce_add_pd(nsum));
+    }
+    (diff_norm, new_norm)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dense::{invert_in_place_portable, invert_work_len, Dense};
+
+    /// Entries uniform in [-0.5, 0.5) from a linear congruential generator.
+    fn sample(n: usize, seed: u64) -> Dense {
+        let mut s = seed;
+        let mut m = Dense::zeros(n, n);
+        for v in m.data.iter_mut() {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            *v = ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5;
+        }
+        m
+    }
+
+    fn portable(a: &Dense) -> (Dense, Option<f64>) {
+        let n = a.rows;
+        let mut inv = a.clone();
+        let log_det = invert_in_place_portable(
+            &mut inv,
+            &mut vec![0; n],
+            &mut vec![0.0; invert_work_len(n)],
+        );
+        (inv, log_det)
+    }
+
+    /// The AVX-512 result, or `None` on a CPU without AVX-512F (the comparison is skipped).
+    fn vectorised(a: &Dense) -> Option<(Dense, Option<f64>)> {
+        let mut inv = a.clone();
+        invert(&mut inv.data, a.rows).map(|log_det| (inv, log_det))
+    }
+
+    /// Largest `|x - y| / (r_i c_j)` over the entries, for positive row and column weights.
+    fn weighted_diff(x: &Dense, y: &Dense, r: &[f64], c: &[f64]) -> f64 {
+        let mut worst = 0.0f64;
+        for j in 0..x.cols {
+            for i in 0..x.rows {
+                worst = worst.max((x.at(i, j) - y.at(i, j)).abs() / (r[i] * c[j]));
+            }
+        }
+        worst
+    }
+
+    #[test]
+    fn matches_the_portable_inverse_on_random_matrices() {
+        if !available() {
+            return;
+        }
+        for n in 9..=MAX_N {
+            for seed in 0..5 {
+                let a = sample(n, 1000 * n as u64 + seed);
+                let (expected, expected_log_det) = portable(&a);
+                let (inv, log_det) = vectorised(&a).expect("AVX-512F kernel for 9..=32");
+                let scale = expected.data.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                let ones = vec![1.0; n];
+                let diff = weighted_diff(&inv, &expected, &ones, &ones) / scale;
+                assert!(diff < 1e-12, "n={n} seed={seed}: {diff:e}");
+                let (l, el) = (log_det.unwrap(), expected_log_det.unwrap());
+                assert!(
+                    (l - el).abs() < 1e-12 * el.abs().max(1.0),
+                    "n={n}: {l} {el}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn matches_the_portable_inverse_on_badly_scaled_matrices() {
+        if !available() {
+            return;
+        }
+        // A = D1 S D2 with D1, D2 spanning 1e-3..1e3 (entries over twelve decades; wider and
+        // the small pivots fall below the singularity threshold n eps ||A||_1): inv(A) = D2⁻¹ inv(S) D1⁻¹, so entry
+        // (i, j) is measured against 1 / (d2_i d1_j) (times the size of inv(S)).
+        for n in [9, 12, 16, 20, 23, 24, 31, 32] {
+            let s = sample(n, 77 + n as u64);
+            let d1: Vec<f64> = (0..n)
+                .map(|i| 10f64.powf(-3.0 + 6.0 * ((i * 7) % n) as f64 / (n - 1) as f64))
+                .collect();
+            let d2: Vec<f64> = (0..n)
+                .map(|i| 10f64.powf(3.0 - 6.0 * ((i * 5) % n) as f64 / (n - 1) as f64))
+                .collect();
+            let a = Dense::from_fn(n, n, |i, j| d1[i] * s.at(i, j) * d2[j]);
+            let (expected, expected_log_det) = portable(&a);
+            let (inv, log_det) = vectorised(&a).unwrap();
+            let (s_inv, _) = portable(&s);
+            let s_scale = s_inv.data.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let r: Vec<f64> = d2.iter().map(|v| s_scale / v).collect();
+            let c: Vec<f64> = d1.iter().map(|v| 1.0 / v).collect();
+            let diff = weighted_diff(&inv, &expected, &r, &c);
+            assert!(diff < 1e-12, "n={n}: {diff:e}");
+            // As accurate as the portable code against inv(S) scaled (1e-14 for both).
+            let reference = Dense::from_fn(n, n, |i, j| s_inv.at(i, j) / (d2[i] * d1[j]));
+            let (err, expected_err) = (
+                weighted_diff(&inv, &reference, &r, &c),
+                weighted_diff(&expected, &reference, &r, &c),
+            );
+            assert!(
+                err < 1e-12 && err < 10.0 * expected_err + 1e-14,
+                "n={n}: {err:e} {expected_err:e}"
+            );
+            let (l, el) = (log_det.unwrap(), expected_log_det.unwrap());
+            assert!(
+                (l - el).abs() < 1e-12 * el.abs().max(1.0),
+                "n={n}: {l} {el}"
+            );
+        }
+    }
+
+    #[test]
+    fn pivots_on_the_largest_entry_of_a_permuted_matrix() {
+        if !available() {
+            return;
+        }
+        // A permutation matrix with tiny entries elsewhere: every step must pick the row of
+        // the 1, and the inverse is the transpose up to O(1e-10).
+        let n = 20;
+        let target = |j: usize| (7 * j + 3) % n;
+        let a = Dense::from_fn(n, n, |i, j| {
+            if i == target(j) {
+                1.0
+            } else {
+                1e-10 * ((i + 2 * j) % 5) as f64
+            }
+        });
+        let (inv, log_det) = vectorised(&a).unwrap();
+        for j in 0..n {
+            for i in 0..n {
+                let e = if j == target(i) { 1.0 } else { 0.0 };
+                assert!((inv.at(i, j) - e).abs() < 1e-8, "({i}, {j})");
+            }
+        }
+        assert!(log_det.unwrap().abs() < 1e-8);
+    }
+
+    #[test]
+    fn nan_and_singular_matrices_give_none() {
+        if !available() {
+            return;
+        }
+        for n in [9, 20, 32] {
+            let a = sample(n, 5 + n as u64);
+            for (i, j) in [(0, 0), (n - 1, 0), (3, n - 1), (n - 1, n - 1)] {
+                let mut bad = a.clone();
+                *bad.at_mut(i, j) = f64::NAN;
+                assert_eq!(vectorised(&bad).unwrap().1, None, "NaN at ({i}, {j})");
+                assert_eq!(portable(&bad).1, None, "portable, NaN at ({i}, {j})");
+                *bad.at_mut(i, j) = f64::INFINITY;
+                assert_eq!(vectorised(&bad).unwrap().1, None, "inf at ({i}, {j})");
+            }
+            // Two equal columns: singular to working precision.
+            let mut singular = a.clone();
+            for i in 0..n {
+                *singular.at_mut(i, n - 1) = singular.at(i, 1);
+            }
+            assert_eq!(vectorised(&singular).unwrap().1, None);
+            assert_eq!(portable(&singular).1, None);
+            assert_eq!(vectorised(&Dense::zeros(n, n)).unwrap().1, None);
+        }
+    }
+
+    #[test]
+    fn sign_update_matches_the_portable_loop() {
+        if !available() {
+            return;
+        }
+        for n in [8, 9, 20, 23, 40] {
+            let z = sample(n, 3 + n as u64);
+            let inv = sample(n, 4 + n as u64);
+            let (h1, h2) = (0.37, 1.9);
+            let mut expected = z.clone();
+            let (mut diff_norm, mut new_norm) = (0.0f64, 0.0f64);
+            for (zc, ic) in expected
+                .data
+                .chunks_exact_mut(n)
+                .zip(inv.data.chunks_exact(n))
+            {
+                let (mut d, mut s) = (0.0, 0.0);
+                for (zv, iv) in zc.iter_mut().zip(ic) {
+                    let new = h1 * *zv + h2 * iv;
+                    d += (new - *zv).abs();
+                    s += new.abs();
+                    *zv = new;
+                }
+                diff_norm = diff_norm.max(d);
+                new_norm = new_norm.max(s);
+            }
+            let mut got = z.clone();
+            let (d, s) = sign_update(&mut got.data, &inv.data, n, h1, h2).unwrap();
+            assert_eq!(got, expected, "n={n}");
+            assert!((d - diff_norm).abs() <= 1e-14 * diff_norm, "n={n}");
+            assert!((s - new_norm).abs() <= 1e-14 * new_norm, "n={n}");
+        }
+        assert!(sign_update(&mut [0.0; 49], &[0.0; 49], 7, 1.0, 1.0).is_none());
+    }
+}
