@@ -50,21 +50,38 @@ pub(crate) fn invert(a: &mut [f64], n: usize) -> Option<Option<f64>> {
     if !(9..=MAX_N).contains(&n) || a.len() != n * n || !available() {
         return None;
     }
-    // SAFETY: the CPU supports AVX-512F (checked above); the sizes are checked too.
-    Some(unsafe { invert_avx512(a, n) })
+    let p = a.as_mut_ptr();
+    // SAFETY: the CPU supports AVX-512F (checked above); the sizes are checked too; the
+    // kernel has read all of its source before it writes its destination.
+    Some(unsafe { invert_avx512(p, p, n) })
+}
+
+/// [`invert`] of `src` written to `dst` (`src` untouched): the sign iteration keeps its
+/// iterate and needs no copy to invert.
+#[inline(always)]
+pub(crate) fn invert_into(src: &[f64], dst: &mut [f64], n: usize) -> Option<Option<f64>> {
+    if !(9..=MAX_N).contains(&n) || src.len() != n * n || dst.len() != n * n || !available() {
+        return None;
+    }
+    // SAFETY: as for `invert`; the two slices are distinct.
+    Some(unsafe { invert_avx512(src.as_ptr(), dst.as_mut_ptr(), n) })
 }
 
 /// [`invert`] without the checks.
 ///
 /// # Safety
-/// The CPU must support AVX-512F; `9 <= n <= 32` and `a.len() == n * n`.
+/// The CPU must support AVX-512F; `9 <= n <= 32`; `src` and `dst` each point to `n * n`
+/// valid entries (they may be the same).
 #[target_feature(enable = "avx512f")]
-unsafe fn invert_avx512(a: &mut [f64], n: usize) -> Option<f64> {
-    match n.div_ceil(8) {
-        2 => gauss_jordan::<2>(a, n),
-        3 => gauss_jordan::<3>(a, n),
-        4 => gauss_jordan::<4>(a, n),
-        _ => None,
+unsafe fn invert_avx512(src: *const f64, dst: *mut f64, n: usize) -> Option<f64> {
+    // SAFETY: the caller's promises are `gauss_jordan`'s.
+    unsafe {
+        match n.div_ceil(8) {
+            2 => gauss_jordan::<2>(src, dst, n),
+            3 => gauss_jordan::<3>(src, dst, n),
+            4 => gauss_jordan::<4>(src, dst, n),
+            _ => None,
+        }
     }
 }
 
@@ -261,11 +278,15 @@ impl<const C: usize> Pivot<C> {
     }
 }
 
-/// Gauss-Jordan on an `n x n` matrix, `8 (C - 1) < n <= 8 C`.
+/// Gauss-Jordan on the `n x n` matrix at `src`, `8 (C - 1) < n <= 8 C`, its inverse written
+/// to `dst` (which may be `src`: it is read completely into the working copy first).
+///
+/// # Safety
+/// `src` and `dst` each point to `n * n` valid entries.
 #[inline]
 #[target_feature(enable = "avx512f")]
-fn gauss_jordan<const C: usize>(a: &mut [f64], n: usize) -> Option<f64> {
-    debug_assert!(n > 8 * (C - 1) && n <= 8 * C && a.len() == n * n);
+unsafe fn gauss_jordan<const C: usize>(src: *const f64, dst: *mut f64, n: usize) -> Option<f64> {
+    debug_assert!(n > 8 * (C - 1) && n <= 8 * C);
     let stride = 8 * C;
     let tail = lanes(n - 8 * (C - 1));
     let mut padded = Padded(MaybeUninit::uninit());
@@ -284,7 +305,8 @@ fn gauss_jordan<const C: usize>(a: &mut [f64], n: usize) -> Option<f64> {
     );
     let mut norm_1 = 0.0f64;
     for j in 0..n {
-        let src = a[j * n..(j + 1) * n].as_ptr();
+        // SAFETY: column j of the n x n source.
+        let src = unsafe { src.add(j * n) };
         let mut sum = _mm512_setzero_pd();
         for i in 0..C {
             // SAFETY: chunk i < C - 1 reads entries 8 i..8 i + 8 <= 8 (C - 1) < n of column
@@ -399,7 +421,8 @@ fn gauss_jordan<const C: usize>(a: &mut [f64], n: usize) -> Option<f64> {
             // SAFETY: an aligned chunk of column j < n.
             *v = unsafe { _mm512_load_pd(m.add(at(j, i))) };
         }
-        let dst = a[pivot_rows[j] as usize * n..][..n].as_mut_ptr();
+        // SAFETY: column r_j < n of the n x n destination.
+        let dst = unsafe { dst.add(pivot_rows[j] as usize * n) };
         for o in 0..C {
             // Lanes choose among 16 entries by index bits 0-3 (bit 3 picks the second
             // table), and between the two tables of 16 by bit 4.
@@ -528,6 +551,23 @@ mod tests {
             }
         }
         worst
+    }
+
+    #[test]
+    fn out_of_place_inverse_is_the_in_place_one_and_leaves_its_source() {
+        if !available() {
+            return;
+        }
+        for n in [9, 16, 20, 27, 32] {
+            let a = sample(n, 77 + n as u64);
+            let mut in_place = a.data.clone();
+            let log_det = invert(&mut in_place, n).unwrap();
+            let mut out = vec![f64::NAN; n * n];
+            let log_det_out = invert_into(&a.data, &mut out, n).unwrap();
+            assert_eq!(log_det, log_det_out);
+            assert_eq!(in_place, out, "n={n}");
+            assert_eq!(a.data, sample(n, 77 + n as u64).data);
+        }
     }
 
     #[test]

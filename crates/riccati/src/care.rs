@@ -554,8 +554,15 @@ fn sign_function_solution(
     let mut converged = false;
     while iterations < options.max_sign_iterations {
         iterations += 1;
-        inv.data.copy_from_slice(&z.data);
-        let Some(log_det) = invert_in_place(&mut inv, &mut perm, &mut work) else {
+        #[cfg(target_arch = "x86_64")]
+        let fast = crate::avx512::invert_into(&z.data, &mut inv.data, nn);
+        #[cfg(not(target_arch = "x86_64"))]
+        let fast = None;
+        let inverted = fast.unwrap_or_else(|| {
+            inv.data.copy_from_slice(&z.data);
+            invert_in_place(&mut inv, &mut perm, &mut work)
+        });
+        let Some(log_det) = inverted else {
             // Z singular: H has an eigenvalue at (or numerically at) zero.
             return Err(RiccatiError::NotConverged {
                 iterations,
