@@ -56,17 +56,6 @@ pub(crate) fn invert(a: &mut [f64], n: usize) -> Option<Option<f64>> {
     Some(unsafe { invert_avx512(p, p, n) })
 }
 
-/// [`invert`] of `src` written to `dst` (`src` untouched): the sign iteration keeps its
-/// iterate and needs no copy to invert.
-#[inline(always)]
-pub(crate) fn invert_into(src: &[f64], dst: &mut [f64], n: usize) -> Option<Option<f64>> {
-    if !(9..=MAX_N).contains(&n) || src.len() != n * n || dst.len() != n * n || !available() {
-        return None;
-    }
-    // SAFETY: as for `invert`; the two slices are distinct.
-    Some(unsafe { invert_avx512(src.as_ptr(), dst.as_mut_ptr(), n) })
-}
-
 /// [`invert`] without the checks.
 ///
 /// # Safety
@@ -77,9 +66,9 @@ unsafe fn invert_avx512(src: *const f64, dst: *mut f64, n: usize) -> Option<f64>
     // SAFETY: the caller's promises are `gauss_jordan`'s.
     unsafe {
         match n.div_ceil(8) {
-            2 => gauss_jordan::<2>(src, dst, n),
-            3 => gauss_jordan::<3>(src, dst, n),
-            4 => gauss_jordan::<4>(src, dst, n),
+            2 => gauss_jordan::<2>(src, dst, n, None),
+            3 => gauss_jordan::<3>(src, dst, n, None),
+            4 => gauss_jordan::<4>(src, dst, n, None),
             _ => None,
         }
     }
@@ -285,7 +274,12 @@ impl<const C: usize> Pivot<C> {
 /// `src` and `dst` each point to `n * n` valid entries.
 #[inline]
 #[target_feature(enable = "avx512f")]
-unsafe fn gauss_jordan<const C: usize>(src: *const f64, dst: *mut f64, n: usize) -> Option<f64> {
+unsafe fn gauss_jordan<const C: usize>(
+    src: *const f64,
+    dst: *mut f64,
+    n: usize,
+    mut fused: Option<&mut FusedStep>,
+) -> Option<f64> {
     debug_assert!(n > 8 * (C - 1) && n <= 8 * C);
     let stride = 8 * C;
     let tail = lanes(n - 8 * (C - 1));
@@ -395,6 +389,8 @@ unsafe fn gauss_jordan<const C: usize>(src: *const f64, dst: *mut f64, n: usize)
         }
     }
     let (det_mantissa, det_exponent) = log_det;
+    let log_abs_det =
+        _mm_cvtsd_f64(det_mantissa).ln() + _mm_cvtsd_f64(det_exponent) * std::f64::consts::LN_2;
 
     // Step k pivoted on row r_k, so the working copy M is the inverse with rows and columns
     // relabelled, and row r_k still to be divided by pivot k: inv(A)[k, r_j] =
@@ -415,6 +411,19 @@ unsafe fn gauss_jordan<const C: usize>(src: *const f64, dst: *mut f64, n: usize)
         }
         high[o] = _mm512_test_epi64_mask(index[o], _mm512_set1_epi64(16));
     }
+    // The fused sign step's weights, and the lanes of the last output chunk that are not in
+    // the one before it (so that the column sums count each row once).
+    let weights = fused.as_deref_mut().map(|f| {
+        let mu = if f.scaling {
+            (-log_abs_det / n as f64).exp()
+        } else {
+            1.0
+        };
+        f.mu = mu;
+        (_mm512_set1_pd(0.5 * mu), _mm512_set1_pd(0.5 / mu))
+    });
+    let last_new = (0xffu32 << (8 * C - n)) as __mmask8;
+    let (mut diff_norm, mut new_norm) = (0.0f64, 0.0f64);
     for j in 0..n {
         let mut col = [zero; C];
         for (i, v) in col.iter_mut().enumerate() {
@@ -423,6 +432,7 @@ unsafe fn gauss_jordan<const C: usize>(src: *const f64, dst: *mut f64, n: usize)
         }
         // SAFETY: column r_j < n of the n x n destination.
         let dst = unsafe { dst.add(pivot_rows[j] as usize * n) };
+        let mut out = [zero; C];
         for o in 0..C {
             // Lanes choose among 16 entries by index bits 0-3 (bit 3 picks the second
             // table), and between the two tables of 16 by bit 4.
@@ -433,12 +443,86 @@ unsafe fn gauss_jordan<const C: usize>(src: *const f64, dst: *mut f64, n: usize)
             } else {
                 low
             };
-            let v = _mm512_mul_pd(v, scale[o]);
-            // SAFETY: rows out_row(o)..out_row(o) + 8 <= n of a column of `a`.
-            unsafe { _mm512_storeu_pd(dst.add(out_row(o)), v) };
+            out[o] = _mm512_mul_pd(v, scale[o]);
+        }
+        if let Some((h1, h2)) = weights {
+            // The sign step in place (dst is the iterate): every old chunk is read before
+            // any is written, since the last one overlaps the one before it. Each entry as
+            // the portable loop computes it (two products and a sum, no FMA).
+            let (mut dsum, mut nsum) = (zero, zero);
+            let mut old = [zero; C];
+            for o in 0..C {
+                // SAFETY: rows out_row(o)..out_row(o) + 8 <= n of column r_j.
+                old[o] = unsafe { _mm512_loadu_pd(dst.add(out_row(o))) };
+            }
+            for o in 0..C {
+                let new = _mm512_add_pd(_mm512_mul_pd(h1, old[o]), _mm512_mul_pd(h2, out[o]));
+                let lanes = if o + 1 < C { 0xff } else { last_new };
+                dsum = _mm512_mask_add_pd(
+                    dsum,
+                    lanes,
+                    dsum,
+                    _mm512_abs_pd(_mm512_sub_pd(new, old[o])),
+                );
+                nsum = _mm512_mask_add_pd(nsum, lanes, nsum, _mm512_abs_pd(new));
+                out[o] = new;
+            }
+            diff_norm = diff_norm.max(_mm512_reduce_add_pd(dsum));
+            new_norm = new_norm.max(_mm512_reduce_add_pd(nsum));
+        }
+        for o in 0..C {
+            // SAFETY: rows out_row(o)..out_row(o) + 8 <= n of a column of the destination.
+            unsafe { _mm512_storeu_pd(dst.add(out_row(o)), out[o]) };
         }
     }
-    Some(_mm_cvtsd_f64(det_mantissa).ln() + _mm_cvtsd_f64(det_exponent) * std::f64::consts::LN_2)
+    if let Some(f) = fused {
+        f.diff_norm = diff_norm;
+        f.new_norm = new_norm;
+    }
+    Some(log_abs_det)
+}
+
+/// What a fused sign step ([`sign_step`]) reports, and whether it scales.
+pub(crate) struct FusedStep {
+    /// Determinant scaling for this step (else `μ = 1`).
+    pub scaling: bool,
+    /// The `μ` used.
+    pub mu: f64,
+    /// 1-norm of the change of the iterate, and of the new iterate.
+    pub diff_norm: f64,
+    pub new_norm: f64,
+}
+
+/// One step of the scaled sign iteration `Z ← (μ Z + Z⁻¹ / μ) / 2` on the column-major
+/// `n x n` iterate in place, with `μ = |det Z|^(-1/n)` when `step.scaling` (else 1): the
+/// inverse is combined with `Z` as it is written back, so that neither a copy of `Z` nor a
+/// second pass over both is needed. Returns `Some(log|det Z|)` (with `step` filled in), or
+/// `Some(None)` for a singular `Z` (as [`invert`]; `Z` is then unchanged), or `None` when
+/// the kernel does not apply (the caller runs the portable step).
+#[inline(always)]
+pub(crate) fn sign_step(z: &mut [f64], n: usize, step: &mut FusedStep) -> Option<Option<f64>> {
+    if !(9..=MAX_N).contains(&n) || z.len() != n * n || !available() {
+        return None;
+    }
+    let p = z.as_mut_ptr();
+    // SAFETY: AVX-512F is available and the size fits (checked above); the kernel reads all
+    // of `z` before it writes, and writes each column once, reading its old entries first.
+    Some(unsafe { sign_step_avx512(p, n, step) })
+}
+
+/// # Safety
+/// The CPU must support AVX-512F; `9 <= n <= 32`; `z` points to `n * n` valid entries.
+#[target_feature(enable = "avx512f")]
+unsafe fn sign_step_avx512(z: *mut f64, n: usize, step: &mut FusedStep) -> Option<f64> {
+    // SAFETY: the caller's promises are `gauss_jordan`'s.
+    unsafe {
+        match n.div_ceil(8) {
+            2 => gauss_jordan::<2>(z, z, n, Some(step)),
+            3 => gauss_jordan::<3>(z, z, n, Some(step)),
+            4 => gauss_jordan::<4>(z, z, n, Some(step)),
+            _ => None,
+        }
+    }
 }
 
 /// The sign iteration's update `Z <- h1 Z + h2 Z⁻¹` on the column-major `n x n` matrices
@@ -554,20 +638,56 @@ mod tests {
     }
 
     #[test]
-    fn out_of_place_inverse_is_the_in_place_one_and_leaves_its_source() {
+    fn fused_sign_step_matches_the_portable_step() {
         if !available() {
             return;
         }
         for n in [9, 16, 20, 27, 32] {
-            let a = sample(n, 77 + n as u64);
-            let mut in_place = a.data.clone();
-            let log_det = invert(&mut in_place, n).unwrap();
-            let mut out = vec![f64::NAN; n * n];
-            let log_det_out = invert_into(&a.data, &mut out, n).unwrap();
-            assert_eq!(log_det, log_det_out);
-            assert_eq!(in_place, out, "n={n}");
-            assert_eq!(a.data, sample(n, 77 + n as u64).data);
+            for scaling in [true, false] {
+                let z0 = sample(n, 77 + n as u64);
+                // Portable: inverse, scaling, update.
+                let (inv, log_det) = portable(&z0);
+                let log_det = log_det.unwrap();
+                let mu = if scaling {
+                    (-log_det / n as f64).exp()
+                } else {
+                    1.0
+                };
+                let mut expected = z0.clone();
+                let (d, nn) =
+                    crate::dense::sign_update_portable(&mut expected, &inv, 0.5 * mu, 0.5 / mu);
+                let mut z = z0.data.clone();
+                let mut step = FusedStep {
+                    scaling,
+                    mu: f64::NAN,
+                    diff_norm: f64::NAN,
+                    new_norm: f64::NAN,
+                };
+                let got = sign_step(&mut z, n, &mut step).unwrap().unwrap();
+                assert!((got - log_det).abs() < 1e-12 * log_det.abs().max(1.0));
+                assert!((step.mu - mu).abs() < 1e-12 * mu, "n={n}");
+                let scale = expected.data.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                for (a, b) in z.iter().zip(&expected.data) {
+                    assert!((a - b).abs() < 1e-12 * scale, "n={n} scaling={scaling}");
+                }
+                assert!(
+                    (step.diff_norm - d).abs() < 1e-12 * d,
+                    "n={n}: {} {d}",
+                    step.diff_norm
+                );
+                assert!((step.new_norm - nn).abs() < 1e-12 * nn, "n={n}");
+            }
         }
+        // A singular iterate is refused and left as it was.
+        let mut singular = vec![0.0; 400];
+        let mut step = FusedStep {
+            scaling: true,
+            mu: 1.0,
+            diff_norm: 0.0,
+            new_norm: 0.0,
+        };
+        assert_eq!(sign_step(&mut singular, 20, &mut step), Some(None));
+        assert!(singular.iter().all(|&v| v == 0.0));
     }
 
     #[test]

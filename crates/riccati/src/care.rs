@@ -554,29 +554,26 @@ fn sign_function_solution(
     let mut converged = false;
     while iterations < options.max_sign_iterations {
         iterations += 1;
-        #[cfg(target_arch = "x86_64")]
-        let fast = crate::avx512::invert_into(&z.data, &mut inv.data, nn);
-        #[cfg(not(target_arch = "x86_64"))]
-        let fast = None;
-        let inverted = fast.unwrap_or_else(|| {
+        // The step fused into the AVX-512 inverse's write-back where it applies, else the
+        // inverse, the scaling and the update one after the other. `None`: Z is singular,
+        // H has an eigenvalue at (or numerically at) zero.
+        let step = fused_sign_step(&mut z, scaling).unwrap_or_else(|| {
             inv.data.copy_from_slice(&z.data);
-            invert_in_place(&mut inv, &mut perm, &mut work)
+            let log_det = invert_in_place(&mut inv, &mut perm, &mut work)?;
+            let mu = if scaling {
+                (-log_det / nn as f64).exp()
+            } else {
+                1.0
+            };
+            Some(sign_update(&mut z, &inv, 0.5 * mu, 0.5 / mu))
         });
-        let Some(log_det) = inverted else {
-            // Z singular: H has an eigenvalue at (or numerically at) zero.
+        let Some((diff_norm, new_norm)) = step else {
             return Err(RiccatiError::NotConverged {
                 iterations,
                 last_change,
                 nearest: c64::new(0.0, 0.0),
             });
         };
-        let mu = if scaling {
-            (-log_det / nn as f64).exp()
-        } else {
-            1.0
-        };
-        let (h1, h2) = (0.5 * mu, 0.5 / mu);
-        let (diff_norm, new_norm) = sign_update(&mut z, &inv, h1, h2);
         let change = diff_norm / new_norm;
         if !change.is_finite() {
             break;
@@ -640,6 +637,30 @@ fn sign_function_solution(
     };
     x.symmetrize();
     Ok((x, iterations))
+}
+
+/// One scaled sign step `Z ← (μZ + Z⁻¹/μ)/2` by the AVX-512 kernel: `Some(Some(1-norms of
+/// the change and of the new iterate))`, `Some(None)` for a singular `Z`, `None` when the
+/// kernel does not apply (CPU or size).
+#[inline(always)]
+fn fused_sign_step(z: &mut Dense, scaling: bool) -> Option<Option<(f64, f64)>> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let mut step = crate::avx512::FusedStep {
+            scaling,
+            mu: 1.0,
+            diff_norm: 0.0,
+            new_norm: 0.0,
+        };
+        let n = z.rows;
+        crate::avx512::sign_step(&mut z.data, n, &mut step)
+            .map(|log_det| log_det.map(|_| (step.diff_norm, step.new_norm)))
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = (z, scaling);
+        None
+    }
 }
 
 /// `R(X) = A'X + XA - XGX + Q` with the terms its relative size is measured against.
