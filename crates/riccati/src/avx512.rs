@@ -591,6 +591,92 @@ fn sign_update_avx512(z: &mut [f64], inv: &[f64], n: usize, h1: f64, h2: f64) ->
     (diff_norm, new_norm)
 }
 
+/// `C += alpha A op(B)` for column-major `A` (`m x k`, `8 <= m <= 16`), `op(B) = B` (`k x n`)
+/// or `B'` (`B` is `n x k`), `C` (`m x n`); `ldb` is `B`'s row count. Four columns of `C` at
+/// a time, so that eight independent FMA chains hide each other's latency; a column is two
+/// zmm registers, the second one the eight-row window ending it (whole loads and stores,
+/// the rows both registers cover computed identically). `false` when the kernel does not
+/// apply (CPU or size) and nothing was done.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn gemm_small(
+    alpha: f64,
+    a: &[f64],
+    m: usize,
+    k: usize,
+    b: &[f64],
+    ldb: usize,
+    trans_b: bool,
+    c: &mut [f64],
+    n: usize,
+) -> bool {
+    if !(8..=16).contains(&m) || a.len() < m * k || c.len() < m * n || !available() {
+        return false;
+    }
+    let b_len = if trans_b { ldb * k } else { ldb * n };
+    if b.len() < b_len || ldb < if trans_b { n } else { k } {
+        return false;
+    }
+    // SAFETY: AVX-512F is available and every access below is inside the checked lengths.
+    unsafe { gemm_small_avx512(alpha, a, m, k, b, ldb, trans_b, c, n) };
+    true
+}
+
+#[allow(clippy::too_many_arguments)]
+#[target_feature(enable = "avx512f")]
+fn gemm_small_avx512(
+    alpha: f64,
+    a: &[f64],
+    m: usize,
+    k: usize,
+    b: &[f64],
+    ldb: usize,
+    trans_b: bool,
+    c: &mut [f64],
+    n: usize,
+) {
+    let (ap, bp, cp) = (a.as_ptr(), b.as_ptr(), c.as_mut_ptr());
+    let hi = m - 8;
+    let alpha = _mm512_set1_pd(alpha);
+    let b_at = |l: usize, j: usize| {
+        let idx = if trans_b { l * ldb + j } else { j * ldb + l };
+        // SAFETY: l < k, j < n: inside B (checked by the caller).
+        unsafe { *bp.add(idx) }
+    };
+    let mut j0 = 0;
+    while j0 < n {
+        let cols = (n - j0).min(4);
+        let mut lo_acc = [_mm512_setzero_pd(); 4];
+        let mut hi_acc = [_mm512_setzero_pd(); 4];
+        for l in 0..k {
+            // SAFETY: rows 0..8 and m - 8..m of column l < k of A.
+            let (a_lo, a_hi) = unsafe {
+                (
+                    _mm512_loadu_pd(ap.add(l * m)),
+                    _mm512_loadu_pd(ap.add(l * m + hi)),
+                )
+            };
+            for jj in 0..cols {
+                let s = _mm512_set1_pd(b_at(l, j0 + jj));
+                lo_acc[jj] = _mm512_fmadd_pd(a_lo, s, lo_acc[jj]);
+                hi_acc[jj] = _mm512_fmadd_pd(a_hi, s, hi_acc[jj]);
+            }
+        }
+        for jj in 0..cols {
+            let col = (j0 + jj) * m;
+            // SAFETY: rows 0..8 and m - 8..m of column j0 + jj < n of C. The window is read
+            // before the low chunk is written, since they overlap.
+            unsafe {
+                let c_lo = _mm512_loadu_pd(cp.add(col));
+                let c_hi = _mm512_loadu_pd(cp.add(col + hi));
+                _mm512_storeu_pd(cp.add(col), _mm512_fmadd_pd(alpha, lo_acc[jj], c_lo));
+                _mm512_storeu_pd(cp.add(col + hi), _mm512_fmadd_pd(alpha, hi_acc[jj], c_hi));
+            }
+        }
+        j0 += cols;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

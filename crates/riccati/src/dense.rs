@@ -151,6 +151,22 @@ pub(crate) fn gemm(
             b.data[j * b.rows + l]
         }
     };
+    #[cfg(target_arch = "x86_64")]
+    if !trans_a
+        && crate::avx512::gemm_small(
+            alpha,
+            &a.data,
+            m,
+            k,
+            &b.data,
+            b.rows,
+            trans_b,
+            &mut c.data,
+            n,
+        )
+    {
+        return;
+    }
     if !trans_a {
         // Small fixed heights keep a whole column of C in registers over the k updates.
         match m {
@@ -751,25 +767,41 @@ mod tests {
 
     #[test]
     fn gemm_matches_faer_for_every_transpose_combination() {
-        let a = sample(5, 1);
-        let b = sample(5, 2);
-        let (fa, fb) = (a.to_faer(), b.to_faer());
-        for (ta, tb) in [(false, false), (true, false), (false, true), (true, true)] {
-            let c = mul(&a, ta, &b, tb);
-            let oa = if ta {
-                fa.transpose().to_owned()
-            } else {
-                fa.clone()
-            };
-            let ob = if tb {
-                fb.transpose().to_owned()
-            } else {
-                fb.clone()
-            };
-            let expected = &oa * &ob;
-            for i in 0..5 {
-                for j in 0..5 {
-                    assert!((c.at(i, j) - expected[(i, j)]).abs() < 1e-14);
+        // 5: the portable loops; 8..16 rows: the AVX-512 kernel where the CPU has it (with
+        // column counts that are not a multiple of its four-column blocks), and the
+        // alpha/beta update of an existing C.
+        for (n, k) in [(5, 5), (8, 3), (10, 10), (10, 7), (13, 6), (16, 16)] {
+            let a = sample(n, 1);
+            let b = sample(n, 2);
+            let (fa, fb) = (a.to_faer(), b.to_faer());
+            for (ta, tb) in [(false, false), (true, false), (false, true), (true, true)] {
+                let c0 = Dense::from_fn(n, k, |i, j| (i as f64) - 0.3 * j as f64);
+                let oa = if ta {
+                    fa.transpose().to_owned()
+                } else {
+                    fa.clone()
+                };
+                let ob = if tb {
+                    fb.transpose().to_owned()
+                } else {
+                    fb.clone()
+                };
+                let ob = ob.subcols(0, k).to_owned();
+                let b_used = if tb {
+                    Dense::from_fn(k, n, |i, j| b.at(i, j))
+                } else {
+                    Dense::from_fn(n, k, |i, j| b.at(i, j))
+                };
+                let mut c = c0.clone();
+                gemm(-0.5, &a, ta, &b_used, tb, 2.0, &mut c);
+                let expected = (&oa * &ob) * -0.5 + c0.to_faer() * 2.0;
+                for i in 0..n {
+                    for j in 0..k {
+                        assert!(
+                            (c.at(i, j) - expected[(i, j)]).abs() < 1e-13,
+                            "n={n} k={k} {ta} {tb}"
+                        );
+                    }
                 }
             }
         }
