@@ -591,12 +591,12 @@ fn sign_update_avx512(z: &mut [f64], inv: &[f64], n: usize, h1: f64, h2: f64) ->
     (diff_norm, new_norm)
 }
 
-/// `C += alpha A op(B)` for column-major `A` (`m x k`, `8 <= m <= 16`), `op(B) = B` (`k x n`)
+/// `C += alpha A op(B)` for column-major `A` (`m x k`, `8 <= m <= 24`), `op(B) = B` (`k x n`)
 /// or `B'` (`B` is `n x k`), `C` (`m x n`); `ldb` is `B`'s row count. Four columns of `C` at
-/// a time, so that eight independent FMA chains hide each other's latency; a column is two
-/// zmm registers, the second one the eight-row window ending it (whole loads and stores,
-/// the rows both registers cover computed identically). `false` when the kernel does not
-/// apply (CPU or size) and nothing was done.
+/// a time, so that eight to twelve independent FMA chains hide each other's latency; a
+/// column is two or three zmm registers, the last one the eight-row window ending it
+/// (whole loads and stores, the rows two registers cover computed identically). `false`
+/// when the kernel does not apply (CPU or size) and nothing was done.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub(crate) fn gemm_small(
@@ -610,7 +610,7 @@ pub(crate) fn gemm_small(
     c: &mut [f64],
     n: usize,
 ) -> bool {
-    if !(8..=16).contains(&m) || a.len() < m * k || c.len() < m * n || !available() {
+    if !(8..=24).contains(&m) || a.len() < m * k || c.len() < m * n || !available() {
         return false;
     }
     let b_len = if trans_b { ldb * k } else { ldb * n };
@@ -618,13 +618,21 @@ pub(crate) fn gemm_small(
         return false;
     }
     // SAFETY: AVX-512F is available and every access below is inside the checked lengths.
-    unsafe { gemm_small_avx512(alpha, a, m, k, b, ldb, trans_b, c, n) };
+    unsafe {
+        if m <= 16 {
+            gemm_small_avx512::<2>(alpha, a, m, k, b, ldb, trans_b, c, n)
+        } else {
+            gemm_small_avx512::<3>(alpha, a, m, k, b, ldb, trans_b, c, n)
+        }
+    };
     true
 }
 
+/// [`gemm_small`] with `R` registers per column: chunk `r < R - 1` is rows `8 r..8 r + 8`,
+/// the last the window `m - 8..m` (`8 (R - 1) < m <= 8 R`, or `m = 8` with `R = 2`).
 #[allow(clippy::too_many_arguments)]
 #[target_feature(enable = "avx512f")]
-fn gemm_small_avx512(
+fn gemm_small_avx512<const R: usize>(
     alpha: f64,
     a: &[f64],
     m: usize,
@@ -636,7 +644,7 @@ fn gemm_small_avx512(
     n: usize,
 ) {
     let (ap, bp, cp) = (a.as_ptr(), b.as_ptr(), c.as_mut_ptr());
-    let hi = m - 8;
+    let row = |r: usize| if r + 1 < R { 8 * r } else { m - 8 };
     let alpha = _mm512_set1_pd(alpha);
     let b_at = |l: usize, j: usize| {
         let idx = if trans_b { l * ldb + j } else { j * ldb + l };
@@ -646,31 +654,33 @@ fn gemm_small_avx512(
     let mut j0 = 0;
     while j0 < n {
         let cols = (n - j0).min(4);
-        let mut lo_acc = [_mm512_setzero_pd(); 4];
-        let mut hi_acc = [_mm512_setzero_pd(); 4];
+        let mut acc = [[_mm512_setzero_pd(); R]; 4];
         for l in 0..k {
-            // SAFETY: rows 0..8 and m - 8..m of column l < k of A.
-            let (a_lo, a_hi) = unsafe {
-                (
-                    _mm512_loadu_pd(ap.add(l * m)),
-                    _mm512_loadu_pd(ap.add(l * m + hi)),
-                )
-            };
+            let mut a_l = [_mm512_setzero_pd(); R];
+            for r in 0..R {
+                // SAFETY: rows row(r)..row(r) + 8 <= m of column l < k of A.
+                a_l[r] = unsafe { _mm512_loadu_pd(ap.add(l * m + row(r))) };
+            }
             for jj in 0..cols {
                 let s = _mm512_set1_pd(b_at(l, j0 + jj));
-                lo_acc[jj] = _mm512_fmadd_pd(a_lo, s, lo_acc[jj]);
-                hi_acc[jj] = _mm512_fmadd_pd(a_hi, s, hi_acc[jj]);
+                for r in 0..R {
+                    acc[jj][r] = _mm512_fmadd_pd(a_l[r], s, acc[jj][r]);
+                }
             }
         }
         for jj in 0..cols {
             let col = (j0 + jj) * m;
-            // SAFETY: rows 0..8 and m - 8..m of column j0 + jj < n of C. The window is read
-            // before the low chunk is written, since they overlap.
+            // SAFETY: rows row(r)..row(r) + 8 <= m of column j0 + jj < n of C. Every chunk
+            // is read before any is written, since the window overlaps the chunk before it.
             unsafe {
-                let c_lo = _mm512_loadu_pd(cp.add(col));
-                let c_hi = _mm512_loadu_pd(cp.add(col + hi));
-                _mm512_storeu_pd(cp.add(col), _mm512_fmadd_pd(alpha, lo_acc[jj], c_lo));
-                _mm512_storeu_pd(cp.add(col + hi), _mm512_fmadd_pd(alpha, hi_acc[jj], c_hi));
+                let mut c_old = [_mm512_setzero_pd(); R];
+                for r in 0..R {
+                    c_old[r] = _mm512_loadu_pd(cp.add(col + row(r)));
+                }
+                for r in 0..R {
+                    let v = _mm512_fmadd_pd(alpha, acc[jj][r], c_old[r]);
+                    _mm512_storeu_pd(cp.add(col + row(r)), v);
+                }
             }
         }
         j0 += cols;

@@ -770,7 +770,16 @@ mod tests {
         // 5: the portable loops; 8..16 rows: the AVX-512 kernel where the CPU has it (with
         // column counts that are not a multiple of its four-column blocks), and the
         // alpha/beta update of an existing C.
-        for (n, k) in [(5, 5), (8, 3), (10, 10), (10, 7), (13, 6), (16, 16)] {
+        for (n, k) in [
+            (5, 5),
+            (8, 3),
+            (10, 10),
+            (10, 7),
+            (13, 6),
+            (16, 16),
+            (20, 20),
+            (23, 9),
+        ] {
             let a = sample(n, 1);
             let b = sample(n, 2);
             let (fa, fb) = (a.to_faer(), b.to_faer());
