@@ -363,9 +363,9 @@ fn care_core_impl(
     let (ab, gb, qb) = if balanced {
         (
             // Multiplying by the exact inverse powers of two rounds as dividing would.
-            Dense::from_fn(n, n, |i, j| a.at(i, j) * d[j] * d_inv[i]),
-            Dense::from_fn(n, n, |i, j| g.at(i, j) * (d_inv[i] * d_inv[j])),
-            Dense::from_fn(n, n, |i, j| q.at(i, j) * d[i] * d[j]),
+            scaled(a, &d_inv, &d),
+            scaled(g, &d_inv, &d_inv),
+            scaled(q, &d, &d),
         )
     } else {
         (a.clone(), g.clone(), q.clone())
@@ -390,7 +390,7 @@ fn care_core_impl(
         perturbed_eigenvalues(&schur, &e)
     });
     let x = if balanced {
-        Dense::from_fn(n, n, |i, j| xb.at(i, j) * (d_inv[i] * d_inv[j]))
+        scaled(&xb, &d_inv, &d_inv)
     } else {
         xb
     };
@@ -442,6 +442,18 @@ fn care_core_impl(
     })
 }
 
+/// `diag(row) M diag(col)`, column by column (the balancing's exact power-of-two scalings).
+#[inline(always)]
+fn scaled(m: &Dense, row: &[f64], col: &[f64]) -> Dense {
+    let mut out = m.clone();
+    for (c, &cj) in out.data.chunks_exact_mut(m.rows).zip(col) {
+        for (v, &ri) in c.iter_mut().zip(row) {
+            *v *= ri * cj;
+        }
+    }
+    out
+}
+
 pub(crate) fn sort_poles(poles: &mut [c64]) {
     poles.sort_by(|x, y| x.re.total_cmp(&y.re).then(x.im.total_cmp(&y.im)));
 }
@@ -466,13 +478,22 @@ fn symplectic_balance(a: &Dense, g: &Dense, q: &Dense) -> Vec<f64> {
             &mut col_weights[i * nn..(i + 1) * nn],
             &mut row_weights[i * nn..(i + 1) * nn],
         );
-        for j in 0..n {
-            let off_diagonal = |v: f64| if i == j { 0.0 } else { v.abs() };
-            cw[j] = off_diagonal(a.at(j, i));
-            cw[n + j] = q.at(j, i).abs();
-            rw[j] = off_diagonal(a.at(i, j));
-            rw[n + j] = g.at(j, i).abs();
+        let span = i * n..(i + 1) * n;
+        for (w, v) in cw[..n].iter_mut().zip(&a.data[span.clone()]) {
+            *w = v.abs();
         }
+        for (w, v) in cw[n..].iter_mut().zip(&q.data[span.clone()]) {
+            *w = v.abs();
+        }
+        for (w, v) in rw[n..].iter_mut().zip(&g.data[span]) {
+            *w = v.abs();
+        }
+        for (j, w) in rw[..n].iter_mut().enumerate() {
+            *w = a.at(i, j).abs();
+        }
+        // Off the diagonal of A only.
+        cw[i] = 0.0;
+        rw[i] = 0.0;
     }
     // [1/d; d] and [d; 1/d], kept in step with d.
     let mut inv_then_d = vec![1.0f64; nn];
