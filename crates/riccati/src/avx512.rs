@@ -692,17 +692,16 @@ mod tests {
     use super::*;
     use crate::dense::{invert_in_place_portable, invert_work_len, Dense};
 
-    /// Entries uniform in [-0.5, 0.5) from a linear congruential generator.
     fn sample(n: usize, seed: u64) -> Dense {
-        let mut s = seed;
-        let mut m = Dense::zeros(n, n);
-        for v in m.data.iter_mut() {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            *v = ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5;
-        }
-        m
+        crate::dense::sample(n, n, seed)
+    }
+
+    fn assert_log_det_close(got: Option<f64>, expected: Option<f64>, n: usize) {
+        let (l, el) = (got.unwrap(), expected.unwrap());
+        assert!(
+            (l - el).abs() < 1e-12 * el.abs().max(1.0),
+            "n={n}: {l} {el}"
+        );
     }
 
     fn portable(a: &Dense) -> (Dense, Option<f64>) {
@@ -800,11 +799,7 @@ mod tests {
                 let ones = vec![1.0; n];
                 let diff = weighted_diff(&inv, &expected, &ones, &ones) / scale;
                 assert!(diff < 1e-12, "n={n} seed={seed}: {diff:e}");
-                let (l, el) = (log_det.unwrap(), expected_log_det.unwrap());
-                assert!(
-                    (l - el).abs() < 1e-12 * el.abs().max(1.0),
-                    "n={n}: {l} {el}"
-                );
+                assert_log_det_close(log_det, expected_log_det, n);
             }
         }
     }
@@ -844,11 +839,7 @@ mod tests {
                 err < 1e-12 && err < 10.0 * expected_err + 1e-14,
                 "n={n}: {err:e} {expected_err:e}"
             );
-            let (l, el) = (log_det.unwrap(), expected_log_det.unwrap());
-            assert!(
-                (l - el).abs() < 1e-12 * el.abs().max(1.0),
-                "n={n}: {l} {el}"
-            );
+            assert_log_det_close(log_det, expected_log_det, n);
         }
     }
 

@@ -587,14 +587,7 @@ pub(crate) fn cholesky_in_place(a: &mut Dense) -> Option<f64> {
     let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
     // Right-looking: column k is scaled, then subtracted from the trailing columns.
     for k in 0..n {
-        let pivot = d[k * n + k];
-        if !(pivot > 0.0 && pivot.is_finite()) {
-            return None;
-        }
-        let l_kk = pivot.sqrt();
-        lo = lo.min(l_kk);
-        hi = hi.max(l_kk);
-        let inv = 1.0 / l_kk;
+        let (l_kk, inv) = cholesky_pivot(d[k * n + k], &mut lo, &mut hi)?;
         d[k * n + k] = l_kk;
         for v in &mut d[k * n + k + 1..(k + 1) * n] {
             *v *= inv;
@@ -622,14 +615,7 @@ fn cholesky_fixed<const N: usize>(a: &mut Dense) -> Option<f64> {
     for k in 0..N {
         let (head, tail) = a.data.split_at_mut((k + 1) * N);
         let col: &mut [f64; N] = (&mut head[k * N..]).try_into().expect("column of N rows");
-        let pivot = col[k];
-        if !(pivot > 0.0 && pivot.is_finite()) {
-            return None;
-        }
-        let l_kk = pivot.sqrt();
-        lo = lo.min(l_kk);
-        hi = hi.max(l_kk);
-        let inv = 1.0 / l_kk;
+        let (l_kk, inv) = cholesky_pivot(col[k], &mut lo, &mut hi)?;
         for v in col.iter_mut() {
             *v *= inv;
         }
@@ -649,6 +635,19 @@ fn cholesky_fixed<const N: usize>(a: &mut Dense) -> Option<f64> {
         }
     }
     Some(lo / hi)
+}
+
+/// `(√pivot, 1/√pivot)` of a Cholesky step, tracking the smallest and largest `√pivot`;
+/// `None` unless the pivot is positive and finite.
+#[inline(always)]
+fn cholesky_pivot(pivot: f64, lo: &mut f64, hi: &mut f64) -> Option<(f64, f64)> {
+    if !(pivot > 0.0 && pivot.is_finite()) {
+        return None;
+    }
+    let l_kk = pivot.sqrt();
+    *lo = lo.min(l_kk);
+    *hi = hi.max(l_kk);
+    Some((l_kk, 1.0 / l_kk))
 }
 
 /// `b = L⁻¹ b` for the factor of [`cholesky_in_place`], column by column.
@@ -749,20 +748,27 @@ impl Dense {
     }
 }
 
+/// A `rows x cols` test matrix with entries uniform in [-0.5, 0.5) from a linear
+/// congruential generator (the same stream for the same seed everywhere).
+#[cfg(test)]
+pub(crate) fn sample(rows: usize, cols: usize, seed: u64) -> Dense {
+    let mut s = seed;
+    let mut m = Dense::zeros(rows, cols);
+    for v in m.data.iter_mut() {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        *v = ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5;
+    }
+    m
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn sample(n: usize, seed: u64) -> Dense {
-        let mut s = seed;
-        let mut m = Dense::zeros(n, n);
-        for v in m.data.iter_mut() {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            *v = ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5;
-        }
-        m
+        crate::dense::sample(n, n, seed)
     }
 
     #[test]

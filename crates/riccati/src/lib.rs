@@ -9,8 +9,11 @@
 //!   returns it with its [`CareReport`]: relative residual, closed-loop spectrum, and how it
 //!   was computed. Method: the matrix sign function of the (symplectically balanced)
 //!   Hamiltonian with determinant scaling (Byers 1987; Gardiner-Laub), then Newton-Kleinman
-//!   refinement with Bartels-Stewart Lyapunov solves until the residual stops improving.
-//!   The answer is checked, not assumed: a closed loop that is not stable is an error.
+//!   refinement with Bartels-Stewart Lyapunov solves on an accurately evaluated residual,
+//!   until X is the solution rounded; the closed-loop poles are the refinement's Schur form
+//!   moved to first order (a fresh QR when first order is not enough). The hot kernels have
+//!   AVX-512 versions chosen at run time. The answer is checked, not assumed: a closed loop
+//!   that is not stable is an error.
 //! - [`lqr`] turns it into the thesis's gain `u = Kx`, `K = -R⁻¹B'X` (4.4).
 //! - [`solve_lyapunov`] solves `A'X + XA + Q = 0` (Bartels-Stewart on a real Schur form).
 //! - [`check_stabilizable`] / [`check_detectable`]: PBH rank tests (on a balanced `A`, so the

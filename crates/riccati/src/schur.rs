@@ -618,15 +618,7 @@ mod tests {
     }
 
     fn sample(n: usize, seed: u64) -> Dense {
-        let mut s = seed;
-        let mut m = Dense::zeros(n, n);
-        for v in m.data.iter_mut() {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            *v = ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5;
-        }
-        m
+        crate::dense::sample(n, n, seed)
     }
 
     #[test]
