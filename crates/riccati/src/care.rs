@@ -501,8 +501,8 @@ fn symplectic_balance(a: &Dense, g: &Dense, q: &Dense) -> Vec<f64> {
     for _sweep in 0..30 {
         let mut changed = false;
         for i in 0..n {
-            let c = d[i] * dot(&col_weights[i * nn..(i + 1) * nn], &inv_then_d);
-            let r = inv_then_d[i] * dot(&row_weights[i * nn..(i + 1) * nn], &d_then_inv);
+            let c = d[i] * weighted_sum(&col_weights[i * nn..(i + 1) * nn], &inv_then_d);
+            let r = inv_then_d[i] * weighted_sum(&row_weights[i * nn..(i + 1) * nn], &d_then_inv);
             if c == 0.0 || r == 0.0 || !c.is_finite() || !r.is_finite() {
                 continue;
             }
@@ -546,6 +546,30 @@ fn symplectic_balance(a: &Dense, g: &Dense, q: &Dense) -> Vec<f64> {
     d
 }
 
+/// `x'y` for the balancing's 2n-long sums: unrolled at the common lengths (a 10-state model
+/// gives 20), the general dot product otherwise.
+#[inline(always)]
+fn weighted_sum(x: &[f64], y: &[f64]) -> f64 {
+    #[inline(always)]
+    fn fixed<const L: usize>(x: &[f64], y: &[f64]) -> f64 {
+        let (x, y): (&[f64; L], &[f64; L]) = match (x.try_into(), y.try_into()) {
+            (Ok(x), Ok(y)) => (x, y),
+            _ => return dot(x, y),
+        };
+        let mut acc = [0.0f64; 4];
+        for i in 0..L {
+            acc[i % 4] += x[i] * y[i];
+        }
+        (acc[0] + acc[2]) + (acc[1] + acc[3])
+    }
+    match x.len() {
+        16 => fixed::<16>(x, y),
+        20 => fixed::<20>(x, y),
+        24 => fixed::<24>(x, y),
+        _ => dot(x, y),
+    }
+}
+
 /// `X` from the stable invariant subspace of the Hamiltonian, via `W = sign(H)`:
 /// `[W12; W22 + I] X = -[W11 + I; W21]` (least squares, 2n x n).
 #[inline(always)]
@@ -557,13 +581,21 @@ fn sign_function_solution(
 ) -> Result<(Dense, usize), RiccatiError> {
     let n = a.rows;
     let nn = 2 * n;
+    // H = [A, -G; -Q, -A'], column by column.
     let mut z = Dense::zeros(nn, nn);
     for j in 0..n {
-        for i in 0..n {
-            *z.at_mut(i, j) = a.at(i, j);
-            *z.at_mut(i, j + n) = -g.at(i, j);
-            *z.at_mut(i + n, j) = -q.at(i, j);
-            *z.at_mut(i + n, j + n) = -a.at(j, i);
+        let (left, right) = z.data.split_at_mut((j + n) * nn);
+        let (col_a, col_q) = left[j * nn..(j + 1) * nn].split_at_mut(n);
+        col_a.copy_from_slice(&a.data[j * n..(j + 1) * n]);
+        for (v, w) in col_q.iter_mut().zip(&q.data[j * n..(j + 1) * n]) {
+            *v = -w;
+        }
+        let (col_g, col_at) = right[..nn].split_at_mut(n);
+        for (v, w) in col_g.iter_mut().zip(&g.data[j * n..(j + 1) * n]) {
+            *v = -w;
+        }
+        for (i, v) in col_at.iter_mut().enumerate() {
+            *v = -a.data[i * n + j];
         }
     }
     let mut inv = z.clone();
@@ -628,8 +660,18 @@ fn sign_function_solution(
     // accuracy with cond(-W12), which the Newton step then recovers; when -W12 is not
     // definite or its Cholesky diagonal spans more than three decades (cond beyond about
     // 1e6), the least squares over both halves.
-    let mut top = Dense::from_fn(n, n, |i, j| -0.5 * (z.at(i, j + n) + z.at(j, i + n)));
-    let mut x = Dense::from_fn(n, n, |i, j| z.at(i, j) + if i == j { 1.0 } else { 0.0 });
+    let mut top = Dense::zeros(n, n);
+    let mut x = Dense::zeros(n, n);
+    for j in 0..n {
+        let w11 = &z.data[j * nn..j * nn + n];
+        let w12 = &z.data[(j + n) * nn..(j + n) * nn + n];
+        let top_j = &mut top.data[j * n..(j + 1) * n];
+        for (i, (t, v)) in top_j.iter_mut().zip(w12).enumerate() {
+            *t = -0.5 * (v + z.data[(i + n) * nn + j]);
+        }
+        x.data[j * n..(j + 1) * n].copy_from_slice(w11);
+        x.data[j * n + j] += 1.0;
+    }
     if cholesky_solve_in_place(&mut top, &mut x).is_some_and(|ratio| ratio >= 1e-3) && x.is_finite()
     {
         x.symmetrize();
@@ -871,11 +913,20 @@ fn accurate_residual(a: &Dense, g: &Dense, q: &Dense, x: &Dense) -> Dense {
     }
     let (mut s_hi, mut s_lo) = (y_hi, y_lo);
     gemm_compensated(&mt_hi, Some(&mt_lo), x, &mut s_hi, &mut s_lo);
-    Dense::from_fn(n, n, |i, j| {
-        let (s, e1) = two_sum(s_hi.at(i, j), s_hi.at(j, i));
-        let (s, e2) = two_sum(s, q.at(i, j));
-        s + ((e1 + e2) + (s_lo.at(i, j) + s_lo.at(j, i)))
-    })
+    // Every operation below is symmetric in (i, j) (TwoSum's sum and exact error do not
+    // depend on the order of its terms, Q is symmetric), so R is exactly symmetric: one
+    // triangle, mirrored.
+    let mut r = Dense::zeros(n, n);
+    for j in 0..n {
+        for i in 0..=j {
+            let (s, e1) = two_sum(s_hi.at(i, j), s_hi.at(j, i));
+            let (s, e2) = two_sum(s, q.at(i, j));
+            let v = s + ((e1 + e2) + (s_lo.at(i, j) + s_lo.at(j, i)));
+            *r.at_mut(i, j) = v;
+            *r.at_mut(j, i) = v;
+        }
+    }
+    r
 }
 
 /// Newton-Kleinman steps `(A - GX)'Δ + Δ(A - GX) = -R(X)`, `X += Δ`, with `R(X)` evaluated
