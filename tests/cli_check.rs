@@ -290,12 +290,7 @@ fn design_and_identification_errors_name_the_entry_and_the_key() {
             "method = \"hinf\"",
             "designs[0] (`reliable_rudder_90`).method = \"hinf\": use lqr, reconfigurable, polytopic, reliable, guaranteed_cost or lyapunov_inequality",
         ),
-    ] {
-        let (file, err) = check_error(name, &edit(EXAMPLE4, from, to));
-        assert_eq!(err, expect(&file, message));
-    }
-    // Each method's own keys are checked before anything is designed.
-    for (name, from, to, message) in [
+        // Each method's own keys are checked before anything is designed.
         (
             "lqr_with_faults.toml",
             "method = \"reliable\"",

@@ -1,8 +1,8 @@
 //! The continuous algebraic Riccati equation and the LQR gain.
 
 use crate::dense::{
-    cholesky_in_place, cholesky_solve_in_place, dot, gemm, invert_in_place, invert_work_len,
-    lower_solve_in_place, lstsq_in_place, mul, sign_update, split_exponent, Dense,
+    cholesky_in_place, cholesky_solve_in_place, dot, dot_fixed, gemm, invert_in_place,
+    invert_work_len, lower_solve_in_place, lstsq_in_place, mul, sign_update, split_exponent, Dense,
 };
 use crate::eigen_update::perturbed_eigenvalues;
 use crate::lyapunov::lyapunov_with_schur;
@@ -250,7 +250,7 @@ fn check_lq_shapes(
 fn input_weight(b: &Dense, r: &Dense) -> Option<Dense> {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+        if crate::dense::has_avx2_fma() {
             // SAFETY: the CPU supports the features this copy was compiled for.
             return unsafe { input_weight_avx2(b, r) };
         }
@@ -326,7 +326,7 @@ pub(crate) fn care_core(
 ) -> Result<CareSolution, RiccatiError> {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+        if crate::dense::has_avx2_fma() {
             // SAFETY: the CPU supports the features this copy was compiled for.
             return unsafe { care_core_avx2(a, g, q, options) };
         }
@@ -552,15 +552,10 @@ fn symplectic_balance(a: &Dense, g: &Dense, q: &Dense) -> Vec<f64> {
 fn weighted_sum(x: &[f64], y: &[f64]) -> f64 {
     #[inline(always)]
     fn fixed<const L: usize>(x: &[f64], y: &[f64]) -> f64 {
-        let (x, y): (&[f64; L], &[f64; L]) = match (x.try_into(), y.try_into()) {
-            (Ok(x), Ok(y)) => (x, y),
-            _ => return dot(x, y),
-        };
-        let mut acc = [0.0f64; 4];
-        for i in 0..L {
-            acc[i % 4] += x[i] * y[i];
+        match (x.try_into(), y.try_into()) {
+            (Ok(x), Ok(y)) => dot_fixed::<L>(x, y),
+            _ => dot(x, y),
         }
-        (acc[0] + acc[2]) + (acc[1] + acc[3])
     }
     match x.len() {
         16 => fixed::<16>(x, y),
@@ -656,7 +651,7 @@ fn sign_function_solution(
     }
     // At convergence -W12 = 2 (X - Y)⁻¹ with Y the anti-stabilizing solution, symmetric
     // positive definite, so the top half of the system alone, -W12 X = W11 + I, is a
-    // Cholesky solve (0.3 us against 2 us for the least squares on the B747). It loses
+    // Cholesky solve (about 0.6 us against 2 us for the least squares on the B747). It loses
     // accuracy with cond(-W12), which the Newton step then recovers; when -W12 is not
     // definite or its Cholesky diagonal spans more than three decades (cond beyond about
     // 1e6), the least squares over both halves.

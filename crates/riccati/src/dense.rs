@@ -286,6 +286,24 @@ pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
     s
 }
 
+/// [`dot`] for vectors of a fixed length `L` (fully unrolled, the same four partial sums).
+#[inline(always)]
+pub(crate) fn dot_fixed<const L: usize>(x: &[f64; L], y: &[f64; L]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    for i in 0..L {
+        acc[i % 4] += x[i] * y[i];
+    }
+    (acc[0] + acc[2]) + (acc[1] + acc[3])
+}
+
+/// Whether the CPU runs AVX2 and FMA, for which the solve's hot paths have a second,
+/// dispatched copy (the detection is cached by `std`).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+pub(crate) fn has_avx2_fma() -> bool {
+    std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
+}
+
 /// `op(A) op(B)` as a new matrix.
 #[inline(always)]
 pub(crate) fn mul(a: &Dense, trans_a: bool, b: &Dense, trans_b: bool) -> Dense {
@@ -671,35 +689,34 @@ pub(crate) fn lower_solve_in_place(l: &Dense, b: &mut Dense) {
 #[inline(always)]
 pub(crate) fn cholesky_solve_in_place(a: &mut Dense, b: &mut Dense) -> Option<f64> {
     let ratio = cholesky_in_place(a)?;
-    if b.cols == a.rows {
-        // Square right-hand sides at the fixed sizes: the substitutions on whole rows.
-        match a.rows {
-            8 => return Some(cholesky_substitute_rows::<8>(a, b, ratio)),
-            10 => return Some(cholesky_substitute_rows::<10>(a, b, ratio)),
-            12 => return Some(cholesky_substitute_rows::<12>(a, b, ratio)),
-            _ => {}
-        }
-    }
-    lower_solve_in_place(a, b);
-    let n = a.rows;
-    let d = &a.data;
-    for c in b.data.chunks_exact_mut(n) {
-        // L' x = y, dot products down the columns of L.
-        for k in (0..n).rev() {
-            let s = dot(&d[k * n + k + 1..(k + 1) * n], &c[k + 1..]);
-            c[k] = (c[k] - s) / d[k * n + k];
+    // Square right-hand sides at the fixed sizes: the substitutions on whole rows.
+    match (a.rows, b.cols == a.rows) {
+        (8, true) => cholesky_substitute_rows::<8>(a, b),
+        (10, true) => cholesky_substitute_rows::<10>(a, b),
+        (12, true) => cholesky_substitute_rows::<12>(a, b),
+        _ => {
+            lower_solve_in_place(a, b);
+            let n = a.rows;
+            let d = &a.data;
+            for c in b.data.chunks_exact_mut(n) {
+                // L' x = y, dot products down the columns of L.
+                for k in (0..n).rev() {
+                    let s = dot(&d[k * n + k + 1..(k + 1) * n], &c[k + 1..]);
+                    c[k] = (c[k] - s) / d[k * n + k];
+                }
+            }
         }
     }
     Some(ratio)
 }
 
-/// `b = L⁻ᵀ L⁻¹ b` for an `N x N` `b` and the factor in `l`, returning `ratio`. The
+/// `b = L⁻ᵀ L⁻¹ b` for an `N x N` `b` and the factor in `l`. The
 /// substitutions run over the rows of `b` (the columns of its transpose), each a fixed-length
 /// vector update, instead of a short update per entry and column.
 // Index loops mirror the substitution's formulas.
 #[allow(clippy::needless_range_loop)]
 #[inline(always)]
-fn cholesky_substitute_rows<const N: usize>(l: &Dense, b: &mut Dense, ratio: f64) -> f64 {
+fn cholesky_substitute_rows<const N: usize>(l: &Dense, b: &mut Dense) {
     let at = |i: usize, j: usize| l.data[j * N + i];
     let inv_diag: [f64; N] = std::array::from_fn(|k| 1.0 / at(k, k));
     // rows[i] = row i of b.
@@ -732,7 +749,6 @@ fn cholesky_substitute_rows<const N: usize>(l: &Dense, b: &mut Dense, ratio: f64
             *v = rows[i][j];
         }
     }
-    ratio
 }
 
 impl Dense {

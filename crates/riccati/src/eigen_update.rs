@@ -11,8 +11,8 @@
 // Index loops mirror the substitutions, which is what makes them checkable.
 #![allow(clippy::needless_range_loop)]
 
-use crate::dense::Dense;
-use crate::schur::RealSchur;
+use crate::dense::{dot_fixed, Dense};
+use crate::schur::{diagonal_blocks, RealSchur};
 use faer::c64;
 
 /// Eigenvalues of `T + E` in `T`'s diagonal order (`(re, im)` pairs as [`RealSchur`] keeps
@@ -71,15 +71,6 @@ fn padded<const N: usize>(m: &Dense, j: usize) -> [f64; N] {
 }
 
 #[inline(always)]
-fn dot_n<const N: usize>(x: &[f64; N], y: &[f64; N]) -> f64 {
-    let mut acc = [0.0f64; 4];
-    for i in 0..N {
-        acc[i % 4] += x[i] * y[i];
-    }
-    (acc[0] + acc[2]) + (acc[1] + acc[3])
-}
-
-#[inline(always)]
 fn axpy_n<const N: usize>(alpha: f64, x: &[f64; N], y: &mut [f64; N]) {
     for i in 0..N {
         y[i] += alpha * x[i];
@@ -113,18 +104,18 @@ impl<const N: usize> Split<N> {
     /// `Σ self_i other_i` (no conjugation).
     fn dot(&self, other: &Split<N>, complex: bool) -> c64 {
         if !complex {
-            return c64::new(dot_n(&self.re, &other.re), 0.0);
+            return c64::new(dot_fixed(&self.re, &other.re), 0.0);
         }
         c64::new(
-            dot_n(&self.re, &other.re) - dot_n(&self.im, &other.im),
-            dot_n(&self.re, &other.im) + dot_n(&self.im, &other.re),
+            dot_fixed(&self.re, &other.re) - dot_fixed(&self.im, &other.im),
+            dot_fixed(&self.re, &other.im) + dot_fixed(&self.im, &other.re),
         )
     }
 
     fn norm2(&self, complex: bool) -> f64 {
-        let r = dot_n(&self.re, &self.re);
+        let r = dot_fixed(&self.re, &self.re);
         if complex {
-            r + dot_n(&self.im, &self.im)
+            r + dot_fixed(&self.im, &self.im)
         } else {
             r
         }
@@ -154,7 +145,7 @@ fn update<const N: usize>(s: &RealSchur, e: &Dense) -> Option<(Vec<f64>, Vec<f64
     }
     let tiny = f64::EPSILON * t_norm;
     let (t_cols, e_cols) = (Columns::<N>::of(t), Columns::<N>::of(e));
-    let blocks = blocks_of(t);
+    let blocks = diagonal_blocks(t);
     for (bi, &(k, size)) in blocks.iter().enumerate() {
         let complex = size == 2;
         let lambda = c64::new(s.eig_re[k], s.eig_im[k]);
@@ -192,23 +183,6 @@ fn update<const N: usize>(s: &RealSchur, e: &Dense) -> Option<(Vec<f64>, Vec<f64
         }
     }
     Some((re, im))
-}
-
-/// `(start, size)` of the diagonal blocks of the quasi-triangular `t`.
-fn blocks_of(t: &Dense) -> Vec<(usize, usize)> {
-    let n = t.rows;
-    let mut blocks = Vec::with_capacity(n);
-    let mut k = 0;
-    while k < n {
-        let size = if k + 1 < n && t.at(k + 1, k) != 0.0 {
-            2
-        } else {
-            1
-        };
-        blocks.push((k, size));
-        k += size;
-    }
-    blocks
 }
 
 /// `x` with `(T - λI) x = 0` for block `bi`, nonzero only down to the block's end, by
@@ -290,9 +264,9 @@ fn left_eigenvector<const N: usize>(
         for b in 0..q {
             let col = t_cols.col(j0 + b);
             rhs[b] = if complex {
-                -c64::new(dot_n(&w.re, col), dot_n(&w.im, col))
+                -c64::new(dot_fixed(&w.re, col), dot_fixed(&w.im, col))
             } else {
-                c64::new(-dot_n(&w.re, col), 0.0)
+                c64::new(-dot_fixed(&w.re, col), 0.0)
             };
         }
         let sol = if complex {

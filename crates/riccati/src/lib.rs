@@ -179,7 +179,7 @@ pub mod bench_support {
         pub fn invert_portable(&mut self, a: &[f64]) -> Option<f64> {
             self.m.data.copy_from_slice(a);
             #[cfg(target_arch = "x86_64")]
-            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            if crate::dense::has_avx2_fma() {
                 // SAFETY: the CPU supports the features `portable_avx2` is compiled for.
                 return unsafe { portable_avx2(&mut self.m, &mut self.perm, &mut self.work) };
             }
@@ -243,7 +243,7 @@ pub mod bench_support {
 
     fn portable_update(z: &mut Dense, inv: &Dense, h1: f64, h2: f64) -> (f64, f64) {
         #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+        if crate::dense::has_avx2_fma() {
             // SAFETY: the CPU supports the features `portable_update_avx2` is compiled for.
             return unsafe { portable_update_avx2(z, inv, h1, h2) };
         }
