@@ -90,8 +90,10 @@ fn chunk_mask(rows: u32, i: usize) -> __mmask8 {
     (rows >> (8 * i)) as __mmask8
 }
 
-/// A Gauss-Jordan step, once its pivot is chosen: pivot row `r`, and column `k` with a zero
-/// in row `r` divided by the pivot (`c`) and by its absolute value (`c_abs`).
+/// A Gauss-Jordan step as its pivot search leaves it: pivot row `r`, the pivot's sign, and
+/// column `k` with a zero in row `r` divided by the pivot's absolute value (`c_abs`). This
+/// is the form for the critical path ([`Pivot::update`]); [`Pivot::step`] gives the form
+/// for the bulk of the work.
 ///
 /// The division of row `r` by the pivot is deferred: the working copy holds the pivoted
 /// rows unscaled, and their scale (`1 / pivot`; each row is pivoted on once) is applied
@@ -103,8 +105,17 @@ fn chunk_mask(rows: u32, i: usize) -> __mmask8 {
 struct Pivot<const C: usize> {
     r: usize,
     negative: bool,
-    c: [__m512d; C],
     c_abs: [__m512d; C],
+    row_mask: [__mmask8; C],
+}
+
+/// A Gauss-Jordan step with column `k` divided by the pivot itself (`c`): `C` registers
+/// per step, so that the two steps of an iteration and the two being chosen stay in
+/// registers.
+#[derive(Clone, Copy)]
+struct Step<const C: usize> {
+    r: usize,
+    c: [__m512d; C],
     row_mask: [__mmask8; C],
 }
 
@@ -126,18 +137,16 @@ unsafe fn choose_pivot<const C: usize>(
     // SAFETY: AVX-512F is available (the caller's promise).
     unsafe {
         let zero = _mm512_setzero_pd();
-        // The maximum is taken on the bit patterns (for doubles without sign, integer order is
-        // numeric order, and a NaN candidate is refused anyway): integer maxima take one
+        // The maximum is taken on the bit patterns: for doubles without sign, integer order is
+        // numeric order, and every NaN pattern is above infinity's, so a NaN candidate wins
+        // the search and is refused as a pivot that is not finite. Integer maxima take one
         // cycle, vmaxpd four, and this search is the critical path of the inverse.
         let sign = _mm512_set1_epi64(i64::MAX);
         let mut abs = [_mm512_setzero_si512(); C];
-        let mut nan_rows = 0u32;
         let mut negative_rows = 0u32;
         for i in 0..C {
             let cand = chunk_mask(*candidates, i);
             abs[i] = _mm512_maskz_and_epi64(cand, _mm512_castpd_si512(col[i]), sign);
-            nan_rows |=
-                (_mm512_mask_cmp_pd_mask::<_CMP_UNORD_Q>(cand, col[i], col[i]) as u32) << (8 * i);
             negative_rows |=
                 (_mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(cand, col[i], zero) as u32) << (8 * i);
         }
@@ -160,7 +169,7 @@ unsafe fn choose_pivot<const C: usize>(
         let best_abs = _mm512_cvtsd_f64(_mm512_castsi512_pd(best));
         // Started before the row is known: 1 / -x is exactly -(1 / x).
         let inv_abs = 1.0 / best_abs;
-        if nan_rows != 0 || best_abs == 0.0 || best_abs <= tiny || !best_abs.is_finite() {
+        if best_abs == 0.0 || best_abs <= tiny || !best_abs.is_finite() {
             return None;
         }
         let mut hits = 0u32;
@@ -190,21 +199,36 @@ unsafe fn choose_pivot<const C: usize>(
         );
         *mantissa = _mm_getmant_sd::<_MM_MANT_NORM_1_2, _MM_MANT_SIGN_ZERO>(product, product);
 
-        let (inv_v, inv_abs_v) = (_mm512_set1_pd(inv_pivot), _mm512_set1_pd(inv_abs));
+        let inv_abs_v = _mm512_set1_pd(inv_abs);
         let mut pivot = Pivot {
             r,
             negative,
-            c: [zero; C],
             c_abs: [zero; C],
             row_mask: [0; C],
         };
         for i in 0..C {
             pivot.row_mask[i] = chunk_mask(1u32 << r, i);
             let masked = _mm512_mask_mov_pd(col[i], pivot.row_mask[i], zero);
-            pivot.c[i] = _mm512_mul_pd(masked, inv_v);
             pivot.c_abs[i] = _mm512_mul_pd(masked, inv_abs_v);
         }
         Some((pivot, inv_pivot))
+    }
+}
+
+/// Row `r` of a column held in registers, in every lane: a lane of one of up to four
+/// registers.
+#[inline]
+#[target_feature(enable = "avx512f")]
+fn row_entry<const C: usize>(col: &[__m512d; C], r: usize) -> __m512d {
+    let lane = _mm512_set1_epi64(r as i64);
+    let low = _mm512_permutex2var_pd(col[0], lane, col[1 % C]);
+    if C > 2 {
+        // A blend, not a branch: the pivot row is as good as random.
+        let high = _mm512_permutex2var_pd(col[2 % C], lane, col[(C - 1) % C]);
+        let upper = (0u8).wrapping_sub(((r >> 4) & 1) as u8);
+        _mm512_mask_blend_pd(upper, low, high)
+    } else {
+        low
     }
 }
 
@@ -213,21 +237,11 @@ impl<const C: usize> Pivot<C> {
     #[inline]
     #[target_feature(enable = "avx512f")]
     fn update(&self, col: &[__m512d; C]) -> [__m512d; C] {
-        // Row r of the column, in every lane: a lane of one of up to four registers.
-        let lane = _mm512_set1_epi64(self.r as i64);
-        let low = _mm512_permutex2var_pd(col[0], lane, col[1 % C]);
-        let a = if C > 2 {
-            // A blend, not a branch: the pivot row is as good as random.
-            let high = _mm512_permutex2var_pd(col[2 % C], lane, col[(C - 1) % C]);
-            let upper = (0u8).wrapping_sub(((self.r >> 4) & 1) as u8);
-            _mm512_mask_blend_pd(upper, low, high)
-        } else {
-            low
-        };
         // The pivot's sign moved from c to the row-r entry (exact), so that this product,
         // on the critical path, need not wait for it.
         // (An XOR with the sign bit, not a branch: the sign is as good as random.)
         let sign = _mm512_set1_epi64(((self.negative as u64) << 63) as i64);
+        let a = row_entry(col, self.r);
         let a = _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(a), sign));
         let mut v = *col;
         for i in 0..C {
@@ -236,6 +250,24 @@ impl<const C: usize> Pivot<C> {
         v
     }
 
+    /// The step with `c` (the sign moved back: exact).
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn step(&self) -> Step<C> {
+        let sign = _mm512_set1_epi64(((self.negative as u64) << 63) as i64);
+        let mut c = self.c_abs;
+        for x in &mut c {
+            *x = _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(*x), sign));
+        }
+        Step {
+            r: self.r,
+            c,
+            row_mask: self.row_mask,
+        }
+    }
+}
+
+impl<const C: usize> Step<C> {
     /// `col_j -= m[r, j] c` for column `j` of the working copy `m`, stored back.
     ///
     /// # Safety
@@ -251,6 +283,64 @@ impl<const C: usize> Pivot<C> {
                 let q = p.add(8 * i);
                 _mm512_store_pd(q, _mm512_fnmadd_pd(a, self.c[i], _mm512_load_pd(q)));
             }
+        }
+    }
+
+    /// Steps `self` and then `second` on column `j` of the working copy `m`, stored back:
+    /// one load and one store of the column for both. `second_row` is `c[second.r]` in every
+    /// lane, so that the second step's multiplier `m[r₂, j] - m[r, j] c[r₂]` is the entry
+    /// the first step leaves in row `r₂`, rounded as that step rounds it (one FMA): the
+    /// result is bit for bit that of the two steps one after the other.
+    ///
+    /// # Safety
+    /// As [`Step::update_stored`].
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn update_stored_pair(
+        &self,
+        second: &Step<C>,
+        second_row: __m512d,
+        m: *mut f64,
+        j: usize,
+    ) {
+        // SAFETY: the caller's promise.
+        unsafe {
+            let p = m.add(j * 8 * C);
+            let a = _mm512_set1_pd(*p.add(self.r));
+            let b = _mm512_fnmadd_pd(a, second_row, _mm512_set1_pd(*p.add(second.r)));
+            for i in 0..C {
+                let q = p.add(8 * i);
+                let once = _mm512_fnmadd_pd(a, self.c[i], _mm512_load_pd(q));
+                _mm512_store_pd(q, _mm512_fnmadd_pd(b, second.c[i], once));
+            }
+        }
+    }
+
+    /// [`Step::update_stored_pair`] on column `j`, returned instead of stored (a coming pivot
+    /// column: the memory copy is not needed again).
+    ///
+    /// # Safety
+    /// As [`Step::update_stored`].
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn update_loaded_pair(
+        &self,
+        second: &Step<C>,
+        second_row: __m512d,
+        m: *const f64,
+        j: usize,
+    ) -> [__m512d; C] {
+        // SAFETY: the caller's promise.
+        unsafe {
+            let p = m.add(j * 8 * C);
+            let a = _mm512_set1_pd(*p.add(self.r));
+            let b = _mm512_fnmadd_pd(a, second_row, _mm512_set1_pd(*p.add(second.r)));
+            let mut v = [_mm512_setzero_pd(); C];
+            for i in 0..C {
+                let once = _mm512_fnmadd_pd(a, self.c[i], _mm512_load_pd(p.add(8 * i)));
+                v[i] = _mm512_fnmadd_pd(b, second.c[i], once);
+            }
+            v
         }
     }
 
@@ -344,48 +434,86 @@ unsafe fn gauss_jordan<const C: usize>(
             unsafe { _mm512_store_pd(m.add(at(j, i)), *x) };
         }
     };
-    // Software-pipelined by one step. The pivot searches form the critical path (search,
-    // reciprocal, update of the next pivot column, search ...), and the bulk of the work
-    // (every other column) needs only the step's pivot. So iteration k first chooses the
-    // pivot of step k + 1 and brings column k + 2 through steps k and k + 1 (in registers:
-    // it is the pivot column of step k + 2), and then applies step k to the columns
-    // outside k..=k + 2: work that is ready, and that the processor overlaps with the
-    // search and its chain. Columns k + 1 and k + 2 are never stored while they wait.
-    // SAFETY (both calls): this function runs with AVX-512F.
-    let (mut pivot, inv) =
-        unsafe { choose_pivot::<C>(&load(0), &mut candidates, tiny, &mut log_det) }?;
-    pivot_rows[0] = pivot.r as i64;
-    inv_pivots[0] = inv;
-    let mut next = if n > 1 {
-        pivot.update(&load(1))
-    } else {
-        [zero; C]
-    };
-    for k in 0..n {
-        let coming = if k + 1 < n {
+    // Software-pipelined, two steps at a time. The pivot searches form the critical path
+    // (search, reciprocal, update of the next pivot column, search ...); the bulk of the
+    // work, every other column, needs only the steps' pivots, and is bound by the stores of
+    // those columns. So the iteration of steps k and k + 1 first chooses the pivots of steps
+    // k + 2 and k + 3 (bringing columns k + 2..=k + 4 through the steps before them, in
+    // registers: they are the coming pivot columns), and then applies steps k and k + 1
+    // together to the columns outside k..=k + 4, with one load and one store of each: work
+    // that is ready, and that the processor overlaps with the searches and their chain.
+    // Columns k + 2..=k + 4 are never stored while they wait.
+    // (A macro, not a closure: the closure was compiled as a call, with `vzeroupper` and the
+    // columns spilled around it, on the critical path.)
+    macro_rules! choose {
+        ($col:expr, $step:expr) => {{
+            // SAFETY: this function runs with AVX-512F.
             let (p, inv) =
-                unsafe { choose_pivot::<C>(&next, &mut candidates, tiny, &mut log_det) }?;
-            pivot_rows[k + 1] = p.r as i64;
-            inv_pivots[k + 1] = inv;
-            if k + 2 < n {
-                next = p.update(&pivot.update(&load(k + 2)));
+                unsafe { choose_pivot::<C>(&$col, &mut candidates, tiny, &mut log_det) }?;
+            pivot_rows[$step] = p.r as i64;
+            inv_pivots[$step] = inv;
+            p
+        }};
+    }
+    // The pivots of steps 0 and 1, and column 2 through both (n >= 9).
+    let first = choose!(load(0), 0);
+    let second = choose!(first.update(&load(1)), 1);
+    let mut next = second.update(&first.update(&load(2)));
+    let (mut first, mut second) = (first.step(), second.step());
+    let mut k = 0;
+    loop {
+        // c₁ in the row of the second pivot: the second step's multiplier of a column is the
+        // entry the first step leaves there.
+        let second_row = row_entry(&first.c, second.r);
+        let (mut third, mut fourth) = (None, None);
+        if k + 2 < n {
+            let p3 = choose!(next, k + 2);
+            if k + 3 < n {
+                // SAFETY (both): `m` holds n aligned columns of 8 C entries.
+                let col = unsafe { first.update_loaded_pair(&second, second_row, m, k + 3) };
+                let p4 = choose!(p3.update(&col), k + 3);
+                if k + 4 < n {
+                    let col = unsafe { first.update_loaded_pair(&second, second_row, m, k + 4) };
+                    next = p4.update(&p3.update(&col));
+                }
+                fourth = Some(p4);
             }
-            Some(p)
-        } else {
-            None
-        };
-        for j in 0..k {
+            third = Some(p3);
+        }
+        let second_row = row_entry(&first.c, second.r);
+        // Columns k + 5 and k + 6 first: the next iteration's chain loads them.
+        for j in k + 5..n {
             // SAFETY: `m` holds n aligned columns of 8 C entries.
-            unsafe { pivot.update_stored(m, j) };
+            unsafe { first.update_stored_pair(&second, second_row, m, j) };
         }
-        for j in k + 3..n {
+        for j in 0..k {
             // SAFETY: as above.
-            unsafe { pivot.update_stored(m, j) };
+            unsafe { first.update_stored_pair(&second, second_row, m, j) };
         }
-        store(k, &pivot.pivot_column());
-        match coming {
-            Some(p) => pivot = p,
-            None => break,
+        // Column k after step k is -c₁ (1 in its own row), so the second step's multiplier is
+        // -c₁[r₂]: the product is added.
+        let mut col = first.pivot_column();
+        for i in 0..C {
+            col[i] = _mm512_fmadd_pd(second_row, second.c[i], col[i]);
+        }
+        store(k, &col);
+        store(k + 1, &second.pivot_column());
+        match (third, fourth) {
+            (Some(p3), Some(p4)) => {
+                (first, second) = (p3.step(), p4.step());
+                k += 2;
+            }
+            (Some(last), None) => {
+                // Odd n: the last step alone.
+                let last = last.step();
+                for j in 0..k + 2 {
+                    // SAFETY: as above.
+                    unsafe { last.update_stored(m, j) };
+                }
+                store(k + 2, &last.pivot_column());
+                break;
+            }
+            _ => break,
         }
     }
     let (det_mantissa, det_exponent) = log_det;
