@@ -12,8 +12,14 @@
 //!   update of a column is one broadcast and two to four FMAs (no masked move for the
 //!   pivot row);
 //! - runs the pivot search on the bit patterns of |entries| (integer maxima: one cycle
-//!   each) and one step ahead of the bulk of the update, since the chain from one pivot
-//!   search to the next is the critical path.
+//!   each) and ahead of the bulk of the update, since the chain from one pivot search to
+//!   the next is the critical path;
+//! - applies the steps two at a time to the bulk of the columns (one load and one store of
+//!   each column per pair, which the stores bound);
+//! - in the sign iteration, tries the last step's pivot order when it has repeated (the
+//!   order settles as the iterates converge): each predicted pivot is checked against
+//!   partial pivoting off the critical path, and a wrong one reruns the step with the
+//!   search, so the result is always that of partial pivoting, bit for bit.
 //!
 //! Whole loads and stores only, also at the ends of the unpadded columns the caller holds
 //! (a masked store keeps later loads that overlap it from being forwarded, which stalled
@@ -65,12 +71,14 @@ pub(crate) fn invert(a: &mut [f64], n: usize) -> Option<Option<f64>> {
 unsafe fn invert_avx512(src: *const f64, dst: *mut f64, n: usize) -> Option<f64> {
     // SAFETY: the caller's promises are `gauss_jordan`'s.
     unsafe {
+        let none = [0; MAX_N];
         match n.div_ceil(8) {
-            2 => gauss_jordan::<2>(src, dst, n, None),
-            3 => gauss_jordan::<3>(src, dst, n, None),
-            4 => gauss_jordan::<4>(src, dst, n, None),
-            _ => None,
+            2 => gauss_jordan::<2, false>(src, dst, n, None, &none),
+            3 => gauss_jordan::<3, false>(src, dst, n, None, &none),
+            4 => gauss_jordan::<4, false>(src, dst, n, None, &none),
+            _ => Err(Stop::Singular),
         }
+        .ok()
     }
 }
 
@@ -91,9 +99,10 @@ fn chunk_mask(rows: u32, i: usize) -> __mmask8 {
 }
 
 /// A Gauss-Jordan step as its pivot search leaves it: pivot row `r`, the pivot's sign, and
-/// column `k` with a zero in row `r` divided by the pivot's absolute value (`c_abs`). This
-/// is the form for the critical path ([`Pivot::update`]); [`Pivot::step`] gives the form
-/// for the bulk of the work.
+/// column `k` with a zero in row `r` divided by the pivot's absolute value (`c_abs`; a
+/// predicted pivot keeps its sign there, with `negative` false). This is the form for the
+/// critical path ([`Pivot::update`]); [`Pivot::step`] gives the form for the bulk of the
+/// work.
 ///
 /// The division of row `r` by the pivot is deferred: the working copy holds the pivoted
 /// rows unscaled, and their scale (`1 / pivot`; each row is pivoted on once) is applied
@@ -121,7 +130,7 @@ struct Step<const C: usize> {
 
 /// The pivot search of a step on its column `col` (rows in `candidates`): the first row
 /// with the largest |entry|. `None` for a NaN candidate, or a pivot that is zero, not
-/// finite or at most `tiny`. Records the row, `1 / pivot` and the pivot's `log|.|` terms.
+/// finite or at most `tiny`. Returns the pivot, `1 / pivot` and `|pivot|`.
 ///
 /// # Safety
 /// The CPU must support AVX-512F. (Not a `#[target_feature]` function, which could not be
@@ -132,8 +141,7 @@ unsafe fn choose_pivot<const C: usize>(
     col: &[__m512d; C],
     candidates: &mut u32,
     tiny: f64,
-    log_det: &mut (__m128d, __m128d),
-) -> Option<(Pivot<C>, f64)> {
+) -> Option<(Pivot<C>, f64, f64)> {
     // SAFETY: AVX-512F is available (the caller's promise).
     unsafe {
         let zero = _mm512_setzero_pd();
@@ -184,21 +192,6 @@ unsafe fn choose_pivot<const C: usize>(
         *candidates &= !(1u32 << r);
         let negative = negative_rows & (1u32 << r) != 0;
         let inv_pivot = if negative { -inv_abs } else { inv_abs };
-        // log|det| as a mantissa in [1, 2) and a sum of exponents (vgetmant / vgetexp: exact,
-        // subnormals included, and no call that would clear the upper halves of the registers
-        // holding the columns).
-        let (mantissa, exponent) = log_det;
-        let b = _mm_set_sd(best_abs);
-        let product = _mm_mul_sd(
-            *mantissa,
-            _mm_getmant_sd::<_MM_MANT_NORM_1_2, _MM_MANT_SIGN_ZERO>(b, b),
-        );
-        *exponent = _mm_add_sd(
-            *exponent,
-            _mm_add_sd(_mm_getexp_sd(b, b), _mm_getexp_sd(product, product)),
-        );
-        *mantissa = _mm_getmant_sd::<_MM_MANT_NORM_1_2, _MM_MANT_SIGN_ZERO>(product, product);
-
         let inv_abs_v = _mm512_set1_pd(inv_abs);
         let mut pivot = Pivot {
             r,
@@ -208,10 +201,60 @@ unsafe fn choose_pivot<const C: usize>(
         };
         for i in 0..C {
             pivot.row_mask[i] = chunk_mask(1u32 << r, i);
-            let masked = _mm512_mask_mov_pd(col[i], pivot.row_mask[i], zero);
-            pivot.c_abs[i] = _mm512_mul_pd(masked, inv_abs_v);
+            pivot.c_abs[i] = _mm512_maskz_mul_pd(!pivot.row_mask[i], col[i], inv_abs_v);
         }
-        Some((pivot, inv_pivot))
+        Some((pivot, inv_pivot, best_abs))
+    }
+}
+
+/// The pivot of a step in a predicted row `r` (the last sign step's): what [`choose_pivot`]
+/// returns, bit for bit, when its search would choose `r`, which is checked instead of
+/// searched. The check is off the critical path (the row is known before the column
+/// is): `ok` is cleared unless `r` is the first candidate row with the largest |entry|
+/// (integer order on the bit patterns, as in the search: a NaN candidate clears it) and
+/// the pivot is finite and above `tiny`.
+///
+/// # Safety
+/// As [`choose_pivot`].
+#[inline(always)]
+unsafe fn predicted_pivot<const C: usize>(
+    col: &[__m512d; C],
+    r: usize,
+    candidates: &mut u32,
+    tiny: f64,
+    ok: &mut bool,
+) -> (Pivot<C>, f64, f64) {
+    // SAFETY: AVX-512F is available (the caller's promise).
+    unsafe {
+        let entry = row_entry(col, r);
+        let v = _mm512_cvtsd_f64(entry);
+        let inv_pivot = 1.0 / v;
+        let sign = _mm512_set1_epi64(i64::MAX);
+        let pivot_bits = _mm512_and_si512(_mm512_castpd_si512(entry), sign);
+        let earlier = *candidates & ((1u32 << r) - 1);
+        let mut beaten = 0u32;
+        for i in 0..C {
+            let abs = _mm512_and_si512(_mm512_castpd_si512(col[i]), sign);
+            let above = _mm512_mask_cmpgt_epi64_mask(chunk_mask(*candidates, i), abs, pivot_bits);
+            let tie = _mm512_mask_cmpeq_epi64_mask(chunk_mask(earlier, i), abs, pivot_bits);
+            beaten |= ((above | tie) as u32) << (8 * i);
+        }
+        let abs = v.abs();
+        *ok &= beaten == 0 && *candidates & (1u32 << r) != 0 && abs > tiny && abs.is_finite();
+        *candidates &= !(1u32 << r);
+        // The sign stays in c (it is known as early as c): `update` flips nothing.
+        let inv_v = _mm512_set1_pd(inv_pivot);
+        let mut pivot = Pivot {
+            r,
+            negative: false,
+            c_abs: [_mm512_setzero_pd(); C],
+            row_mask: [0; C],
+        };
+        for i in 0..C {
+            pivot.row_mask[i] = chunk_mask(1u32 << r, i);
+            pivot.c_abs[i] = _mm512_maskz_mul_pd(!pivot.row_mask[i], col[i], inv_v);
+        }
+        (pivot, inv_pivot, abs)
     }
 }
 
@@ -351,7 +394,7 @@ impl<const C: usize> Step<C> {
         let (zero, one) = (_mm512_setzero_pd(), _mm512_set1_pd(1.0));
         let mut v = [zero; C];
         for i in 0..C {
-            v[i] = _mm512_mask_mov_pd(_mm512_sub_pd(zero, self.c[i]), self.row_mask[i], one);
+            v[i] = _mm512_mask_sub_pd(one, !self.row_mask[i], zero, self.c[i]);
         }
         v
     }
@@ -364,12 +407,13 @@ impl<const C: usize> Step<C> {
 /// `src` and `dst` each point to `n * n` valid entries.
 #[inline]
 #[target_feature(enable = "avx512f")]
-unsafe fn gauss_jordan<const C: usize>(
+unsafe fn gauss_jordan<const C: usize, const PREDICT: bool>(
     src: *const f64,
     dst: *mut f64,
     n: usize,
     mut fused: Option<&mut FusedStep>,
-) -> Option<f64> {
+    predicted: &[u8; MAX_N],
+) -> Result<f64, Stop> {
     debug_assert!(n > 8 * (C - 1) && n <= 8 * C);
     let stride = 8 * C;
     let tail = lanes(n - 8 * (C - 1));
@@ -378,7 +422,7 @@ unsafe fn gauss_jordan<const C: usize>(
     // Chunk `i` of column `j` of the working copy.
     let at = |j: usize, i: usize| j * stride + 8 * i;
 
-    // Copy in, with the column sums of |A| for the singularity threshold. The last
+    // Copy in, with the column sums of |A| for the singularity threshold (unless known). The last
     // `t = n - 8 (C - 1)` rows of a column are the top lanes of the eight-row window ending
     // it, moved down: whole loads and stores only (masked ones keep loads that overlap them
     // from being forwarded, and the caller has just written or is about to read `a`).
@@ -387,6 +431,7 @@ unsafe fn gauss_jordan<const C: usize>(
         _mm512_set_epi64(7, 6, 5, 4, 3, 2, 1, 0),
         _mm512_set1_epi64(8 - t as i64),
     );
+    let known_norm_1 = fused.as_deref().and_then(|f| f.norm_1);
     let mut norm_1 = 0.0f64;
     for j in 0..n {
         // SAFETY: column j of the n x n source.
@@ -407,18 +452,21 @@ unsafe fn gauss_jordan<const C: usize>(
             };
             sum = _mm512_add_pd(sum, _mm512_abs_pd(v));
         }
-        let s = _mm512_reduce_add_pd(sum);
-        // NaN sums never win, as in `Dense::norm_1`.
-        if s > norm_1 {
-            norm_1 = s;
+        if known_norm_1.is_none() {
+            let s = _mm512_reduce_add_pd(sum);
+            // NaN sums never win, as in `Dense::norm_1`.
+            if s > norm_1 {
+                norm_1 = s;
+            }
         }
     }
-    let tiny = (n as f64) * f64::EPSILON * norm_1;
+    let tiny = (n as f64) * f64::EPSILON * known_norm_1.unwrap_or(norm_1);
 
     let mut candidates: u32 = ((1u64 << n) - 1) as u32;
     let mut pivot_rows = [0i64; MAX_N];
     let mut inv_pivots = [0.0f64; MAX_N];
-    let mut log_det = (_mm_set_sd(1.0), _mm_setzero_pd());
+    // |pivot| of each step, 1 beyond the last (log|det| at the end, off the critical path).
+    let mut pivot_abs = [1.0f64; MAX_N];
     let zero = _mm512_setzero_pd();
     let load = |j: usize| -> [__m512d; C] {
         let mut v = [zero; C];
@@ -445,13 +493,20 @@ unsafe fn gauss_jordan<const C: usize>(
     // Columns k + 2..=k + 4 are never stored while they wait.
     // (A macro, not a closure: the closure was compiled as a call, with `vzeroupper` and the
     // columns spilled around it, on the critical path.)
+    let mut prediction_ok = true;
     macro_rules! choose {
         ($col:expr, $step:expr) => {{
-            // SAFETY: this function runs with AVX-512F.
-            let (p, inv) =
-                unsafe { choose_pivot::<C>(&$col, &mut candidates, tiny, &mut log_det) }?;
+            let (p, inv, abs) = if PREDICT {
+                let r = predicted[$step] as usize;
+                // SAFETY: this function runs with AVX-512F.
+                unsafe { predicted_pivot::<C>(&$col, r, &mut candidates, tiny, &mut prediction_ok) }
+            } else {
+                // SAFETY: as above.
+                unsafe { choose_pivot::<C>(&$col, &mut candidates, tiny) }.ok_or(Stop::Singular)?
+            };
             pivot_rows[$step] = p.r as i64;
             inv_pivots[$step] = inv;
+            pivot_abs[$step] = abs;
             p
         }};
     }
@@ -498,6 +553,12 @@ unsafe fn gauss_jordan<const C: usize>(
         }
         store(k, &col);
         store(k + 1, &second.pivot_column());
+        if PREDICT && !prediction_ok {
+            // Partial pivoting would have chosen another row (or refused the pivot): the
+            // caller runs the search from the start (the source is intact until the
+            // write-back).
+            return Err(Stop::Mispredicted);
+        }
         match (third, fourth) {
             (Some(p3), Some(p4)) => {
                 (first, second) = (p3.step(), p4.step());
@@ -516,9 +577,20 @@ unsafe fn gauss_jordan<const C: usize>(
             _ => break,
         }
     }
-    let (det_mantissa, det_exponent) = log_det;
-    let log_abs_det =
-        _mm_cvtsd_f64(det_mantissa).ln() + _mm_cvtsd_f64(det_exponent) * std::f64::consts::LN_2;
+    // log|det| as a product of mantissas in [1, 2) (fewer than 2^32 per lane: no overflow)
+    // and a sum of exponents (vgetmant / vgetexp: exact, subnormals included).
+    let (mut mantissa, mut exponent) = (_mm512_set1_pd(1.0), zero);
+    for o in 0..C {
+        // SAFETY: entries 8 o..8 o + 8 <= MAX_N of `pivot_abs`.
+        let v = unsafe { _mm512_loadu_pd(pivot_abs.as_ptr().add(8 * o)) };
+        mantissa = _mm512_mul_pd(
+            mantissa,
+            _mm512_getmant_pd::<_MM_MANT_NORM_1_2, _MM_MANT_SIGN_ZERO>(v),
+        );
+        exponent = _mm512_add_pd(exponent, _mm512_getexp_pd(v));
+    }
+    let log_abs_det = _mm512_reduce_mul_pd(mantissa).ln()
+        + _mm512_reduce_add_pd(exponent) * std::f64::consts::LN_2;
 
     // Step k pivoted on row r_k, so the working copy M is the inverse with rows and columns
     // relabelled, and row r_k still to be divided by pivot k: inv(A)[k, r_j] =
@@ -606,8 +678,25 @@ unsafe fn gauss_jordan<const C: usize>(
     if let Some(f) = fused {
         f.diff_norm = diff_norm;
         f.new_norm = new_norm;
+        // The next step predicts this order if it repeats the last one (the order of the
+        // iterates settles as they converge).
+        let mut same = true;
+        for (old, &new) in f.pivots[..n].iter_mut().zip(&pivot_rows[..n]) {
+            same &= *old as i64 == new;
+            *old = new as u8;
+        }
+        f.predict = same;
     }
-    Some(log_abs_det)
+    Ok(log_abs_det)
+}
+
+/// Why [`gauss_jordan`] stopped without an inverse.
+#[derive(Debug, PartialEq)]
+enum Stop {
+    /// A pivot is zero, not finite or below the threshold, or a candidate is NaN.
+    Singular,
+    /// A predicted pivot is not the one partial pivoting chooses.
+    Mispredicted,
 }
 
 /// What a fused sign step ([`sign_step`]) reports, and whether it scales.
@@ -616,9 +705,20 @@ pub(crate) struct FusedStep {
     pub scaling: bool,
     /// The `μ` used.
     pub mu: f64,
+    /// `‖Z‖₁` when the caller knows it (the last step's `new_norm`), for the singularity
+    /// threshold; else the kernel sums the columns as it copies them in.
+    pub norm_1: Option<f64>,
     /// 1-norm of the change of the iterate, and of the new iterate.
     pub diff_norm: f64,
     pub new_norm: f64,
+    /// The pivot rows of the last step in step order (written with this step's), and
+    /// whether this step tries them first (set for the next step when they repeat). A
+    /// verified prediction takes the pivot search off the critical path; the result is bit
+    /// for bit that of the search.
+    pub pivots: [u8; MAX_N],
+    pub predict: bool,
+    /// Whether this step ran on the predicted pivots (set by the kernel).
+    pub predicted: bool,
 }
 
 /// One step of the scaled sign iteration `Z ← (μ Z + Z⁻¹ / μ) / 2` on the column-major
@@ -644,12 +744,30 @@ pub(crate) fn sign_step(z: &mut [f64], n: usize, step: &mut FusedStep) -> Option
 unsafe fn sign_step_avx512(z: *mut f64, n: usize, step: &mut FusedStep) -> Option<f64> {
     // SAFETY: the caller's promises are `gauss_jordan`'s.
     unsafe {
-        match n.div_ceil(8) {
-            2 => gauss_jordan::<2>(z, z, n, Some(step)),
-            3 => gauss_jordan::<3>(z, z, n, Some(step)),
-            4 => gauss_jordan::<4>(z, z, n, Some(step)),
-            _ => None,
+        let predicted = step.pivots;
+        macro_rules! run {
+            ($c:literal) => {{
+                let predicted_run = if step.predict {
+                    gauss_jordan::<$c, true>(z, z, n, Some(step), &predicted)
+                } else {
+                    Err(Stop::Mispredicted)
+                };
+                step.predicted = predicted_run != Err(Stop::Mispredicted);
+                match predicted_run {
+                    Err(Stop::Mispredicted) => {
+                        gauss_jordan::<$c, false>(z, z, n, Some(step), &predicted)
+                    }
+                    other => other,
+                }
+            }};
         }
+        match n.div_ceil(8) {
+            2 => run!(2),
+            3 => run!(3),
+            4 => run!(4),
+            _ => Err(Stop::Singular),
+        }
+        .ok()
     }
 }
 
@@ -882,6 +1000,10 @@ mod tests {
                 let mut z = z0.data.clone();
                 let mut step = FusedStep {
                     scaling,
+                    norm_1: None,
+                    pivots: [0; MAX_N],
+                    predict: false,
+                    predicted: false,
                     mu: f64::NAN,
                     diff_norm: f64::NAN,
                     new_norm: f64::NAN,
@@ -905,12 +1027,111 @@ mod tests {
         let mut singular = vec![0.0; 400];
         let mut step = FusedStep {
             scaling: true,
+            norm_1: None,
+            pivots: [0; MAX_N],
+            predict: false,
+            predicted: false,
             mu: 1.0,
             diff_norm: 0.0,
             new_norm: 0.0,
         };
         assert_eq!(sign_step(&mut singular, 20, &mut step), Some(None));
         assert!(singular.iter().all(|&v| v == 0.0));
+    }
+
+    #[test]
+    fn predicted_pivots_give_the_searched_step_bit_for_bit_and_a_wrong_prediction_falls_back() {
+        if !available() {
+            return;
+        }
+        let fresh = |scaling: bool, pivots: [u8; MAX_N], predict: bool| FusedStep {
+            scaling,
+            norm_1: None,
+            pivots,
+            predict,
+            predicted: false,
+            mu: f64::NAN,
+            diff_norm: f64::NAN,
+            new_norm: f64::NAN,
+        };
+        for n in [9, 13, 16, 20, 27, 32] {
+            for scaling in [false, true] {
+                let z0 = sample(n, 77 + n as u64).data;
+                // The search, twice: the second run sees its own order repeated.
+                let mut searched = z0.clone();
+                let mut step = fresh(scaling, [0; MAX_N], false);
+                let log_det = sign_step(&mut searched, n, &mut step).unwrap().unwrap();
+                assert!(!step.predict, "n={n}: an order of zeros cannot repeat");
+                let order = step.pivots;
+                let mut again = z0.clone();
+                let mut repeat = fresh(scaling, order, false);
+                sign_step(&mut again, n, &mut repeat).unwrap().unwrap();
+                assert!(repeat.predict, "n={n}: the same matrix repeats its order");
+                // The prediction from that order: the same bits.
+                let mut predicted = z0.clone();
+                let mut step_p = fresh(scaling, order, true);
+                let log_det_p = sign_step(&mut predicted, n, &mut step_p).unwrap().unwrap();
+                assert_eq!(log_det_p.to_bits(), log_det.to_bits(), "n={n}");
+                assert!(predicted
+                    .iter()
+                    .zip(&searched)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()));
+                assert_eq!(
+                    (step_p.diff_norm, step_p.new_norm),
+                    (step.diff_norm, step.new_norm)
+                );
+                assert_eq!(step_p.pivots, order);
+                assert!(
+                    step_p.predicted && step_p.predict,
+                    "n={n}: the prediction holds"
+                );
+                assert!(!step.predicted && !repeat.predicted);
+                // A wrong prediction (the order reversed) falls back to the search: the same
+                // bits again, and no prediction for the next step.
+                let mut wrong_order = order;
+                wrong_order[..n].reverse();
+                let mut fallback = z0.clone();
+                let mut step_w = fresh(scaling, wrong_order, true);
+                let log_det_w = sign_step(&mut fallback, n, &mut step_w).unwrap().unwrap();
+                assert_eq!(log_det_w.to_bits(), log_det.to_bits(), "n={n}");
+                assert!(fallback
+                    .iter()
+                    .zip(&searched)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()));
+                assert_eq!(
+                    step_w.pivots, order,
+                    "n={n}: the order used is the searched one"
+                );
+                assert!(!step_w.predict);
+            }
+        }
+        // A tie decided against the prediction: two equal largest candidates in column 0,
+        // the search takes the first, so predicting the second must fall back.
+        let n = 20;
+        let mut z = sample(n, 5).data;
+        z[3] = 10.0;
+        z[7] = -10.0;
+        let mut searched = z.clone();
+        let mut step = fresh(false, [0; MAX_N], false);
+        sign_step(&mut searched, n, &mut step).unwrap().unwrap();
+        assert_eq!(step.pivots[0], 3);
+        let mut swapped = step.pivots;
+        let at = swapped[..n].iter().position(|&r| r == 7).unwrap();
+        swapped.swap(0, at);
+        let mut tied = z.clone();
+        let mut step_t = fresh(false, swapped, true);
+        sign_step(&mut tied, n, &mut step_t).unwrap().unwrap();
+        assert_eq!(step_t.pivots, step.pivots);
+        assert!(!step_t.predicted);
+        assert!(tied
+            .iter()
+            .zip(&searched)
+            .all(|(a, b)| a.to_bits() == b.to_bits()));
+        // A NaN candidate is never accepted through a prediction either.
+        let mut bad = z.clone();
+        bad[11] = f64::NAN;
+        let mut step_n = fresh(false, step.pivots, true);
+        assert_eq!(sign_step(&mut bad, n, &mut step_n), Some(None));
     }
 
     #[test]

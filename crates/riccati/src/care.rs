@@ -597,6 +597,11 @@ fn sign_function_solution(
     let mut perm = vec![0usize; nn];
     let mut work = vec![0.0; invert_work_len(nn)];
     let mut scaling = true;
+    let mut carry = SignCarry {
+        norm_1: None,
+        pivots: [0; 32],
+        predict: false,
+    };
     let mut last_change = f64::INFINITY;
     let mut iterations = 0;
     let mut converged = false;
@@ -605,7 +610,7 @@ fn sign_function_solution(
         // The step fused into the AVX-512 inverse's write-back where it applies, else the
         // inverse, the scaling and the update one after the other. `None`: Z is singular,
         // H has an eigenvalue at (or numerically at) zero.
-        let step = fused_sign_step(&mut z, scaling).unwrap_or_else(|| {
+        let step = fused_sign_step(&mut z, scaling, &mut carry).unwrap_or_else(|| {
             inv.data.copy_from_slice(&z.data);
             let log_det = invert_in_place(&mut inv, &mut perm, &mut work)?;
             let mu = if scaling {
@@ -622,6 +627,7 @@ fn sign_function_solution(
                 nearest: c64::new(0.0, 0.0),
             });
         };
+        carry.norm_1 = Some(new_norm);
         let change = diff_norm / new_norm;
         if !change.is_finite() {
             break;
@@ -697,26 +703,44 @@ fn sign_function_solution(
     Ok((x, iterations))
 }
 
+/// What the sign iteration carries from one AVX-512 step to the next: `‖Z‖₁` (the last
+/// step's, for the singularity threshold) and the last pivot order with whether to try it.
+struct SignCarry {
+    norm_1: Option<f64>,
+    pivots: [u8; 32],
+    predict: bool,
+}
+
 /// One scaled sign step `Z ← (μZ + Z⁻¹/μ)/2` by the AVX-512 kernel: `Some(Some(1-norms of
 /// the change and of the new iterate))`, `Some(None)` for a singular `Z`, `None` when the
 /// kernel does not apply (CPU or size).
 #[inline(always)]
-fn fused_sign_step(z: &mut Dense, scaling: bool) -> Option<Option<(f64, f64)>> {
+fn fused_sign_step(
+    z: &mut Dense,
+    scaling: bool,
+    carry: &mut SignCarry,
+) -> Option<Option<(f64, f64)>> {
     #[cfg(target_arch = "x86_64")]
     {
         let mut step = crate::avx512::FusedStep {
             scaling,
+            norm_1: carry.norm_1,
             mu: 1.0,
             diff_norm: 0.0,
             new_norm: 0.0,
+            pivots: carry.pivots,
+            predict: carry.predict,
+            predicted: false,
         };
         let n = z.rows;
-        crate::avx512::sign_step(&mut z.data, n, &mut step)
-            .map(|log_det| log_det.map(|_| (step.diff_norm, step.new_norm)))
+        let outcome = crate::avx512::sign_step(&mut z.data, n, &mut step)
+            .map(|log_det| log_det.map(|_| (step.diff_norm, step.new_norm)));
+        (carry.pivots, carry.predict) = (step.pivots, step.predict);
+        outcome
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
-        let _ = (z, scaling);
+        let _ = (z, scaling, carry);
         None
     }
 }
