@@ -780,14 +780,16 @@ impl Residual {
         let norm = |m: &Dense| match weights {
             None => m.norm_fro(),
             Some(w) => {
-                let mut s = 0.0;
-                for j in 0..n {
-                    for i in 0..n {
-                        let v = m.at(i, j) * (w[i] * w[j]);
-                        s += v * v;
+                // Eight running sums (by row): one would be a chain of n² additions.
+                let mut acc = [0.0f64; 8];
+                for (j, column) in m.data.chunks_exact(n.max(1)).enumerate() {
+                    for (i, (&v, &wi)) in column.iter().zip(w).enumerate() {
+                        let v = v * (wi * w[j]);
+                        acc[i % 8] += v * v;
                     }
                 }
-                s.sqrt()
+                (((acc[0] + acc[4]) + (acc[2] + acc[6])) + ((acc[1] + acc[5]) + (acc[3] + acc[7])))
+                    .sqrt()
             }
         };
         let terms = 2.0 * norm(&self.atx) + norm(&self.xgx) + norm(q);

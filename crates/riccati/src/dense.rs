@@ -67,7 +67,7 @@ impl Dense {
     /// Frobenius norm.
     #[inline(always)]
     pub fn norm_fro(&self) -> f64 {
-        self.data.iter().map(|v| v * v).sum::<f64>().sqrt()
+        sum_of_squares(&self.data).sqrt()
     }
 
     /// Induced 1-norm (largest column sum).
@@ -98,11 +98,7 @@ impl Dense {
         if self.cols != n {
             return false;
         }
-        let scale = self
-            .data
-            .iter()
-            .fold(0.0f64, |m, v| m.max(v.abs()))
-            .max(f64::MIN_POSITIVE);
+        let scale = max_abs(&self.data).max(f64::MIN_POSITIVE);
         (0..n).all(|j| (0..j).all(|i| (self.at(i, j) - self.at(j, i)).abs() <= rel_tol * scale))
     }
 
@@ -294,6 +290,41 @@ pub(crate) fn dot_fixed<const L: usize>(x: &[f64; L], y: &[f64; L]) -> f64 {
         acc[i % 4] += x[i] * y[i];
     }
     (acc[0] + acc[2]) + (acc[1] + acc[3])
+}
+
+/// `Σ x_i²` in eight interleaved partial sums: a single running sum is a chain of
+/// dependent additions (a 10 x 10 matrix: 100 of them, about 0.1 µs), which the norms of
+/// the solve's small matrices would otherwise wait on.
+#[inline(always)]
+pub(crate) fn sum_of_squares(x: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 8];
+    let mut chunks = x.chunks_exact(8);
+    for c in &mut chunks {
+        for l in 0..8 {
+            acc[l] += c[l] * c[l];
+        }
+    }
+    for (a, v) in acc.iter_mut().zip(chunks.remainder()) {
+        *a += v * v;
+    }
+    ((acc[0] + acc[4]) + (acc[2] + acc[6])) + ((acc[1] + acc[5]) + (acc[3] + acc[7]))
+}
+
+/// `max |x_i|` (0 for an empty slice; a NaN entry is passed over, as `f64::max` does) in
+/// eight interleaved maxima, for the reason of [`sum_of_squares`].
+#[inline(always)]
+pub(crate) fn max_abs(x: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 8];
+    let mut chunks = x.chunks_exact(8);
+    for c in &mut chunks {
+        for l in 0..8 {
+            acc[l] = acc[l].max(c[l].abs());
+        }
+    }
+    for (a, v) in acc.iter_mut().zip(chunks.remainder()) {
+        *a = a.max(v.abs());
+    }
+    acc.iter().fold(0.0f64, |m, &v| m.max(v))
 }
 
 /// Whether the CPU runs AVX2 and FMA, for which the solve's hot paths have a second,
@@ -920,6 +951,19 @@ mod tests {
         }
         let mut indefinite = Dense::from_fn(2, 2, |i, j| if i == j { 1.0 } else { 2.0 });
         assert!(cholesky_solve_in_place(&mut indefinite, &mut Dense::zeros(2, 1)).is_none());
+    }
+
+    #[test]
+    fn interleaved_reductions_match_the_plain_ones() {
+        for len in 0..=27 {
+            let x: Vec<f64> = (0..len).map(|i| ((i * 7919) % 23) as f64 - 11.5).collect();
+            let plain: f64 = x.iter().map(|v| v * v).sum();
+            // The partial sums of squares of these small integers and halves are exact.
+            assert_eq!(sum_of_squares(&x), plain, "len {len}");
+            let max = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            assert_eq!(max_abs(&x), max, "len {len}");
+        }
+        assert_eq!(max_abs(&[1.0, f64::NAN, -3.0]), 3.0);
     }
 
     #[test]
