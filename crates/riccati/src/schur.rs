@@ -9,7 +9,7 @@
 // Index loops mirror the published algorithms line by line, which is what makes them checkable.
 #![allow(clippy::needless_range_loop)]
 
-use crate::dense::{axpy, dot, Dense};
+use crate::dense::{axpy, dot, max_abs, split_exponent, Dense};
 
 /// `T` and `Z` with `A = Z T Z'`; `eig_re`, `eig_im` are the eigenvalues in diagonal order.
 pub(crate) struct RealSchur {
@@ -40,8 +40,31 @@ pub(crate) fn real_schur(a: &Dense, want_z: bool) -> Result<RealSchur, SchurNoCo
             eig_im: vec![],
         });
     }
+    // Far from 1 the shifts' products underflow or overflow (entries of 1e-200 give a
+    // Schur form that is wrong in the leading digits): there the matrix is scaled by a
+    // power of two near 1 / max|a_ij|, exactly, and T and the eigenvalues scaled back.
+    let largest = max_abs(&h.data);
+    let scale = if largest.is_finite() && largest > 0.0 && !(1e-100..=1e100).contains(&largest) {
+        // Clamped so that both powers are normal numbers (exact scalings).
+        let (_, e) = split_exponent(largest);
+        Some(e.clamp(-1000, 1000) as i32)
+    } else {
+        None
+    };
+    if let Some(e) = scale {
+        let down = 2f64.powi(-e);
+        for v in &mut h.data {
+            *v *= down;
+        }
+    }
     hessenberg(&mut h, &mut z, want_z);
-    let (eig_re, eig_im) = francis_qr(&mut h, &mut z, want_z)?;
+    let (mut eig_re, mut eig_im) = francis_qr(&mut h, &mut z, want_z)?;
+    if let Some(e) = scale {
+        let up = 2f64.powi(e);
+        for v in h.data.iter_mut().chain(&mut eig_re).chain(&mut eig_im) {
+            *v *= up;
+        }
+    }
     Ok(RealSchur {
         t: h,
         z,
@@ -399,9 +422,18 @@ fn francis_qr(
                         k += 1;
                         continue;
                     }
-                    p /= x;
-                    q /= x;
-                    r /= x;
+                    // The scaling only keeps p² + q² + r² from overflowing or underflowing;
+                    // in between it is a division on the chain from one reflector to the
+                    // next (about 0.3 us of the B747's 12 sweeps), so it is skipped there.
+                    // (Above 1e-100 the largest square is far from underflow, and squares
+                    // that underflow are below its rounding.)
+                    if (1e-100..=1e100).contains(&x) {
+                        x = 1.0;
+                    } else {
+                        p /= x;
+                        q /= x;
+                        r /= x;
+                    }
                 }
                 s = (p * p + q * q + r * r).sqrt();
                 if p < 0.0 {
@@ -656,5 +688,35 @@ mod tests {
             *c.at_mut(i, 5) = -v;
         }
         check(&c);
+    }
+
+    #[test]
+    fn extreme_scales_factor_exactly() {
+        // Entries far outside [1e-100, 1e100], where the shifts' products underflow or
+        // overflow (unscaled, 1e-200 gave a backward error of 40 %): the factorization stays
+        // exact relative to the matrix.
+        for scale in [1e-200, 1e-120, 1e120, 1e200] {
+            for n in [3, 6, 10] {
+                let mut a = sample(n, 900 + n as u64);
+                for v in &mut a.data {
+                    *v *= scale;
+                }
+                let s = real_schur(&a, true).unwrap();
+                let zt = mul(&s.z, false, &s.t, false);
+                let back = mul(&zt, false, &s.z, true);
+                // (A Frobenius norm would underflow or overflow here.)
+                let norm = max_abs(&a.data);
+                let err = back
+                    .data
+                    .iter()
+                    .zip(&a.data)
+                    .fold(0.0f64, |m, (b, x)| m.max((b - x).abs()));
+                assert!(
+                    err < 1e-13 * norm * n as f64,
+                    "scale {scale:e}, n {n}: {err:e}"
+                );
+                assert!(s.eig_re.iter().chain(&s.eig_im).all(|v| v.is_finite()));
+            }
+        }
     }
 }
