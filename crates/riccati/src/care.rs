@@ -593,9 +593,8 @@ fn sign_function_solution(
             *v = -a.data[i * n + j];
         }
     }
-    let mut inv = z.clone();
-    let mut perm = vec![0usize; nn];
-    let mut work = vec![0.0; invert_work_len(nn)];
+    // The portable step's inverse and scratch space, made when it first runs.
+    let mut portable: Option<(Dense, Vec<usize>, Vec<f64>)> = None;
     let mut scaling = true;
     let mut carry = SignCarry {
         norm_1: None,
@@ -611,14 +610,16 @@ fn sign_function_solution(
         // inverse, the scaling and the update one after the other. `None`: Z is singular,
         // H has an eigenvalue at (or numerically at) zero.
         let step = fused_sign_step(&mut z, scaling, &mut carry).unwrap_or_else(|| {
+            let (inv, perm, work) = portable
+                .get_or_insert_with(|| (z.clone(), vec![0; nn], vec![0.0; invert_work_len(nn)]));
             inv.data.copy_from_slice(&z.data);
-            let log_det = invert_in_place(&mut inv, &mut perm, &mut work)?;
+            let log_det = invert_in_place(inv, perm, work)?;
             let mu = if scaling {
                 (-log_det / nn as f64).exp()
             } else {
                 1.0
             };
-            Some(sign_update(&mut z, &inv, 0.5 * mu, 0.5 / mu))
+            Some(sign_update(&mut z, inv, 0.5 * mu, 0.5 / mu))
         });
         let Some((diff_norm, new_norm)) = step else {
             return Err(RiccatiError::NotConverged {

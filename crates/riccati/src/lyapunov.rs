@@ -43,7 +43,13 @@ pub(crate) fn lyapunov_with_schur(s: &RealSchur, q: &Dense) -> Result<Dense, Ric
     let mut c = Dense::zeros(n, n);
     gemm(-1.0, &s.z, true, &qz, false, 0.0, &mut c);
     // Only a symmetric Q gives a symmetric X; then half the blocks suffice.
-    let symmetric = (0..n).all(|j| (0..j).all(|i| q.at(i, j) == q.at(j, i)));
+    // (No early exit: a symmetric Q, the common case, is read whole anyway.)
+    let mut symmetric = true;
+    for j in 0..n {
+        for i in 0..j {
+            symmetric &= q.at(i, j) == q.at(j, i);
+        }
+    }
     if symmetric {
         c.symmetrize();
     }
