@@ -508,15 +508,15 @@ fn symplectic_balance(a: &Dense, g: &Dense, q: &Dense) -> Vec<f64> {
             }
             // The power of two nearest sqrt(r / c) in the logarithm equalises the two after
             // scaling: with r / c = m 2^e (m in [1, 2)), half of e + log2(m), rounded with
-            // ties down, without the square root.
-            let ratio = r / c;
-            if !(ratio > 0.0 && ratio.is_finite()) {
-                continue;
-            }
-            let (m, e) = split_exponent(ratio);
+            // ties down, without the square root. And without the division, which would sit
+            // on the chain from one state to the next: with r = m_r 2^e_r and c = m_c 2^e_c,
+            // e = e_r - e_c, one less when m_r < m_c, and m > 1 exactly when m_r != m_c
+            // (for m_r < m_c, m = 2 m_r / m_c > 1 always).
+            let ((m_r, e_r), (m_c, e_c)) = (split_exponent(r), split_exponent(c));
+            let e = e_r - e_c - i64::from(m_r < m_c);
             let power = if e % 2 == 0 {
                 e / 2
-            } else if m > 1.0 {
+            } else if m_r != m_c {
                 (e + 1) / 2
             } else {
                 (e - 1) / 2
