@@ -622,6 +622,12 @@ unsafe fn gauss_jordan<const C: usize, const PREDICT: bool>(
         f.mu = mu;
         (_mm512_set1_pd(0.5 * mu), _mm512_set1_pd(0.5 / mu))
     });
+    let mut scale_h2 = scale;
+    if let Some((_, h2)) = weights {
+        for v in &mut scale_h2 {
+            *v = _mm512_mul_pd(*v, h2);
+        }
+    }
     let last_new = (0xffu32 << (8 * C - n)) as __mmask8;
     let (mut diff_norm, mut new_norm) = (0.0f64, 0.0f64);
     for j in 0..n {
@@ -643,12 +649,14 @@ unsafe fn gauss_jordan<const C: usize, const PREDICT: bool>(
             } else {
                 low
             };
-            out[o] = _mm512_mul_pd(v, scale[o]);
+            out[o] = v;
         }
-        if let Some((h1, h2)) = weights {
+        if let Some((h1, _)) = weights {
             // The sign step in place (dst is the iterate): every old chunk is read before
-            // any is written, since the last one overlaps the one before it. Each entry as
-            // the portable loop computes it (two products and a sum, no FMA).
+            // any is written, since the last one overlaps the one before it. The pivots'
+            // reciprocals and 1 / (2 μ) are one factor, and the sum an FMA: two operations
+            // per chunk instead of four (the write-back is a third of the step's vector
+            // work; the last bits differ from the portable loop's).
             let (mut dsum, mut nsum) = (zero, zero);
             let mut old = [zero; C];
             for o in 0..C {
@@ -656,7 +664,7 @@ unsafe fn gauss_jordan<const C: usize, const PREDICT: bool>(
                 old[o] = unsafe { _mm512_loadu_pd(dst.add(out_row(o))) };
             }
             for o in 0..C {
-                let new = _mm512_add_pd(_mm512_mul_pd(h1, old[o]), _mm512_mul_pd(h2, out[o]));
+                let new = _mm512_fmadd_pd(scale_h2[o], out[o], _mm512_mul_pd(h1, old[o]));
                 let lanes = if o + 1 < C { 0xff } else { last_new };
                 dsum = _mm512_mask_add_pd(
                     dsum,
@@ -669,6 +677,10 @@ unsafe fn gauss_jordan<const C: usize, const PREDICT: bool>(
             }
             diff_norm = diff_norm.max(_mm512_reduce_add_pd(dsum));
             new_norm = new_norm.max(_mm512_reduce_add_pd(nsum));
+        } else {
+            for o in 0..C {
+                out[o] = _mm512_mul_pd(out[o], scale[o]);
+            }
         }
         for o in 0..C {
             // SAFETY: rows out_row(o)..out_row(o) + 8 <= n of a column of the destination.
