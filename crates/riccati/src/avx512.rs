@@ -346,15 +346,12 @@ impl<const C: usize> Step<C> {
         m: *mut f64,
         j: usize,
     ) {
-        // SAFETY: the caller's promise.
+        // SAFETY: the caller's promise (every chunk is read before any is written).
         unsafe {
+            let v = self.update_loaded_pair(second, second_row, m, j);
             let p = m.add(j * 8 * C);
-            let a = _mm512_set1_pd(*p.add(self.r));
-            let b = _mm512_fnmadd_pd(a, second_row, _mm512_set1_pd(*p.add(second.r)));
-            for i in 0..C {
-                let q = p.add(8 * i);
-                let once = _mm512_fnmadd_pd(a, self.c[i], _mm512_load_pd(q));
-                _mm512_store_pd(q, _mm512_fnmadd_pd(b, second.c[i], once));
+            for (i, x) in v.iter().enumerate() {
+                _mm512_store_pd(p.add(8 * i), *x);
             }
         }
     }
@@ -1051,6 +1048,10 @@ mod tests {
         assert!(singular.iter().all(|&v| v == 0.0));
     }
 
+    fn same_bits(a: &[f64], b: &[f64]) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+    }
+
     #[test]
     fn predicted_pivots_give_the_searched_step_bit_for_bit_and_a_wrong_prediction_falls_back() {
         if !available() {
@@ -1084,10 +1085,7 @@ mod tests {
                 let mut step_p = fresh(scaling, order, true);
                 let log_det_p = sign_step(&mut predicted, n, &mut step_p).unwrap().unwrap();
                 assert_eq!(log_det_p.to_bits(), log_det.to_bits(), "n={n}");
-                assert!(predicted
-                    .iter()
-                    .zip(&searched)
-                    .all(|(a, b)| a.to_bits() == b.to_bits()));
+                assert!(same_bits(&predicted, &searched), "n={n}");
                 assert_eq!(
                     (step_p.diff_norm, step_p.new_norm),
                     (step.diff_norm, step.new_norm)
@@ -1106,10 +1104,7 @@ mod tests {
                 let mut step_w = fresh(scaling, wrong_order, true);
                 let log_det_w = sign_step(&mut fallback, n, &mut step_w).unwrap().unwrap();
                 assert_eq!(log_det_w.to_bits(), log_det.to_bits(), "n={n}");
-                assert!(fallback
-                    .iter()
-                    .zip(&searched)
-                    .all(|(a, b)| a.to_bits() == b.to_bits()));
+                assert!(same_bits(&fallback, &searched), "n={n}");
                 assert_eq!(
                     step_w.pivots, order,
                     "n={n}: the order used is the searched one"
@@ -1135,10 +1130,7 @@ mod tests {
         sign_step(&mut tied, n, &mut step_t).unwrap().unwrap();
         assert_eq!(step_t.pivots, step.pivots);
         assert!(!step_t.predicted);
-        assert!(tied
-            .iter()
-            .zip(&searched)
-            .all(|(a, b)| a.to_bits() == b.to_bits()));
+        assert!(same_bits(&tied, &searched));
         // A NaN candidate is never accepted through a prediction either.
         let mut bad = z.clone();
         bad[11] = f64::NAN;

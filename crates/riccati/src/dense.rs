@@ -292,39 +292,39 @@ pub(crate) fn dot_fixed<const L: usize>(x: &[f64; L], y: &[f64; L]) -> f64 {
     (acc[0] + acc[2]) + (acc[1] + acc[3])
 }
 
-/// `Σ x_i²` in eight interleaved partial sums: a single running sum is a chain of
-/// dependent additions (a 10 x 10 matrix: 100 of them, about 0.1 µs), which the norms of
-/// the solve's small matrices would otherwise wait on.
+/// `x` folded by `step` into eight interleaved partial results (`step(partial, x_i)` for
+/// partial `i % 8`, each starting at 0): a single running result is a chain of dependent
+/// operations (a 10 x 10 matrix: 100 of them, about 0.1 µs), which the norms of the solve's
+/// small matrices would otherwise wait on.
 #[inline(always)]
-pub(crate) fn sum_of_squares(x: &[f64]) -> f64 {
+fn interleaved(x: &[f64], step: impl Fn(f64, f64) -> f64) -> [f64; 8] {
     let mut acc = [0.0f64; 8];
     let mut chunks = x.chunks_exact(8);
     for c in &mut chunks {
         for l in 0..8 {
-            acc[l] += c[l] * c[l];
+            acc[l] = step(acc[l], c[l]);
         }
     }
-    for (a, v) in acc.iter_mut().zip(chunks.remainder()) {
-        *a += v * v;
+    for (a, &v) in acc.iter_mut().zip(chunks.remainder()) {
+        *a = step(*a, v);
     }
+    acc
+}
+
+/// `Σ x_i²`, in [`interleaved`] partial sums.
+#[inline(always)]
+pub(crate) fn sum_of_squares(x: &[f64]) -> f64 {
+    let acc = interleaved(x, |s, v| s + v * v);
     ((acc[0] + acc[4]) + (acc[2] + acc[6])) + ((acc[1] + acc[5]) + (acc[3] + acc[7]))
 }
 
-/// `max |x_i|` (0 for an empty slice; a NaN entry is passed over, as `f64::max` does) in
-/// eight interleaved maxima, for the reason of [`sum_of_squares`].
+/// `max |x_i|` (0 for an empty slice; a NaN entry is passed over, as `f64::max` does), in
+/// [`interleaved`] partial maxima.
 #[inline(always)]
 pub(crate) fn max_abs(x: &[f64]) -> f64 {
-    let mut acc = [0.0f64; 8];
-    let mut chunks = x.chunks_exact(8);
-    for c in &mut chunks {
-        for l in 0..8 {
-            acc[l] = acc[l].max(c[l].abs());
-        }
-    }
-    for (a, v) in acc.iter_mut().zip(chunks.remainder()) {
-        *a = a.max(v.abs());
-    }
-    acc.iter().fold(0.0f64, |m, &v| m.max(v))
+    interleaved(x, |m, v| m.max(v.abs()))
+        .iter()
+        .fold(0.0f64, |m, &v| m.max(v))
 }
 
 /// Whether the CPU runs AVX2 and FMA, for which the solve's hot paths have a second,
