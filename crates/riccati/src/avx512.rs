@@ -15,7 +15,7 @@
 //!   each) and ahead of the bulk of the update, since the chain from one pivot search to
 //!   the next is the critical path;
 //! - applies the steps two at a time to the bulk of the columns (one load and one store of
-//!   each column per pair, which the stores bound);
+//!   each column per pair);
 //! - in the sign iteration, tries the last step's pivot order when it has repeated (the
 //!   order settles as the iterates converge): each predicted pivot is checked against
 //!   partial pivoting off the critical path, and a wrong one reruns the step with the
@@ -447,7 +447,9 @@ unsafe fn gauss_jordan<const C: usize, const PREDICT: bool>(
                 _mm512_store_pd(m.add(at(j, i)), v);
                 v
             };
-            sum = _mm512_add_pd(sum, _mm512_abs_pd(v));
+            if known_norm_1.is_none() {
+                sum = _mm512_add_pd(sum, _mm512_abs_pd(v));
+            }
         }
         if known_norm_1.is_none() {
             let s = _mm512_reduce_add_pd(sum);
@@ -481,8 +483,9 @@ unsafe fn gauss_jordan<const C: usize, const PREDICT: bool>(
     };
     // Software-pipelined, two steps at a time. The pivot searches form the critical path
     // (search, reciprocal, update of the next pivot column, search ...); the bulk of the
-    // work, every other column, needs only the steps' pivots, and is bound by the stores of
-    // those columns. So the iteration of steps k and k + 1 first chooses the pivots of steps
+    // work, every other column, needs only the steps' pivots. (Measured on the B747: the
+    // bulk's FMAs and the chain share the two vector ports and hardly overlap, so every
+    // vector operation saved counts.) So the iteration of steps k and k + 1 first chooses the pivots of steps
     // k + 2 and k + 3 (bringing columns k + 2..=k + 4 through the steps before them, in
     // registers: they are the coming pivot columns), and then applies steps k and k + 1
     // together to the columns outside k..=k + 4, with one load and one store of each: work
@@ -532,7 +535,6 @@ unsafe fn gauss_jordan<const C: usize, const PREDICT: bool>(
             }
             third = Some(p3);
         }
-        let second_row = row_entry(&first.c, second.r);
         // Columns k + 5 and k + 6 first: the next iteration's chain loads them.
         for j in k + 5..n {
             // SAFETY: `m` holds n aligned columns of 8 C entries.
@@ -1258,22 +1260,8 @@ mod tests {
             let inv = sample(n, 4 + n as u64);
             let (h1, h2) = (0.37, 1.9);
             let mut expected = z.clone();
-            let (mut diff_norm, mut new_norm) = (0.0f64, 0.0f64);
-            for (zc, ic) in expected
-                .data
-                .chunks_exact_mut(n)
-                .zip(inv.data.chunks_exact(n))
-            {
-                let (mut d, mut s) = (0.0, 0.0);
-                for (zv, iv) in zc.iter_mut().zip(ic) {
-                    let new = h1 * *zv + h2 * iv;
-                    d += (new - *zv).abs();
-                    s += new.abs();
-                    *zv = new;
-                }
-                diff_norm = diff_norm.max(d);
-                new_norm = new_norm.max(s);
-            }
+            let (diff_norm, new_norm) =
+                crate::dense::sign_update_portable(&mut expected, &inv, h1, h2);
             let mut got = z.clone();
             let (d, s) = sign_update(&mut got.data, &inv.data, n, h1, h2).unwrap();
             assert_eq!(got, expected, "n={n}");

@@ -98,7 +98,7 @@ impl Dense {
         if self.cols != n {
             return false;
         }
-        let scale = max_abs(&self.data).max(f64::MIN_POSITIVE);
+        let scale = abs_max_ignoring_nan(&self.data).max(f64::MIN_POSITIVE);
         (0..n).all(|j| (0..j).all(|i| (self.at(i, j) - self.at(j, i)).abs() <= rel_tol * scale))
     }
 
@@ -292,39 +292,22 @@ pub(crate) fn dot_fixed<const L: usize>(x: &[f64; L], y: &[f64; L]) -> f64 {
     (acc[0] + acc[2]) + (acc[1] + acc[3])
 }
 
-/// `x` folded by `step` into eight interleaved partial results (`step(partial, x_i)` for
-/// partial `i % 8`, each starting at 0): a single running result is a chain of dependent
-/// operations (a 10 x 10 matrix: 100 of them, about 0.1 µs), which the norms of the solve's
-/// small matrices would otherwise wait on.
+/// `Σ x_i²` in eight interleaved partial sums: a single running sum is a chain of
+/// dependent additions (a 10 x 10 matrix: 100 of them, about 0.1 µs), which the norms of
+/// the solve's small matrices would otherwise wait on.
 #[inline(always)]
-fn interleaved(x: &[f64], step: impl Fn(f64, f64) -> f64) -> [f64; 8] {
+pub(crate) fn sum_of_squares(x: &[f64]) -> f64 {
     let mut acc = [0.0f64; 8];
     let mut chunks = x.chunks_exact(8);
     for c in &mut chunks {
         for l in 0..8 {
-            acc[l] = step(acc[l], c[l]);
+            acc[l] += c[l] * c[l];
         }
     }
     for (a, &v) in acc.iter_mut().zip(chunks.remainder()) {
-        *a = step(*a, v);
+        *a += v * v;
     }
-    acc
-}
-
-/// `Σ x_i²`, in [`interleaved`] partial sums.
-#[inline(always)]
-pub(crate) fn sum_of_squares(x: &[f64]) -> f64 {
-    let acc = interleaved(x, |s, v| s + v * v);
     ((acc[0] + acc[4]) + (acc[2] + acc[6])) + ((acc[1] + acc[5]) + (acc[3] + acc[7]))
-}
-
-/// `max |x_i|` (0 for an empty slice; a NaN entry is passed over, as `f64::max` does), in
-/// [`interleaved`] partial maxima.
-#[inline(always)]
-pub(crate) fn max_abs(x: &[f64]) -> f64 {
-    interleaved(x, |m, v| m.max(v.abs()))
-        .iter()
-        .fold(0.0f64, |m, &v| m.max(v))
 }
 
 /// Whether the CPU runs AVX2 and FMA, for which the solve's hot paths have a second,
@@ -489,7 +472,7 @@ pub(crate) fn sign_update_portable(z: &mut Dense, inv: &Dense, h1: f64, h2: f64)
 
 /// `max_i |v_i|` over the entries that are not NaN (0 for none), in four lanes.
 #[inline(always)]
-fn abs_max_ignoring_nan(v: &[f64]) -> f64 {
+pub(crate) fn abs_max_ignoring_nan(v: &[f64]) -> f64 {
     let mut acc = [0.0f64; 4];
     let mut chunks = v.chunks_exact(4);
     for c in &mut chunks {
@@ -954,16 +937,16 @@ mod tests {
     }
 
     #[test]
-    fn interleaved_reductions_match_the_plain_ones() {
+    fn lane_reductions_match_the_plain_ones() {
         for len in 0..=27 {
             let x: Vec<f64> = (0..len).map(|i| ((i * 7919) % 23) as f64 - 11.5).collect();
             let plain: f64 = x.iter().map(|v| v * v).sum();
             // The partial sums of squares of these small integers and halves are exact.
             assert_eq!(sum_of_squares(&x), plain, "len {len}");
             let max = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            assert_eq!(max_abs(&x), max, "len {len}");
+            assert_eq!(abs_max_ignoring_nan(&x), max, "len {len}");
         }
-        assert_eq!(max_abs(&[1.0, f64::NAN, -3.0]), 3.0);
+        assert_eq!(abs_max_ignoring_nan(&[1.0, f64::NAN, -3.0]), 3.0);
     }
 
     #[test]

@@ -143,14 +143,18 @@ fn update<const N: usize>(s: &RealSchur, e: &Dense) -> Option<(Vec<f64>, Vec<f64
     if e_norm == 0.0 {
         return Some((re, im));
     }
-    let tiny = f64::EPSILON * t_norm;
-    let (t_cols, e_cols) = (Columns::<N>::of(t), Columns::<N>::of(e));
-    let blocks = diagonal_blocks(t);
-    for (bi, &(k, size)) in blocks.iter().enumerate() {
+    let form = Triangular {
+        t,
+        cols: Columns::<N>::of(t),
+        blocks: diagonal_blocks(t),
+        tiny: f64::EPSILON * t_norm,
+    };
+    let e_cols = Columns::<N>::of(e);
+    for (bi, &(k, size)) in form.blocks.iter().enumerate() {
         let complex = size == 2;
         let lambda = c64::new(s.eig_re[k], s.eig_im[k]);
-        let x = right_eigenvector(t, &t_cols, &blocks, bi, lambda, tiny)?;
-        let w = left_eigenvector(t, &t_cols, &blocks, bi, lambda, tiny)?;
+        let x = form.right_eigenvector(bi, lambda)?;
+        let w = form.left_eigenvector(bi, lambda)?;
         // w vanishes above the block and x below it; E x on the whole length.
         let wx = w.dot(&x, complex);
         let mut ex = Split::<N>::zero();
@@ -185,101 +189,111 @@ fn update<const N: usize>(s: &RealSchur, e: &Dense) -> Option<(Vec<f64>, Vec<f64
     Some((re, im))
 }
 
-/// `x` with `(T - λI) x = 0` for block `bi`, nonzero only down to the block's end, by
-/// back substitution through the blocks above. Each solved block's columns are subtracted
-/// from the whole vector (zero below the block; the block's own entries are put back), and
-/// what remains above is the next block's right-hand side. `None` when a block above has
-/// an eigenvalue within roundoff of `λ`.
-#[inline(always)]
-fn right_eigenvector<const N: usize>(
-    t: &Dense,
-    t_cols: &Columns<N>,
-    blocks: &[(usize, usize)],
-    bi: usize,
-    lambda: c64,
+/// A quasi-triangular `T` with what both eigenvector substitutions read: its zero-padded
+/// columns, its diagonal blocks, and the threshold below which a shifted block is singular.
+struct Triangular<'a, const N: usize> {
+    t: &'a Dense,
+    cols: Columns<'a, N>,
+    blocks: Vec<(usize, usize)>,
     tiny: f64,
-) -> Option<Split<N>> {
-    let (k, size) = blocks[bi];
-    let complex = size == 2;
-    let mut x = Split::<N>::zero();
-    let mut solved = [c64::new(0.0, 0.0); 2];
-    if size == 1 {
-        solved[0] = c64::new(1.0, 0.0);
-    } else {
-        // (t_kk - λ) x_k + t_k,k+1 x_k+1 = 0; t_k,k+1 is nonzero in a complex block.
-        solved = [c64::new(t.at(k, k + 1), 0.0), lambda - t.at(k, k)];
-    }
-    // Above the block, x accumulates -Σ T[.., j] x_j over the solved columns j: first the
-    // block's own, then each block's as it is solved. The columns also touch the block they
-    // belong to, whose solved entries are put back.
-    for a in 0..size {
-        x.subtract(solved[a], t_cols.col(k + a), complex);
-    }
-    for a in 0..size {
-        x.set(k + a, solved[a]);
-    }
-    for &(i0, p) in blocks[..bi].iter().rev() {
-        let rhs = [x.get(i0), x.get(i0 + p - 1)];
-        let sol = if complex {
-            solve_shifted(t, i0, p, lambda, rhs, false, tiny)?
-        } else {
-            let r = solve_shifted_real(t, i0, p, lambda.re, [rhs[0].re, rhs[1].re], false, tiny)?;
-            [c64::new(r[0], 0.0), c64::new(r[1], 0.0)]
-        };
-        for a in 0..p {
-            x.subtract(sol[a], t_cols.col(i0 + a), complex);
-        }
-        for a in 0..p {
-            x.set(i0 + a, sol[a]);
-        }
-    }
-    Some(x)
 }
 
-/// `w` with `w'(T - λI) = 0` (no conjugation: `w'` is the left eigenvector's transpose),
-/// nonzero only from the start of block `bi`, by forward substitution (dot products of the
-/// zero-padded `w` with whole columns of `T`).
-#[inline(always)]
-fn left_eigenvector<const N: usize>(
-    t: &Dense,
-    t_cols: &Columns<N>,
-    blocks: &[(usize, usize)],
-    bi: usize,
-    lambda: c64,
-    tiny: f64,
-) -> Option<Split<N>> {
-    let (k, size) = blocks[bi];
-    let complex = size == 2;
-    let mut w = Split::<N>::zero();
-    if size == 1 {
-        w.re[k] = 1.0;
-    } else {
-        // w_k (t_kk - λ) + w_k+1 t_k+1,k = 0.
-        w.re[k] = t.at(k + 1, k);
-        w.set(k + 1, lambda - t.at(k, k));
-    }
-    for &(j0, q) in &blocks[bi + 1..] {
-        // The unsolved entries of w are still zero, so whole-column dots sum over k..j0.
-        let mut rhs = [c64::new(0.0, 0.0); 2];
-        for b in 0..q {
-            let col = t_cols.col(j0 + b);
-            rhs[b] = if complex {
-                -c64::new(dot_fixed(&w.re, col), dot_fixed(&w.im, col))
-            } else {
-                c64::new(-dot_fixed(&w.re, col), 0.0)
-            };
-        }
-        let sol = if complex {
-            solve_shifted(t, j0, q, lambda, rhs, true, tiny)?
+impl<const N: usize> Triangular<'_, N> {
+    /// `x` with `(T - λI) x = 0` for block `bi`, nonzero only down to the block's end, by
+    /// back substitution through the blocks above. Each solved block's columns are subtracted
+    /// from the whole vector (zero below the block; the block's own entries are put back), and
+    /// what remains above is the next block's right-hand side. `None` when a block above has
+    /// an eigenvalue within roundoff of `λ`.
+    #[inline(always)]
+    fn right_eigenvector(&self, bi: usize, lambda: c64) -> Option<Split<N>> {
+        let (t, t_cols, blocks, tiny) = (self.t, &self.cols, &self.blocks, self.tiny);
+        let (k, size) = blocks[bi];
+        let complex = size == 2;
+        let mut x = Split::<N>::zero();
+        let mut solved = [c64::new(0.0, 0.0); 2];
+        if size == 1 {
+            solved[0] = c64::new(1.0, 0.0);
         } else {
-            let r = solve_shifted_real(t, j0, q, lambda.re, [rhs[0].re, rhs[1].re], true, tiny)?;
-            [c64::new(r[0], 0.0), c64::new(r[1], 0.0)]
-        };
-        for b in 0..q {
-            w.set(j0 + b, sol[b]);
+            // (t_kk - λ) x_k + t_k,k+1 x_k+1 = 0; t_k,k+1 is nonzero in a complex block.
+            solved = [c64::new(t.at(k, k + 1), 0.0), lambda - t.at(k, k)];
         }
+        // Above the block, x accumulates -Σ T[.., j] x_j over the solved columns j: first the
+        // block's own, then each block's as it is solved. The columns also touch the block they
+        // belong to, whose solved entries are put back.
+        for a in 0..size {
+            x.subtract(solved[a], t_cols.col(k + a), complex);
+        }
+        for a in 0..size {
+            x.set(k + a, solved[a]);
+        }
+        for &(i0, p) in blocks[..bi].iter().rev() {
+            let rhs = [x.get(i0), x.get(i0 + p - 1)];
+            let sol = solve_block(t, i0, p, lambda, rhs, false, tiny, complex)?;
+            for a in 0..p {
+                x.subtract(sol[a], t_cols.col(i0 + a), complex);
+            }
+            for a in 0..p {
+                x.set(i0 + a, sol[a]);
+            }
+        }
+        Some(x)
     }
-    Some(w)
+
+    /// `w` with `w'(T - λI) = 0` (no conjugation: `w'` is the left eigenvector's transpose),
+    /// nonzero only from the start of block `bi`, by forward substitution (dot products of the
+    /// zero-padded `w` with whole columns of `T`).
+    #[inline(always)]
+    fn left_eigenvector(&self, bi: usize, lambda: c64) -> Option<Split<N>> {
+        let (t, t_cols, blocks, tiny) = (self.t, &self.cols, &self.blocks, self.tiny);
+        let (k, size) = blocks[bi];
+        let complex = size == 2;
+        let mut w = Split::<N>::zero();
+        if size == 1 {
+            w.re[k] = 1.0;
+        } else {
+            // w_k (t_kk - λ) + w_k+1 t_k+1,k = 0.
+            w.re[k] = t.at(k + 1, k);
+            w.set(k + 1, lambda - t.at(k, k));
+        }
+        for &(j0, q) in &blocks[bi + 1..] {
+            // The unsolved entries of w are still zero, so whole-column dots sum over k..j0.
+            let mut rhs = [c64::new(0.0, 0.0); 2];
+            for b in 0..q {
+                let col = t_cols.col(j0 + b);
+                rhs[b] = if complex {
+                    -c64::new(dot_fixed(&w.re, col), dot_fixed(&w.im, col))
+                } else {
+                    c64::new(-dot_fixed(&w.re, col), 0.0)
+                };
+            }
+            let sol = solve_block(t, j0, q, lambda, rhs, true, tiny, complex)?;
+            for b in 0..q {
+                w.set(j0 + b, sol[b]);
+            }
+        }
+        Some(w)
+    }
+}
+
+/// [`solve_shifted`], or [`solve_shifted_real`] for a real `λ` (`complex` false: the
+/// substitution of a real eigenvalue stays real).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn solve_block(
+    t: &Dense,
+    i0: usize,
+    p: usize,
+    lambda: c64,
+    r: [c64; 2],
+    transpose: bool,
+    tiny: f64,
+    complex: bool,
+) -> Option<[c64; 2]> {
+    if complex {
+        return solve_shifted(t, i0, p, lambda, r, transpose, tiny);
+    }
+    let v = solve_shifted_real(t, i0, p, lambda.re, [r[0].re, r[1].re], transpose, tiny)?;
+    Some([c64::new(v[0], 0.0), c64::new(v[1], 0.0)])
 }
 
 /// Solves `(T_bb - λI) v = r` (or its transpose) for the diagonal block at `i0` of size `p`.

@@ -9,7 +9,7 @@
 // Index loops mirror the published algorithms line by line, which is what makes them checkable.
 #![allow(clippy::needless_range_loop)]
 
-use crate::dense::{axpy, dot, max_abs, split_exponent, Dense};
+use crate::dense::{abs_max_ignoring_nan, axpy, dot, split_exponent, Dense};
 
 /// `T` and `Z` with `A = Z T Z'`; `eig_re`, `eig_im` are the eigenvalues in diagonal order.
 pub(crate) struct RealSchur {
@@ -43,7 +43,7 @@ pub(crate) fn real_schur(a: &Dense, want_z: bool) -> Result<RealSchur, SchurNoCo
     // Far from 1 the shifts' products underflow or overflow (entries of 1e-200 give a
     // Schur form that is wrong in the leading digits): there the matrix is scaled by a
     // power of two near 1 / max|a_ij|, exactly, and T and the eigenvalues scaled back.
-    let largest = max_abs(&h.data);
+    let largest = abs_max_ignoring_nan(&h.data);
     let scale = if largest.is_finite() && largest > 0.0 && !(1e-100..=1e100).contains(&largest) {
         // Clamped so that both powers are normal numbers (exact scalings).
         let (_, e) = split_exponent(largest);
@@ -73,6 +73,29 @@ pub(crate) fn real_schur(a: &Dense, want_z: bool) -> Result<RealSchur, SchurNoCo
     })
 }
 
+/// The Householder vector of `x`, in place (EISPACK `orthes`): `x / scale` with `g`
+/// subtracted from its first entry, where `scale = Σ|x_i|` and `g = -sign(x_0) ‖x / scale‖`.
+/// Returns `(scale, g, hh)` with `hh = u'u / 2`, or `None` for a zero `x` (left as it is).
+#[inline(always)]
+fn householder(x: &mut [f64]) -> Option<(f64, f64, f64)> {
+    let scale: f64 = x.iter().map(|v| v.abs()).sum();
+    if scale == 0.0 {
+        return None;
+    }
+    let mut hh = 0.0;
+    for v in x.iter_mut().rev() {
+        *v /= scale;
+        hh += *v * *v;
+    }
+    let mut g = hh.sqrt();
+    if x[0] > 0.0 {
+        g = -g;
+    }
+    hh -= x[0] * g;
+    x[0] -= g;
+    Some((scale, g, hh))
+}
+
 /// Householder reduction to upper Hessenberg form, accumulating the transformations in `v`.
 #[inline(always)]
 fn hessenberg(h: &mut Dense, v: &mut Dense, want_v: bool) {
@@ -91,21 +114,10 @@ fn hessenberg(h: &mut Dense, v: &mut Dense, want_v: bool) {
     let mut ort = vec![0.0; n];
     let mut f = vec![0.0; n];
     for m in 1..high {
-        let scale: f64 = (m..=high).map(|i| h.at(i, m - 1).abs()).sum();
-        if scale == 0.0 {
+        ort[m..=high].copy_from_slice(&h.data[(m - 1) * n + m..(m - 1) * n + high + 1]);
+        let Some((scale, g, hh)) = householder(&mut ort[m..=high]) else {
             continue;
-        }
-        let mut hh = 0.0;
-        for i in (m..=high).rev() {
-            ort[i] = h.at(i, m - 1) / scale;
-            hh += ort[i] * ort[i];
-        }
-        let mut g = hh.sqrt();
-        if ort[m] > 0.0 {
-            g = -g;
-        }
-        hh -= ort[m] * g;
-        ort[m] -= g;
+        };
         // H = (I - u u'/hh) H (I - u u'/hh), both products on contiguous columns.
         let u = &ort[m..=high];
         for j in m..n {
@@ -168,23 +180,11 @@ fn hessenberg_fixed<const N: usize>(h: &mut Dense, v: &mut Dense, want_v: bool) 
             .expect("column of N rows")
     }
     for m in 1..N - 1 {
-        let hm = *column::<N>(&mut h.data, m - 1);
-        let scale: f64 = hm[m..].iter().map(|x| x.abs()).sum();
-        if scale == 0.0 {
-            continue;
-        }
         let mut u = [0.0f64; N];
-        let mut hh = 0.0;
-        for i in (m..N).rev() {
-            u[i] = hm[i] / scale;
-            hh += u[i] * u[i];
-        }
-        let mut g = hh.sqrt();
-        if u[m] > 0.0 {
-            g = -g;
-        }
-        hh -= u[m] * g;
-        u[m] -= g;
+        u[m..].copy_from_slice(&column::<N>(&mut h.data, m - 1)[m..]);
+        let Some((scale, g, hh)) = householder(&mut u[m..]) else {
+            continue;
+        };
         let inv_hh = 1.0 / hh;
         // H = (I - u u'/hh) H: columns m.. (the ones before have zeros where u lives).
         for j in m..N {
@@ -705,7 +705,7 @@ mod tests {
                 let zt = mul(&s.z, false, &s.t, false);
                 let back = mul(&zt, false, &s.z, true);
                 // (A Frobenius norm would underflow or overflow here.)
-                let norm = max_abs(&a.data);
+                let norm = abs_max_ignoring_nan(&a.data);
                 let err = back
                     .data
                     .iter()
