@@ -35,9 +35,11 @@
 //! ```
 
 pub mod fault;
+pub mod files;
 pub mod injection;
 pub mod matrix;
 pub mod model;
+pub mod names;
 pub mod plant;
 
 pub use fault::{ActuatorFault, FaultError};

@@ -66,6 +66,8 @@ pub enum ModelError {
         path: PathBuf,
         source: std::io::Error,
     },
+    #[error("model file: {0}")]
+    Read(#[from] crate::files::InputFileError),
     #[error("model file {path}: {source}")]
     InFile {
         path: PathBuf,
@@ -131,10 +133,7 @@ impl LinearModel {
     /// Loads and checks a model file; errors name the file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self, ModelError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
-            path: path.to_owned(),
-            source,
-        })?;
+        let text = crate::files::read_input(path)?;
         Self::from_toml_str(&text).map_err(|e| ModelError::InFile {
             path: path.to_owned(),
             source: Box::new(e),
@@ -143,7 +142,7 @@ impl LinearModel {
 
     /// Parses and checks a model from TOML text.
     pub fn from_toml_str(text: &str) -> Result<Self, ModelError> {
-        let file: ModelFile = toml::from_str(text).map_err(|e| ModelError::Toml(e.to_string()))?;
+        let file: ModelFile = toml::from_str(text).map_err(|e| ModelError::Toml(one_line(text, &e)))?;
         let a = from_rows("A", &file.nominal.a)?;
         let b = from_rows("B", &file.nominal.b)?;
         let n = a.nrows();
@@ -298,6 +297,21 @@ fn uncertainty_from(
     Ok(NormBoundedData { e1, f1, e2, f2 })
 }
 
+/// A TOML error as one line: its message and where it is (the `toml` crate's own display
+/// quotes the source over several lines).
+fn one_line(text: &str, e: &toml::de::Error) -> String {
+    let message = e.message().trim().replace('\n', " ");
+    match e.span() {
+        Some(span) => {
+            let before = &text[..span.start.min(text.len())];
+            let line = before.matches('\n').count() + 1;
+            let column = before.len() - before.rfind('\n').map_or(0, |p| p + 1) + 1;
+            format!("line {line}, column {column}: {message}")
+        }
+        None => message,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -361,3 +375,4 @@ B = [[0.0], [1.0]]
         );
     }
 }
+

@@ -258,12 +258,15 @@ pub fn trimmed_b747(
     Ok((model, plant))
 }
 
+/// The most points per axis of `ftc envelope --grid`.
+pub const MAX_GRID_POINTS: usize = 50;
+
 /// Parses `--grid 4x5x5` (speed x gamma x altitude points).
 pub fn parse_grid(text: &str) -> Result<(usize, usize, usize), FtcError> {
     let parts: Vec<&str> = text.split('x').collect();
     let bad = || {
         FtcError::Input(format!(
-            "--grid {text}: expected NVxNGxNH with each at least 1, e.g. 4x5x5"
+            "--grid {text}: expected NVxNGxNH with each between 1 and {MAX_GRID_POINTS}, e.g. 4x5x5"
         ))
     };
     if parts.len() != 3 {
@@ -274,7 +277,7 @@ pub fn parse_grid(text: &str) -> Result<(usize, usize, usize), FtcError> {
         .map(|p| p.trim().parse::<usize>())
         .collect::<Result<_, _>>()
         .map_err(|_| bad())?;
-    if n.iter().any(|&k| k == 0 || k > 50) {
+    if n.iter().any(|&k| k == 0 || k > MAX_GRID_POINTS) {
         return Err(bad());
     }
     Ok((n[0], n[1], n[2]))

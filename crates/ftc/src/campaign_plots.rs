@@ -426,8 +426,7 @@ pub fn render_eigenvalue_map(
     stem: &str,
 ) -> Result<Vec<String>, FtcError> {
     register_font();
-    std::fs::create_dir_all(out)
-        .map_err(|e| FtcError::Input(format!("cannot create {}: {e}", out.display())))?;
+    crate::output::prepare(out)?;
     Ok(svg_and_png!(out, stem, (1200, 560), |root| {
         draw_eigenvalues(&root, spectra, title)
     }))

@@ -229,6 +229,9 @@ pub fn run_parsed(
     shard: Option<&str>,
 ) -> Result<ScenarioSummary, FtcError> {
     let studies = parts.studies();
+    if let Some(text) = shard {
+        montecarlo::campaign::Shard::parse(text).map_err(|e| FtcError::Input(e.to_string()))?;
+    }
     if shard.is_some()
         && (parts.campaign.is_none() || parts.study.is_some() || parts.flight.is_some())
     {
@@ -255,8 +258,7 @@ pub fn run_parsed(
         .map(|c| campaign::check_campaign(&c).map(|f| (c, f)))
         .transpose()
         .map_err(|e| run::in_file(path, e))?;
-    std::fs::create_dir_all(out)
-        .map_err(|e| FtcError::Input(format!("cannot create {}: {e}", out.display())))?;
+    crate::output::prepare(out)?;
     let mut files = vec![];
     let (identification, designs) = match study {
         Some(checked) => {
@@ -318,6 +320,7 @@ pub fn merge_file(
     shards: &[std::path::PathBuf],
 ) -> Result<ScenarioSummary, FtcError> {
     let parsed = parse_file(path)?;
+    crate::output::prepare(out)?;
     let o = campaign::merge(path, out, shards)?;
     let files = o.files.clone();
     let summary = ScenarioSummary {

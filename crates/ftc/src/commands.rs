@@ -79,6 +79,7 @@ pub fn design_on(model: &LinearModel, req: &DesignRequest<'_>) -> Result<DesignO
     let m = model.n_inputs();
     let q = diagonal_weight("--q-diag", &req.q_diag, n)?;
     let r = diagonal_weight("--r-diag", &req.r_diag, m)?;
+    crate::inputs::check_x0("--x0", req.x0.as_deref(), n)?;
     let states: Vec<String> = model.states.iter().map(|s| s.name.clone()).collect();
     let inputs: Vec<String> = model.inputs.iter().map(|s| s.name.clone()).collect();
     let kind = if req.x0.is_some() {
@@ -120,7 +121,8 @@ pub fn design_on(model: &LinearModel, req: &DesignRequest<'_>) -> Result<DesignO
                     max_real_part: sol.report.max_closed_loop_real_part,
                     cost_bound,
                     cost_bound_kind: kind,
-                    passed: sol.report.max_closed_loop_real_part < 0.0,
+                    // A NaN anywhere fails: only a stable closed loop with a finite cost passes.
+                    passed: sol.report.max_closed_loop_real_part < 0.0 && cost_bound.is_finite(),
                     sweep: None,
                 },
             })

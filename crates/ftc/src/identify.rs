@@ -39,8 +39,7 @@ pub type Models = Vec<(Mat<f64>, Mat<f64>)>;
 
 /// The models of an identification file, in file order, `B` with 0 columns when absent.
 pub fn load_models(path: &Path) -> Result<Models, FtcError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| FtcError::Input(format!("cannot read {}: {e}", path.display())))?;
+    let text = crate::scenario::read_text(path)?;
     let file: IdentifyFile = toml::from_str(&text)
         .map_err(|e| FtcError::Input(format!("{}: {}", path.display(), e.message())))?;
     models_from_tables(&file.model, &path.display().to_string(), "[[model]]")

@@ -34,8 +34,7 @@ struct CareFile {
 
 /// Reads a CARE problem file with top-level keys `A`, `B`, `Q`, `R`.
 pub fn load_care_problem(path: &Path) -> Result<CareProblem, FtcError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| FtcError::Input(format!("cannot read {}: {e}", path.display())))?;
+    let text = crate::scenario::read_text(path)?;
     let file: CareFile = toml::from_str(&text)
         .map_err(|e| FtcError::Input(format!("{}: {}", path.display(), e.message())))?;
     let in_file = |e: ftc_core::MatrixError| FtcError::Input(format!("{}: {e}", path.display()));
@@ -121,11 +120,41 @@ pub fn diagonal_weight(flag: &str, values: &[f64], n: usize) -> Result<Mat<f64>,
             "{flag} has a non-finite value {v}"
         )));
     }
+    // LQR theory asks for Q >= 0 and R > 0; a diagonal weight is that when its entries are.
+    let is_input_weight = flag.ends_with("r-diag") || flag.ends_with("r_diag");
+    if let Some((i, v)) = values
+        .iter()
+        .enumerate()
+        .find(|(_, &v)| if is_input_weight { v <= 0.0 } else { v < 0.0 })
+    {
+        return Err(FtcError::Input(if is_input_weight {
+            format!("{flag}[{i}] = {v}: R must be positive definite, every diagonal entry > 0")
+        } else {
+            format!("{flag}[{i}] = {v}: Q must be positive semidefinite, every diagonal entry >= 0")
+        }));
+    }
     Ok(Mat::from_fn(
         n,
         n,
         |i, j| if i == j { values[i] } else { 0.0 },
     ))
+}
+
+/// An initial state `x0` of `n` finite values (`flag` names it in errors).
+pub fn check_x0(flag: &str, x0: Option<&[f64]>, n: usize) -> Result<(), FtcError> {
+    let Some(x0) = x0 else { return Ok(()) };
+    if x0.len() != n {
+        return Err(FtcError::Input(format!(
+            "{flag} has {} values but the model has {n} states",
+            x0.len()
+        )));
+    }
+    match x0.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        Some((i, v)) => Err(FtcError::Input(format!(
+            "{flag}[{i}] = {v} is not a finite number"
+        ))),
+        None => Ok(()),
+    }
 }
 
 /// The linear model a scenario's `[model]` names: the embedded Appendix B model (default,

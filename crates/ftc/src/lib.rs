@@ -26,6 +26,8 @@
 //!   B747 with `montecarlo`, optionally one `--shard`), `ftc merge`, and the
 //!   robustness-profile heat map and single-flight figures.
 //! - [`html`]: the `index.html` pages.
+//! - [`output`]: the output directory: created if needed, refused when it holds a symbolic
+//!   link, and cleared of exactly the files an earlier run wrote.
 //! - [`reproduce`]: `ftc reproduce`, every scenario of `configs/thesis/`, `index.html` and
 //!   `index.md`.
 //!
@@ -44,6 +46,7 @@ pub mod html;
 pub mod identify;
 pub mod inputs;
 pub mod lmi_design;
+pub mod output;
 pub mod plots;
 pub mod report;
 pub mod reproduce;

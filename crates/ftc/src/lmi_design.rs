@@ -125,8 +125,7 @@ struct VerticesFile {
 
 /// Reads `vertices = [ [[..], ..], .. ]` (the `A_i` of Corollary 1).
 pub fn load_vertices(path: &Path) -> Result<Vec<Mat<f64>>, FtcError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| FtcError::Input(format!("cannot read {}: {e}", path.display())))?;
+    let text = crate::scenario::read_text(path)?;
     let file: VerticesFile = toml::from_str(&text)
         .map_err(|e| FtcError::Input(format!("{}: {}", path.display(), e.message())))?;
     file.vertices
@@ -306,7 +305,15 @@ fn output(
 /// `ftc design` for the LMI methods.
 pub fn design(req: &DesignRequest<'_>) -> Result<LmiDesignOutput, FtcError> {
     let vertices = req.vertices.map(load_vertices).transpose()?;
-    design_on(&load_model(req.model)?, req, vertices)
+    let out = design_on(&load_model(req.model)?, req, vertices)?;
+    let cost = out.verification.cost_bound;
+    if !cost.is_finite() {
+        return Err(FtcError::Lmi(format!(
+            "the cost bound {cost} ({}) is not a finite number: x0 is too large for this design; scale it",
+            out.verification.cost_bound_kind
+        )));
+    }
+    Ok(out)
 }
 
 /// The LMI designs on a model already loaded; `vertices` are Corollary 1's `A_i` (default:
@@ -319,6 +326,7 @@ pub fn design_on(
     let (n, m) = (model.n_states(), model.n_inputs());
     let q = diagonal_weight("--q-diag", &req.q_diag, n)?;
     let r = diagonal_weight("--r-diag", &req.r_diag, m)?;
+    crate::inputs::check_x0("--x0", req.x0.as_deref(), n)?;
     let formulation = formulation(req.formulation.as_deref())?;
     if req.method != DesignMethod::Polytopic && (req.vertices.is_some() || vertices.is_some()) {
         return Err(FtcError::Input(

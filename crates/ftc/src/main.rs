@@ -235,7 +235,7 @@ fn main() -> ExitCode {
             json,
         } => {
             if grid < 2 {
-                eprintln!("error: --grid must be at least 2 (both ends of [0, eps_max])");
+                print_stderr("error: --grid must be at least 2 (both ends of [0, eps_max])");
                 return ExitCode::from(1);
             }
             let request = DesignRequest {
@@ -257,7 +257,7 @@ fn main() -> ExitCode {
                 formulation,
             };
             if plot.is_some() && !request.method.is_lmi() {
-                eprintln!("error: --plot draws the fault-grid spectrum of the LMI methods (polytopic, reliable, guaranteed-cost)");
+                print_stderr("error: --plot draws the fault-grid spectrum of the LMI methods (polytopic, reliable, guaranteed-cost)");
                 return ExitCode::from(1);
             }
             if request.method.is_lmi() {
@@ -327,7 +327,7 @@ fn main() -> ExitCode {
             if failures == 0 {
                 Ok((text, true))
             } else {
-                println!("{text}");
+                print_stdout(&text);
                 Err(ftc::FtcError::Input(format!(
                     "{failures} of {} scenarios failed (see {})",
                     r.figures.len(),
@@ -353,17 +353,40 @@ fn main() -> ExitCode {
     };
     match result {
         Ok((text, passed)) => {
-            println!("{text}");
+            print_stdout(&text);
             if passed {
                 ExitCode::SUCCESS
             } else {
-                eprintln!("error: the design did not pass its verification (see the report)");
-                ExitCode::from(2)
+                print_stderr("error: the design did not pass its verification (see the report)");
+                ExitCode::from(EXIT_VERIFICATION_FAILED)
             }
         }
         Err(e) => {
-            eprintln!("error: {e}");
+            print_stderr(&format!("error: {e}"));
             ExitCode::from(1)
         }
     }
+}
+
+/// Exit status of a result that failed its own verification (1 is bad input or a failed
+/// computation, 2 a usage error found by the argument parser).
+const EXIT_VERIFICATION_FAILED: u8 = 3;
+
+/// Prints the report. A reader that closed the pipe early (`ftc ... | head`) wanted no more:
+/// that is not an error, and nothing is said.
+fn print_stdout(text: &str) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    let written = writeln!(out, "{text}").and_then(|()| out.flush());
+    if let Err(e) = written {
+        if e.kind() != std::io::ErrorKind::BrokenPipe {
+            print_stderr(&format!("error: cannot write the report to stdout: {e}"));
+        }
+    }
+}
+
+/// One line on stderr; a closed stderr leaves nobody to tell.
+fn print_stderr(line: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr().lock(), "{line}");
 }

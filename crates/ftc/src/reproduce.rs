@@ -180,11 +180,12 @@ pub fn campaign_numbers(o: &CampaignOutput) -> Vec<String> {
 }
 
 /// Files only an `ftc run` output directory holds; a directory with none of them (and not
-/// empty) is not removed.
+/// empty) is not touched.
 const OUTPUT_MARKERS: [&str; 3] = ["summary.json", "plan.json", "index.html"];
 
-/// Empties `dir` when it is an earlier output of this tool, so that nothing of an earlier
-/// run (a finished campaign would otherwise be resumed, not flown again) survives.
+/// Removes what an earlier run of this tool wrote into `dir`, so that nothing of it (a
+/// finished campaign would otherwise be resumed, not flown again) survives; files the tool
+/// did not write stay.
 fn start_afresh(dir: &Path) -> Result<(), FtcError> {
     let Ok(mut entries) = std::fs::read_dir(dir) else {
         return Ok(()); // does not exist yet
@@ -197,24 +198,31 @@ fn start_afresh(dir: &Path) -> Result<(), FtcError> {
             OUTPUT_MARKERS.join(", ")
         )));
     }
-    std::fs::remove_dir_all(dir)
-        .map_err(|e| FtcError::Input(format!("cannot clear {}: {e}", dir.display())))
+    crate::output::prepare(dir)?;
+    crate::output::remove_earlier_outputs(dir)
+}
+
+impl FigureEntry {
+    /// The entry of a file not run (yet).
+    fn failed(path: &Path) -> Self {
+        FigureEntry {
+            file: path.display().to_string(),
+            scenario: String::new(),
+            studies: vec![],
+            thesis: String::new(),
+            title: String::new(),
+            description: String::new(),
+            thesis_reports: vec![],
+            dir: String::new(),
+            numbers: vec![],
+            pngs: vec![],
+            error: None,
+        }
+    }
 }
 
 fn reproduce_one(path: &Path, out: &Path, quick: bool, resume: bool) -> FigureEntry {
-    let mut entry = FigureEntry {
-        file: path.display().to_string(),
-        scenario: String::new(),
-        studies: vec![],
-        thesis: String::new(),
-        title: String::new(),
-        description: String::new(),
-        thesis_reports: vec![],
-        dir: String::new(),
-        numbers: vec![],
-        pngs: vec![],
-        error: None,
-    };
+    let mut entry = FigureEntry::failed(path);
     let mut parsed = match check::parse_file(path) {
         Ok(p) => p,
         Err(e) => {
@@ -400,11 +408,27 @@ pub fn reproduce(
     resume: bool,
 ) -> Result<ReproduceReport, FtcError> {
     let files = scenario_files(configs)?;
-    std::fs::create_dir_all(out)
-        .map_err(|e| FtcError::Input(format!("cannot create {}: {e}", out.display())))?;
+    crate::output::prepare(out)?;
+    let mut names = std::collections::BTreeMap::new();
     let figures: Vec<FigureEntry> = files
         .iter()
-        .map(|f| reproduce_one(f, out, quick, resume))
+        .map(|f| {
+            // Two files of one name would write one directory: the second is refused.
+            let name = check::parse_file(f).map(|p| p.meta.name).unwrap_or_default();
+            match names.get(&name) {
+                Some(first) if !name.is_empty() => FigureEntry {
+                    error: Some(format!(
+                        "scenario.name = {name:?} is the name of {first} too: each scenario writes DIR/<name>/"
+                    )),
+                    scenario: name.clone(),
+                    ..FigureEntry::failed(f)
+                },
+                _ => {
+                    names.insert(name, f.display().to_string());
+                    reproduce_one(f, out, quick, resume)
+                }
+            }
+        })
         .collect();
     // The indexes read like the thesis: examples, then figures and tables (file names keep
     // their chapter order), then the appendix.

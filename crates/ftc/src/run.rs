@@ -230,6 +230,31 @@ pub(crate) fn finite(key: &str, value: f64) -> Result<f64, FtcError> {
 /// scenario is a typo, and the recorded series would not fit in memory).
 pub const MAX_STEPS: f64 = 1e8;
 
+/// The most values all the runs of one simulation may record (8 bytes each in memory, about
+/// 15 in the CSV): 3e7 is about 250 MB in memory and 450 MB of CSV.
+pub const MAX_RECORDED_VALUES: f64 = 3e7;
+
+/// Refuses a simulation whose recorded series would be beyond [`MAX_RECORDED_VALUES`], with
+/// the estimate; `ftc check` and `ftc run` share it.
+fn check_recorded_work(
+    sim: &crate::scenario::SimulationSection,
+    runs: usize,
+    values_per_sample: usize,
+) -> Result<(), FtcError> {
+    let samples = (sim.duration / sim.dt / sim.record_every as f64).floor() + 1.0;
+    let values = samples * runs.max(1) as f64 * values_per_sample as f64;
+    if values > MAX_RECORDED_VALUES {
+        return Err(FtcError::Input(format!(
+            "simulation: {} runs x {} samples x {values_per_sample} values = {:.3e} recorded values (about {:.0} MB of CSV); at most {MAX_RECORDED_VALUES:e} are recorded: raise simulation.record_every or shorten simulation.duration",
+            runs.max(1),
+            num(samples),
+            values,
+            values * 15.0 / 1e6
+        )));
+    }
+    Ok(())
+}
+
 /// A fault onset within the simulated time `[0, duration]`.
 fn onset_in_flight(key: &str, start_time: f64, duration: f64) -> Result<(), FtcError> {
     if start_time >= 0.0 && start_time <= duration {
@@ -928,6 +953,12 @@ pub fn check_scenario(scenario: FlightScenario) -> Result<CheckedScenario, FtcEr
     }
     let labels: Vec<&str> = runs.iter().map(|r| r.spec.label.as_str()).collect();
     crate::plots::check_plots(s, &model, &channels, tracked_state, &labels)?;
+    check_recorded_work(
+        &s.simulation,
+        runs.len(),
+        // t, x, u commanded and applied, three series per channel, controller, reference
+        1 + n + 2 * m + 3 * channels.len() + 2,
+    )?;
     Ok(CheckedScenario {
         model,
         q,

@@ -546,7 +546,45 @@ impl Scenario {
 
     /// Splits the file into its studies. A section that belongs to a study the file does not
     /// contain is an error that says what to add, and a file with no study at all is one.
+    /// Every name that becomes a file or directory name is a checked file stem, and no two
+    /// outputs of one directory get the same name (labels are slugged into CSV names).
+    fn check_output_names(&self) -> Result<(), FtcError> {
+        let stem = |key: &str, name: &str| {
+            ftc_core::names::check_file_stem(key, name).map_err(|e| FtcError::Input(e.to_string()))
+        };
+        stem("scenario.name", &self.scenario.name)?;
+        let mut seen: std::collections::BTreeMap<String, String> = Default::default();
+        let mut unique = |key: String, file: String| match seen.get(&file) {
+            Some(first) => Err(FtcError::Input(format!(
+                "{key}: its output `{file}` has the name of {first}'s; give it another name"
+            ))),
+            None => {
+                seen.insert(file, key);
+                Ok(())
+            }
+        };
+        for (i, p) in self.plots.iter().enumerate() {
+            let key = format!("plots[{i}].name");
+            stem(&key, &p.name)?;
+            unique(key, format!("{}.svg", p.name))?;
+        }
+        for (i, d) in self.designs.iter().enumerate() {
+            unique(
+                format!("designs[{i}].name"),
+                format!("{}_eigenvalues.csv", crate::run::slug(&d.name)),
+            )?;
+        }
+        for (i, r) in self.runs.iter().enumerate() {
+            unique(
+                format!("runs[{i}].label"),
+                format!("{}.csv", crate::run::slug(&r.label)),
+            )?;
+        }
+        Ok(())
+    }
+
     pub fn into_parts(self) -> Result<ScenarioParts, FtcError> {
+        self.check_output_names()?;
         let orphan = |section: &str, study: &str, needs: &str| {
             FtcError::Input(format!(
                 "{section} belongs to {study}: add {needs} or remove {section}"
@@ -685,8 +723,7 @@ impl FlightScenario {
 
 /// Reads a scenario file as text (one line naming the file if it cannot).
 pub fn read_text(path: &Path) -> Result<String, FtcError> {
-    std::fs::read_to_string(path)
-        .map_err(|e| FtcError::Input(format!("cannot read {}: {e}", path.display())))
+    ftc_core::files::read_input(path).map_err(|e| FtcError::Input(e.to_string()))
 }
 
 /// Parses a TOML document into `T`, the one parser of scenario files. Errors:

@@ -75,6 +75,14 @@ pub enum LftError {
     #[error("uniform sampling of a full {size}x{size} block is limited to size {max} (rejection sampling; acceptance falls like exp(-c size^2))")]
     FullBlockTooLargeToSample { size: usize, max: usize },
     /// A list that must not be empty is.
+    #[error("{matrix} has the entry {value:e} at row {row}, column {col}: identification squares deviations, which overflow beyond {limit:e}; rescale the models")]
+    EntryTooLarge {
+        matrix: String,
+        row: usize,
+        col: usize,
+        value: f64,
+        limit: f64,
+    },
     #[error("{what}: none given")]
     Empty { what: &'static str },
     /// A vector of values has the wrong length.

@@ -8,7 +8,19 @@ use crate::linalg::max_abs_diff;
 use crate::norm_bounded::NormBoundedModel;
 use crate::structure::{Block, DeltaStructure};
 use faer::{Mat, MatRef};
-use ftc_core::matrix::expect_finite;
+use ftc_core::matrix::{expect_finite, MatrixError};
+
+/// The largest entry magnitude identified: the fit squares deviations of the entries, which
+/// overflows `f64` beyond `sqrt(f64::MAX)`, about 1.3e154.
+pub const MAX_ENTRY_MAGNITUDE: f64 = 1e150;
+
+/// The first entry (row, column, value) of `x` beyond `limit` in magnitude.
+fn beyond(x: MatRef<'_, f64>, limit: f64) -> Option<(usize, usize, f64)> {
+    (0..x.ncols())
+        .flat_map(|j| (0..x.nrows()).map(move |i| (i, j)))
+        .map(|(i, j)| (i, j, x[(i, j)]))
+        .find(|(_, _, v)| v.abs() > limit)
+}
 
 /// Which entries may share one δ.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -184,6 +196,17 @@ pub fn identify(
     let n = a1.nrows();
     let m = b1.ncols();
     for (i, (a, b)) in models.iter().enumerate() {
+        if a.nrows() != a.ncols() {
+            return Err(MatrixError::Shape {
+                name: format!("A of model {}", i + 1),
+                rows: a.nrows(),
+                cols: a.ncols(),
+                expected_rows: a.nrows(),
+                expected_cols: a.nrows(),
+                why: ": a state matrix is square".into(),
+            }
+            .into());
+        }
         if a.nrows() != n || a.ncols() != n {
             return Err(shape_mismatch(
                 &format!("A of model {}", i + 1),
@@ -204,6 +227,17 @@ pub fn identify(
         }
         expect_finite(&format!("A of model {}", i + 1), a.as_ref())?;
         expect_finite(&format!("B of model {}", i + 1), b.as_ref())?;
+        for (name, x) in [("A", a), ("B", b)] {
+            if let Some((row, col, value)) = beyond(x.as_ref(), MAX_ENTRY_MAGNITUDE) {
+                return Err(LftError::EntryTooLarge {
+                    matrix: format!("{name} of model {}", i + 1),
+                    row: row + 1,
+                    col: col + 1,
+                    value,
+                    limit: MAX_ENTRY_MAGNITUDE,
+                });
+            }
+        }
     }
     if n == 0 {
         return Err(LftError::Empty {
@@ -411,8 +445,9 @@ fn identify_matrix(
             }
         }
     }
-    let centre = Mat::from_fn(rows, cols, |i, j| 0.5 * (min[(i, j)] + max[(i, j)]));
-    let slope = Mat::from_fn(rows, cols, |i, j| 0.5 * (max[(i, j)] - min[(i, j)]));
+    // Halves first: the same numbers (scaling by 2 is exact), without overflow near f64::MAX.
+    let centre = Mat::from_fn(rows, cols, |i, j| 0.5 * min[(i, j)] + 0.5 * max[(i, j)]);
+    let slope = Mat::from_fn(rows, cols, |i, j| 0.5 * max[(i, j)] - 0.5 * min[(i, j)]);
 
     // Uncertain entries in column-major order (Example 2 numbers its δ this way).
     let mut uncertain = Vec::new();

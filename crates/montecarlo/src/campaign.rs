@@ -45,6 +45,18 @@ pub struct Cell {
     pub controller: String,
 }
 
+/// The most trials one campaign may plan. A run keeps a few tens of bytes per trial in
+/// memory (its index, where its line is, its cell and class), so this bounds a run's memory
+/// to well under 1 GB whatever the scenario says.
+pub const MAX_TRIALS: u64 = 1_000_000;
+
+/// The version of the record format of `trials.jsonl` and `plan.json`; part of the
+/// fingerprint, so that records of another format are never resumed or merged.
+pub const RECORD_FORMAT: u32 = 2;
+
+/// The longest line a `trials.jsonl` may hold (a record is about a kilobyte).
+const MAX_RECORD_BYTES: usize = 1 << 20;
+
 /// What to run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CampaignPlan {
@@ -52,12 +64,55 @@ pub struct CampaignPlan {
     pub seed: u64,
     pub cells: Vec<Cell>,
     pub trials_per_cell: u64,
+    /// Everything else that decides a trial's outcome, fully resolved (every setting after
+    /// defaults, the model data, the designed gains, the trim point), as the caller states
+    /// it. Two plans with the same name, seed and cells but another experiment are different
+    /// campaigns: their records never mix.
+    #[serde(default)]
+    pub experiment: serde_json::Value,
+    /// The closed interval each value a trial draws must lie in, by the name it has in
+    /// [`TrialOutcome::drawn`]. When it is not empty, a record read back must hold exactly
+    /// these names, each finite and in its interval.
+    #[serde(default)]
+    pub drawn_ranges: BTreeMap<String, [f64; 2]>,
 }
 
 impl CampaignPlan {
-    /// Total number of trials.
+    /// A plan with no experiment description and no drawn-value checks.
+    pub fn new(name: impl Into<String>, seed: u64, cells: Vec<Cell>, trials_per_cell: u64) -> Self {
+        Self {
+            name: name.into(),
+            seed,
+            cells,
+            trials_per_cell,
+            experiment: serde_json::Value::Null,
+            drawn_ranges: BTreeMap::new(),
+        }
+    }
+
+    /// Total number of trials (saturating: [`CampaignPlan::check`] refuses an overflow).
     pub fn total_trials(&self) -> u64 {
-        self.cells.len() as u64 * self.trials_per_cell
+        (self.cells.len() as u64).saturating_mul(self.trials_per_cell)
+    }
+
+    /// Refuses a plan with no trial or with more than [`MAX_TRIALS`] (an overflow of the
+    /// count included), with the numbers.
+    pub fn check(&self) -> Result<(), CampaignError> {
+        let cells = self.cells.len();
+        if cells == 0 || self.trials_per_cell == 0 {
+            return Err(CampaignError::Empty {
+                cells,
+                trials_per_cell: self.trials_per_cell,
+            });
+        }
+        match (cells as u64).checked_mul(self.trials_per_cell) {
+            Some(total) if total <= MAX_TRIALS => Ok(()),
+            total => Err(CampaignError::TooManyTrials {
+                cells,
+                trials_per_cell: self.trials_per_cell,
+                total,
+            }),
+        }
     }
 
     /// Trial `index` is replicate `index % trials_per_cell` of cell `index / trials_per_cell`.
@@ -68,6 +123,82 @@ impl CampaignPlan {
             replicate: index % self.trials_per_cell,
         }
     }
+
+    /// A hash of everything that decides the records (the plan, the experiment and
+    /// [`RECORD_FORMAT`]): FNV-1a over the plan's JSON, as 16 hex digits. It names a campaign
+    /// in `plan.json` and `campaign.json`; equality of plans is still decided on the whole
+    /// plan, not on the hash.
+    pub fn fingerprint(&self) -> String {
+        let text = serde_json::to_string(&(RECORD_FORMAT, self)).unwrap_or_default();
+        format!("{:016x}", fnv1a(text.as_bytes()))
+    }
+
+    /// Why `record` cannot be a record of trial `record.index` of this plan, if it cannot.
+    fn record_problem(&self, record: &TrialRecord) -> Option<String> {
+        let total = self.total_trials();
+        if record.index >= total {
+            return Some(format!(
+                "index {} is outside the plan's 0..{total}",
+                record.index
+            ));
+        }
+        let id = self.trial(record.index);
+        if record.cell != id.cell || record.replicate != id.replicate {
+            return Some(format!(
+                "trial {} is replicate {} of cell {}, the record says replicate {} of cell {}",
+                record.index, id.replicate, id.cell, record.replicate, record.cell
+            ));
+        }
+        let cell = &self.cells[id.cell];
+        if record.fault.to_bits() != cell.fault.to_bits() || record.controller != cell.controller
+        {
+            return Some(format!(
+                "cell {} is fault {} with `{}`, the record says fault {} with `{}`",
+                id.cell, cell.fault, cell.controller, record.fault, record.controller
+            ));
+        }
+        if record.indicator != record.verdict.indicator.value() {
+            return Some(format!(
+                "indicator {} but a verdict of class {} (the indicator is 1, 2 or 3 and equals the verdict's)",
+                record.indicator,
+                record.verdict.indicator.value()
+            ));
+        }
+        if self.drawn_ranges.is_empty() {
+            return None;
+        }
+        if let Some(extra) = record
+            .drawn
+            .keys()
+            .find(|k| !self.drawn_ranges.contains_key(*k))
+        {
+            return Some(format!("drawn value `{extra}` is not one this campaign draws"));
+        }
+        for (key, [lo, hi]) in &self.drawn_ranges {
+            match record.drawn.get(key) {
+                None => return Some(format!("drawn value `{key}` is missing")),
+                Some(v) if !(v >= lo && v <= hi) => {
+                    return Some(format!(
+                        "drawn value `{key}` = {v} is outside this campaign's [{lo}, {hi}]"
+                    ))
+                }
+                Some(_) => {}
+            }
+        }
+        None
+    }
+}
+
+/// The 16-hex-digit FNV-1a hash of `text`, for naming embedded data (a model file, the
+/// aircraft data) in a plan's experiment without copying it there.
+pub fn text_fingerprint(text: &str) -> String {
+    format!("{:016x}", fnv1a(text.as_bytes()))
+}
+
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
 }
 
 /// Which trial this is.
@@ -110,6 +241,15 @@ impl Shard {
     fn contains(&self, index: u64) -> bool {
         index % self.count == self.index
     }
+
+    /// How many of `total` trials this shard runs.
+    fn size_of(&self, total: u64) -> u64 {
+        if self.index >= total {
+            0
+        } else {
+            (total - self.index).div_ceil(self.count)
+        }
+    }
 }
 
 /// What the trial function returns: the verdict, and the values it drew (delays, improper
@@ -122,6 +262,7 @@ pub struct TrialOutcome {
 
 /// One line of `trials.jsonl`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct TrialRecord {
     pub index: u64,
     pub cell: usize,
@@ -157,6 +298,8 @@ pub struct CellSummary {
 pub struct CampaignSummary {
     pub name: String,
     pub seed: u64,
+    /// [`CampaignPlan::fingerprint`] of the campaign these counts are of.
+    pub fingerprint: String,
     /// Trials in this summary (a shard's, or the campaign's).
     pub trials: u64,
     pub planned_trials: u64,
@@ -172,29 +315,46 @@ pub struct CampaignSummary {
 
 /// Why a campaign cannot run or its results cannot be read.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum CampaignError {
     #[error("shard `{0}` is not of the form i/n with 1 <= i <= n")]
     BadShard(String),
     #[error("the campaign has no trials: {cells} cells x {trials_per_cell} trials per cell")]
     Empty { cells: usize, trials_per_cell: u64 },
+    #[error("{cells} cells x {trials_per_cell} trials per cell = {} trials; a campaign may plan at most {MAX_TRIALS} (split the study into several campaigns)", match total { Some(t) => t.to_string(), None => "more than 2^64".to_string() })]
+    TooManyTrials {
+        cells: usize,
+        trials_per_cell: u64,
+        total: Option<u64>,
+    },
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,
+        #[source]
         source: std::io::Error,
     },
     #[error("{path}, line {line}: not a trial record of this campaign: {reason}")]
     BadRecord {
         path: PathBuf,
-        line: usize,
+        line: u64,
         reason: String,
     },
-    #[error("{path}: this directory holds a different campaign (plan.json differs); use another --out or delete it")]
-    DifferentPlan { path: PathBuf },
-    #[error("trial {index} appears twice with different results (in {first} and {second}); the shards are not of one campaign")]
+    #[error("{path}: this directory holds a different campaign: {difference}; use another --out (or delete it to start again)")]
+    DifferentPlan { path: PathBuf, difference: String },
+    #[error("{path}: shard {shard_index}/{shard_count} of a different campaign: {difference}")]
+    ShardOfOtherCampaign {
+        path: PathBuf,
+        shard_index: u64,
+        shard_count: u64,
+        difference: String,
+    },
+    #[error("trial {index} appears twice with different results ({first}, line {first_line}, and {second}, line {second_line})")]
     ConflictingRecords {
         index: u64,
         first: PathBuf,
+        first_line: u64,
         second: PathBuf,
+        second_line: u64,
     },
     #[error("merge is missing {missing} of {total} trials (first missing: {first_missing})")]
     Incomplete {
@@ -217,6 +377,11 @@ fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> CampaignError + '_ {
 /// (in parallel on rayon's pool) and `progress(done, total)` as they finish; then writes the
 /// sorted `trials.jsonl` and `campaign.json` and returns the summary.
 ///
+/// `out_dir` remembers its plan (`plan.json`): a directory that holds another campaign (any
+/// difference in the plan, its experiment included) is refused, naming the first key that
+/// differs; every record read back is checked against the plan. Nothing proportional to the
+/// number of trials is allocated but a bit per trial and a small entry per finished one.
+///
 /// `trial` must be a pure function of its arguments for the campaign to be reproducible.
 pub fn run_campaign<F>(
     plan: &CampaignPlan,
@@ -230,70 +395,97 @@ where
     F: Fn(&TrialId, &Cell, &mut ChaCha8Rng) -> Result<TrialOutcome, String> + Sync,
 {
     let started = std::time::Instant::now();
-    if plan.total_trials() == 0 {
-        return Err(CampaignError::Empty {
-            cells: plan.cells.len(),
-            trials_per_cell: plan.trials_per_cell,
-        });
-    }
+    plan.check()?;
     fs::create_dir_all(out_dir).map_err(io_error(out_dir))?;
     check_plan(plan, shard, out_dir)?;
     let trials_path = out_dir.join("trials.jsonl");
-    let done = read_records(&trials_path, true)?;
-    let pending: Vec<u64> = (0..plan.total_trials())
-        .filter(|&i| shard.contains(i) && !done.contains_key(&i))
-        .collect();
-    let total = (0..plan.total_trials())
-        .filter(|&i| shard.contains(i))
-        .count() as u64;
+    let total_planned = plan.total_trials();
+    let sources = [trials_path.clone()];
+    let earlier = dedup(
+        scan_records(&trials_path, plan, Some(shard), Scan::Resume)?,
+        &sources,
+    )?;
+    let mut done = vec![0u64; total_planned.div_ceil(64) as usize];
+    for e in &earlier {
+        done[(e.index / 64) as usize] |= 1 << (e.index % 64);
+    }
+    let is_done = |i: u64| done[(i / 64) as usize] & (1 << (i % 64)) != 0;
+    let total = shard.size_of(total_planned);
     let file = OpenOptions::new()
         .create(true)
         .append(true)
         .open(&trials_path)
         .map_err(io_error(&trials_path))?;
-    // The file for the records' survival, the map for the end of the run (no re-read).
-    let writer = Mutex::new((file, done));
-    let finished = AtomicU64::new(total - pending.len() as u64);
+    let writer = Mutex::new(file);
+    let finished = AtomicU64::new(earlier.len() as u64);
+    drop(earlier);
     progress(finished.load(Ordering::Relaxed), total);
-    pending.par_iter().try_for_each(|&index| {
-        let id = plan.trial(index);
-        let cell = &plan.cells[id.cell];
-        let mut rng = trial_rng(plan.seed, index);
-        let outcome =
-            trial(&id, cell, &mut rng).map_err(|reason| CampaignError::Trial { index, reason })?;
-        let record = TrialRecord {
-            index,
-            cell: id.cell,
-            replicate: id.replicate,
-            fault: cell.fault,
-            controller: cell.controller.clone(),
-            indicator: outcome.verdict.indicator.value(),
-            verdict: outcome.verdict,
-            drawn: outcome.drawn,
-        };
-        let mut line = serde_json::to_string(&record).expect("records serialize");
-        line.push('\n');
-        {
-            // One write per line, flushed at once: a kill loses at most the line in flight.
-            let mut guard = writer.lock().unwrap_or_else(|p| p.into_inner());
-            let (file, records) = &mut *guard;
-            file.write_all(line.as_bytes())
-                .map_err(io_error(&trials_path))?;
-            records.insert(index, record);
-        }
-        let n = finished.fetch_add(1, Ordering::Relaxed) + 1;
-        progress(n, total);
-        Ok(())
-    })?;
-    let (_, records) = writer.into_inner().unwrap_or_else(|p| p.into_inner());
-    write_sorted(&trials_path, &records)?;
-    let summary = summarize(plan, &records, confidence, started.elapsed().as_secs_f64());
+    // `check` bounds the plan to MAX_TRIALS, so the indices fit a usize.
+    (shard.index as usize..total_planned as usize)
+        .into_par_iter()
+        .step_by(shard.count.min(total_planned) as usize)
+        .map(|i| i as u64)
+        .filter(|&i| !is_done(i))
+        .try_for_each(|index| {
+            let id = plan.trial(index);
+            let cell = &plan.cells[id.cell];
+            let mut rng = trial_rng(plan.seed, index);
+            let outcome = trial(&id, cell, &mut rng)
+                .map_err(|reason| CampaignError::Trial { index, reason })?;
+            let record = TrialRecord {
+                index,
+                cell: id.cell,
+                replicate: id.replicate,
+                fault: cell.fault,
+                controller: cell.controller.clone(),
+                indicator: outcome.verdict.indicator.value(),
+                verdict: outcome.verdict,
+                drawn: outcome.drawn,
+            };
+            // A record that could not be read back (a NaN is written as null) is refused
+            // here rather than found on the next resume.
+            if let Some(reason) = plan.record_problem(&record) {
+                return Err(CampaignError::Trial { index, reason });
+            }
+            let mut line = serde_json::to_string(&record).map_err(|e| CampaignError::Trial {
+                index,
+                reason: format!("its record does not serialize: {e}"),
+            })?;
+            line.push('\n');
+            if serde_json::from_str::<TrialRecord>(&line).is_err() {
+                return Err(CampaignError::Trial {
+                    index,
+                    reason: "its record holds a non-finite number, which JSON cannot keep"
+                        .to_string(),
+                });
+            }
+            {
+                // One write per line: a kill loses at most the line in flight.
+                let mut file = writer.lock().unwrap_or_else(|p| p.into_inner());
+                file.write_all(line.as_bytes())
+                    .map_err(io_error(&trials_path))?;
+            }
+            let n = finished.fetch_add(1, Ordering::Relaxed) + 1;
+            progress(n, total);
+            Ok(())
+        })?;
+    drop(writer);
+    let entries = dedup(
+        scan_records(&trials_path, plan, Some(shard), Scan::Strict)?,
+        &sources,
+    )?;
+    write_sorted(&trials_path, &entries, &sources)?;
+    let summary = summarize(plan, &entries, confidence, started.elapsed().as_secs_f64());
     write_json(&out_dir.join("campaign.json"), &summary)?;
     Ok(summary)
 }
 
 /// Joins the `trials.jsonl` of several shard directories into `out_dir`: the result is
 /// byte for byte what the unsharded run writes (except `seconds` in `campaign.json`).
+///
+/// Each shard directory must hold a `plan.json` of this very plan (its shard may be any);
+/// each of its records must be a record of that shard; a trial that two shards hold with
+/// different content is refused.
 pub fn merge_shards(
     plan: &CampaignPlan,
     shard_dirs: &[PathBuf],
@@ -301,28 +493,33 @@ pub fn merge_shards(
     confidence: f64,
 ) -> Result<CampaignSummary, CampaignError> {
     let started = std::time::Instant::now();
-    let mut all: BTreeMap<u64, (TrialRecord, PathBuf)> = BTreeMap::new();
+    plan.check()?;
+    let mut entries = vec![];
+    let mut sources = vec![];
     for dir in shard_dirs {
+        let shard = shard_of(plan, dir)?;
         let path = dir.join("trials.jsonl");
-        for (index, record) in read_records(&path, false)? {
-            if let Some((existing, from)) = all.get(&index) {
-                if *existing != record {
-                    return Err(CampaignError::ConflictingRecords {
-                        index,
-                        first: from.clone(),
-                        second: path.clone(),
-                    });
-                }
-                continue;
-            }
-            all.insert(index, (record, path.clone()));
+        let mut found = scan_records(&path, plan, Some(shard), Scan::Strict)?;
+        for e in &mut found {
+            e.source = sources.len();
         }
+        sources.push(path);
+        entries.extend(found);
     }
+    let entries = dedup(entries, &sources)?;
     let total = plan.total_trials();
-    let missing: Vec<u64> = (0..total).filter(|i| !all.contains_key(i)).collect();
-    if let Some(&first_missing) = missing.first() {
+    if entries.len() as u64 != total {
+        let mut expected = 0u64;
+        let mut first_missing = entries.len() as u64;
+        for e in &entries {
+            if e.index != expected {
+                first_missing = expected;
+                break;
+            }
+            expected += 1;
+        }
         return Err(CampaignError::Incomplete {
-            missing: missing.len() as u64,
+            missing: total - entries.len() as u64,
             total,
             first_missing,
         });
@@ -330,115 +527,336 @@ pub fn merge_shards(
     fs::create_dir_all(out_dir).map_err(io_error(out_dir))?;
     write_json(
         &out_dir.join("plan.json"),
-        &PlanFile {
-            plan: plan.clone(),
-            shard: Shard::ALL,
-        },
+        &PlanFile::new(plan, Shard::ALL),
     )?;
-    let records: BTreeMap<u64, TrialRecord> = all.into_iter().map(|(i, (r, _))| (i, r)).collect();
-    write_sorted(&out_dir.join("trials.jsonl"), &records)?;
-    let summary = summarize(plan, &records, confidence, started.elapsed().as_secs_f64());
+    write_sorted(&out_dir.join("trials.jsonl"), &entries, &sources)?;
+    let summary = summarize(plan, &entries, confidence, started.elapsed().as_secs_f64());
     write_json(&out_dir.join("campaign.json"), &summary)?;
     Ok(summary)
 }
 
+/// `plan.json`: the plan a directory's records belong to.
 #[derive(Serialize, Deserialize, PartialEq)]
 struct PlanFile {
-    plan: CampaignPlan,
+    format: u32,
+    fingerprint: String,
     shard: Shard,
+    plan: CampaignPlan,
+}
+
+impl PlanFile {
+    fn new(plan: &CampaignPlan, shard: Shard) -> Self {
+        Self {
+            format: RECORD_FORMAT,
+            fingerprint: plan.fingerprint(),
+            shard,
+            plan: plan.clone(),
+        }
+    }
+}
+
+/// The first place where two JSON documents differ, as `key.path: was X, now Y`.
+fn first_difference(old: &serde_json::Value, new: &serde_json::Value, path: &str) -> Option<String> {
+    use serde_json::Value;
+    let show = |v: Option<&Value>| {
+        let s = v.map_or("(absent)".to_string(), |v| v.to_string());
+        if s.chars().count() > 60 {
+            format!("{}...", s.chars().take(57).collect::<String>())
+        } else {
+            s
+        }
+    };
+    let at = |key: &str| {
+        if path.is_empty() {
+            key.to_string()
+        } else if key.starts_with('[') {
+            format!("{path}{key}")
+        } else {
+            format!("{path}.{key}")
+        }
+    };
+    match (old, new) {
+        (Value::Object(a), Value::Object(b)) => {
+            let keys: std::collections::BTreeSet<&String> = a.keys().chain(b.keys()).collect();
+            keys.into_iter().find_map(|k| match (a.get(k), b.get(k)) {
+                (Some(x), Some(y)) => first_difference(x, y, &at(k)),
+                (x, y) => Some(format!("{}: was {}, now {}", at(k), show(x), show(y))),
+            })
+        }
+        (Value::Array(a), Value::Array(b)) if a.len() == b.len() => a
+            .iter()
+            .zip(b)
+            .enumerate()
+            .find_map(|(i, (x, y))| first_difference(x, y, &at(&format!("[{i}]")))),
+        _ if old == new => None,
+        _ => Some(format!(
+            "{}: was {}, now {}",
+            if path.is_empty() { "(the whole file)" } else { path },
+            show(Some(old)),
+            show(Some(new))
+        )),
+    }
+}
+
+/// How `plan.json` at `path` differs from `this`, if it does.
+fn plan_difference(path: &Path, this: &PlanFile) -> Result<Option<String>, CampaignError> {
+    let text = read_small(path)?;
+    let old: serde_json::Value = match serde_json::from_str(&text) {
+        Ok(v) => v,
+        Err(e) => return Ok(Some(format!("its plan.json is not JSON ({e})"))),
+    };
+    let new = serde_json::to_value(this).unwrap_or_default();
+    if old == new {
+        return Ok(None);
+    }
+    // The hash follows from the rest: name the setting that differs, not the hash.
+    let without_hash = |v: &serde_json::Value| {
+        let mut v = v.clone();
+        if let Some(map) = v.as_object_mut() {
+            map.remove("fingerprint");
+        }
+        v
+    };
+    Ok(Some(
+        first_difference(&without_hash(&old), &without_hash(&new), "")
+            .or_else(|| first_difference(&old, &new, ""))
+            .unwrap_or_else(|| "plan.json differs".to_string()),
+    ))
+}
+
+fn read_small(path: &Path) -> Result<String, CampaignError> {
+    use std::io::Read;
+    let file = fs::File::open(path).map_err(io_error(path))?;
+    let mut text = String::new();
+    file.take(64 << 20)
+        .read_to_string(&mut text)
+        .map_err(io_error(path))?;
+    Ok(text)
 }
 
 /// A directory belongs to one plan and shard: resuming someone else's run would mix
 /// campaigns.
 fn check_plan(plan: &CampaignPlan, shard: Shard, out_dir: &Path) -> Result<(), CampaignError> {
     let path = out_dir.join("plan.json");
-    let this = PlanFile {
-        plan: plan.clone(),
-        shard,
-    };
-    match fs::read_to_string(&path) {
-        Ok(text) => {
-            let same = serde_json::from_str::<PlanFile>(&text).is_ok_and(|p| p == this);
-            if same {
-                Ok(())
-            } else {
-                Err(CampaignError::DifferentPlan { path })
-            }
-        }
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => write_json(&path, &this),
-        Err(e) => Err(CampaignError::Io { path, source: e }),
+    let this = PlanFile::new(plan, shard);
+    if !path.exists() {
+        return write_json(&path, &this);
+    }
+    match plan_difference(&path, &this)? {
+        None => Ok(()),
+        Some(difference) => Err(CampaignError::DifferentPlan { path, difference }),
     }
 }
 
-/// Records by index. Each record is written with its newline in one call, so a kill during a
-/// write leaves a last line without one: with `repair` that torn tail is cut off the file,
-/// without it it is an error. Every complete line must be a record.
-fn read_records(path: &Path, repair: bool) -> Result<BTreeMap<u64, TrialRecord>, CampaignError> {
-    let mut out = BTreeMap::new();
-    let bytes = match fs::read(path) {
-        Ok(b) => b,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound && repair => return Ok(out),
+/// The shard a directory to merge holds; its plan must be `plan`.
+fn shard_of(plan: &CampaignPlan, dir: &Path) -> Result<Shard, CampaignError> {
+    let path = dir.join("plan.json");
+    let text = read_small(&path)?;
+    let file: PlanFile = serde_json::from_str(&text).map_err(|e| CampaignError::BadRecord {
+        path: path.clone(),
+        line: 1,
+        reason: format!("not a plan.json of record format {RECORD_FORMAT}: {e}"),
+    })?;
+    let shard = file.shard;
+    if shard.count == 0 || shard.index >= shard.count {
+        return Err(CampaignError::BadShard(format!(
+            "{}/{}",
+            shard.index + 1,
+            shard.count
+        )));
+    }
+    match plan_difference(&path, &PlanFile::new(plan, shard))? {
+        None => Ok(shard),
+        Some(difference) => Err(CampaignError::ShardOfOtherCampaign {
+            path,
+            shard_index: shard.index + 1,
+            shard_count: shard.count,
+            difference,
+        }),
+    }
+}
+
+/// Where one record is: which file, the byte range of its line, and what the summary needs.
+#[derive(Debug, Clone, Copy)]
+struct Entry {
+    index: u64,
+    source: usize,
+    offset: u64,
+    len: u32,
+    line: u64,
+    cell: u32,
+    indicator: Indicator,
+    hash: u64,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Scan {
+    /// A torn last line (a kill during a write) is cut off the file.
+    Resume,
+    /// A torn last line is an error.
+    Strict,
+}
+
+/// Reads and checks every record of `path` against `plan` (and `shard`): each complete line
+/// must be a record of this campaign. A missing file holds no record when resuming.
+fn scan_records(
+    path: &Path,
+    plan: &CampaignPlan,
+    shard: Option<Shard>,
+    mode: Scan,
+) -> Result<Vec<Entry>, CampaignError> {
+    use std::io::{BufRead, Read};
+    let file = match fs::File::open(path) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound && mode == Scan::Resume => {
+            return Ok(vec![])
+        }
         Err(e) => return Err(io_error(path)(e)),
     };
-    let complete = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |p| p + 1);
-    for (k, line) in bytes[..complete].split(|&b| b == b'\n').enumerate() {
-        if line.is_empty() {
-            continue;
+    let mut reader = std::io::BufReader::new(file);
+    let mut entries = vec![];
+    let mut offset = 0u64;
+    let mut line_no = 0u64;
+    let mut buf = Vec::new();
+    let bad = |line: u64, reason: String| CampaignError::BadRecord {
+        path: path.to_path_buf(),
+        line,
+        reason,
+    };
+    loop {
+        buf.clear();
+        let n = (&mut reader)
+            .take(MAX_RECORD_BYTES as u64 + 1)
+            .read_until(b'\n', &mut buf)
+            .map_err(io_error(path))?;
+        if n == 0 {
+            break;
         }
-        let record: TrialRecord =
-            serde_json::from_slice(line).map_err(|e| CampaignError::BadRecord {
-                path: path.to_path_buf(),
-                line: k + 1,
-                reason: e.to_string(),
-            })?;
-        out.insert(record.index, record);
-    }
-    if complete < bytes.len() {
-        if !repair {
-            return Err(CampaignError::BadRecord {
-                path: path.to_path_buf(),
-                line: bytes[..complete].iter().filter(|&&b| b == b'\n').count() + 1,
-                reason: "the file ends inside this line (an interrupted run: resume it first)"
-                    .to_string(),
+        line_no += 1;
+        if buf.last() != Some(&b'\n') {
+            if n > MAX_RECORD_BYTES {
+                return Err(bad(line_no, format!("longer than {MAX_RECORD_BYTES} bytes")));
+            }
+            // The file ends inside this line: a run was killed while writing it.
+            if mode == Scan::Strict {
+                return Err(bad(
+                    line_no,
+                    "the file ends inside this line (an interrupted run: resume it first)"
+                        .to_string(),
+                ));
+            }
+            let f = OpenOptions::new()
+                .write(true)
+                .open(path)
+                .map_err(io_error(path))?;
+            f.set_len(offset).map_err(io_error(path))?;
+            break;
+        }
+        let len = buf.len();
+        let text = &buf[..len - 1];
+        if !text.iter().all(|b| b.is_ascii_whitespace()) {
+            let record: TrialRecord =
+                serde_json::from_slice(text).map_err(|e| bad(line_no, e.to_string()))?;
+            if let Some(reason) = plan.record_problem(&record) {
+                return Err(bad(line_no, reason));
+            }
+            if let Some(s) = shard {
+                if !s.contains(record.index) {
+                    return Err(bad(
+                        line_no,
+                        format!(
+                            "trial {} is not in shard {}/{} of this directory",
+                            record.index,
+                            s.index + 1,
+                            s.count
+                        ),
+                    ));
+                }
+            }
+            entries.push(Entry {
+                index: record.index,
+                source: 0,
+                offset,
+                len: len as u32,
+                line: line_no,
+                cell: record.cell as u32,
+                indicator: record.verdict.indicator,
+                hash: fnv1a(&buf),
             });
         }
-        let f = OpenOptions::new()
-            .write(true)
-            .open(path)
-            .map_err(io_error(path))?;
-        f.set_len(complete as u64).map_err(io_error(path))?;
+        offset += len as u64;
+    }
+    Ok(entries)
+}
+
+/// Sorts by trial index and keeps one of identical duplicates (a shard directory given
+/// twice); two different records of one trial are an error.
+fn dedup(mut entries: Vec<Entry>, sources: &[PathBuf]) -> Result<Vec<Entry>, CampaignError> {
+    entries.sort_by_key(|e| (e.index, e.source, e.offset));
+    let mut out: Vec<Entry> = Vec::with_capacity(entries.len());
+    for e in entries {
+        if let Some(last) = out.last() {
+            if last.index == e.index {
+                if last.hash != e.hash || last.len != e.len {
+                    return Err(CampaignError::ConflictingRecords {
+                        index: e.index,
+                        first: sources[last.source].clone(),
+                        first_line: last.line,
+                        second: sources[e.source].clone(),
+                        second_line: e.line,
+                    });
+                }
+                continue;
+            }
+        }
+        out.push(e);
     }
     Ok(out)
 }
 
-fn write_sorted(path: &Path, records: &BTreeMap<u64, TrialRecord>) -> Result<(), CampaignError> {
-    let mut text = String::new();
-    for record in records.values() {
-        text.push_str(&serde_json::to_string(record).expect("records serialize"));
-        text.push('\n');
-    }
+/// Writes the lines of `entries` (sorted by index) into `path`, copying each from its
+/// source file, through a temporary file and a rename.
+fn write_sorted(path: &Path, entries: &[Entry], sources: &[PathBuf]) -> Result<(), CampaignError> {
+    use std::io::{Read, Seek, SeekFrom};
     let tmp = path.with_extension("jsonl.tmp");
-    fs::write(&tmp, text).map_err(io_error(&tmp))?;
+    let out = fs::File::create(&tmp).map_err(io_error(&tmp))?;
+    let mut out = std::io::BufWriter::new(out);
+    let mut readers = sources
+        .iter()
+        .map(|p| fs::File::open(p).map(std::io::BufReader::new).map_err(io_error(p)))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut buf = vec![];
+    for e in entries {
+        let (reader, source) = (&mut readers[e.source], &sources[e.source]);
+        reader
+            .seek(SeekFrom::Start(e.offset))
+            .map_err(io_error(source))?;
+        buf.resize(e.len as usize, 0);
+        reader.read_exact(&mut buf).map_err(io_error(source))?;
+        out.write_all(&buf).map_err(io_error(&tmp))?;
+    }
+    out.flush().map_err(io_error(&tmp))?;
+    drop(out);
     fs::rename(&tmp, path).map_err(io_error(path))
 }
 
 fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), CampaignError> {
-    let mut text = serde_json::to_string_pretty(value).expect("summaries serialize");
+    let mut text = serde_json::to_string_pretty(value).unwrap_or_default();
     text.push('\n');
     fs::write(path, text).map_err(io_error(path))
 }
 
 /// The robustness profile of a set of records.
-pub fn summarize(
+fn summarize(
     plan: &CampaignPlan,
-    records: &BTreeMap<u64, TrialRecord>,
+    entries: &[Entry],
     confidence: f64,
     seconds: f64,
 ) -> CampaignSummary {
     let mut counts = vec![[0u64; 3]; plan.cells.len()];
-    for r in records.values() {
-        if let Some(c) = counts.get_mut(r.cell) {
-            let k = match r.verdict.indicator {
+    for e in entries {
+        if let Some(c) = counts.get_mut(e.cell as usize) {
+            let k = match e.indicator {
                 Indicator::StableSafe => 0,
                 Indicator::StableUnsafe => 1,
                 Indicator::Unstable => 2,
@@ -484,7 +902,8 @@ pub fn summarize(
     CampaignSummary {
         name: plan.name.clone(),
         seed: plan.seed,
-        trials: records.len() as u64,
+        fingerprint: plan.fingerprint(),
+        trials: entries.len() as u64,
         planned_trials: plan.total_trials(),
         confidence,
         chernoff_accuracy: chernoff_accuracy(plan.trials_per_cell.max(1), confidence)

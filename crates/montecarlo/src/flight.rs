@@ -15,7 +15,7 @@
 //! columns are nearly parallel, condition number 2586), which is the actuator pair of
 //! Figures 5.7 and 5.8.
 
-use crate::campaign::{CampaignPlan, Cell, TrialOutcome};
+use crate::campaign::{text_fingerprint, CampaignError, CampaignPlan, Cell, TrialOutcome};
 use crate::judge::{Continue, JudgeError, JudgeSettings, TrialJudge};
 use b747_dynamics::{state, trim, ActuatedB747, Aircraft, DeviationPlant, TrimRequest, N_STATES};
 use faer::Mat;
@@ -133,6 +133,14 @@ pub enum FlightError {
     Design { name: String, message: String },
     #[error(transparent)]
     Judge(#[from] JudgeError),
+    #[error(transparent)]
+    Plan(#[from] CampaignError),
+    #[error("{what}: {estimate} is more than the {limit} a campaign may take")]
+    TooMuchWork {
+        what: &'static str,
+        estimate: String,
+        limit: String,
+    },
     #[error("{0}")]
     Model(String),
 }
@@ -243,7 +251,10 @@ impl SwitchingFlight {
         })
     }
 
-    /// The cells of the campaign: every fault level with every controller of the bank.
+    /// The cells of the campaign: every fault level with every controller of the bank, and
+    /// the experiment that decides each trial (the whole spec after defaults, which aircraft
+    /// and model data, the trim point, every gain of the bank) with the ranges of the drawn
+    /// values, so that records of another experiment are never resumed or merged.
     pub fn plan(&self, name: &str) -> CampaignPlan {
         let cells = self
             .spec
@@ -256,12 +267,56 @@ impl SwitchingFlight {
                 })
             })
             .collect();
-        CampaignPlan {
-            name: name.to_string(),
-            seed: self.spec.seed,
-            cells,
-            trials_per_cell: self.spec.trials_per_cell,
+        let rows = |k: &Mat<f64>| -> Vec<Vec<f64>> {
+            (0..k.nrows())
+                .map(|i| (0..k.ncols()).map(|j| k[(i, j)]).collect())
+                .collect()
+        };
+        let bank: Vec<serde_json::Value> = self
+            .bank
+            .iter()
+            .map(|g| serde_json::json!({ "name": g.name, "k": rows(&g.k) }))
+            .collect();
+        let experiment = serde_json::json!({
+            "spec": self.spec,
+            "appendix_b_model_fnv1a": text_fingerprint(b747_dynamics::calibration::APPENDIX_B_TOML),
+            "aircraft_data_fnv1a": text_fingerprint(b747_dynamics::data::B747_TOML),
+            "trim": { "x": self.x_trim, "u": self.u_trim },
+            "bank": bank,
+        });
+        let mut plan = CampaignPlan::new(name, self.spec.seed, cells, self.spec.trials_per_cell);
+        plan.experiment = experiment;
+        plan.drawn_ranges = self.drawn_ranges();
+        plan
+    }
+
+    /// What [`SwitchingFlight::fly`] draws, and the interval each value lies in.
+    fn drawn_ranges(&self) -> BTreeMap<String, [f64; 2]> {
+        let spec = &self.spec;
+        let mut ranges = BTreeMap::new();
+        for (i, &half) in spec.initial_deviation.iter().enumerate() {
+            ranges.insert(format!("x0_{}", state::NAMES[i]), [-half, half]);
         }
+        let [td_min, td_max] = spec.detection_delay;
+        ranges.insert("detection_delay".into(), [td_min, td_max]);
+        // Rounded additions are monotone: the ends bound every drawn switch time.
+        ranges.insert(
+            "switch_time".into(),
+            [
+                spec.flight.fault_time + td_min + spec.switching_delay,
+                spec.flight.fault_time + td_max + spec.switching_delay,
+            ],
+        );
+        ranges.insert("improper".into(), [0.0, 1.0]);
+        ranges.insert(
+            "switched_to".into(),
+            [0.0, self.bank.len().saturating_sub(1) as f64],
+        );
+        if self.uncertain.is_some() {
+            ranges.insert("delta1_max_abs".into(), [0.0, 1.0]);
+            ranges.insert("delta2_max_abs".into(), [0.0, 1.0]);
+        }
+        ranges
     }
 
     /// One trial of a cell: draws its uncertain parameters from `rng`, flies, judges.
@@ -290,8 +345,9 @@ impl SwitchingFlight {
         let mut drawn = BTreeMap::new();
         let mut x = vec![0.0; N_STATES];
         for (i, half) in spec.initial_deviation.iter().enumerate() {
+            // `check_spec` keeps the half-widths finite, so the width 2 h is finite too.
             x[i] = if *half > 0.0 {
-                rng.random_range(-half..=*half)
+                uniform(rng, -half, *half)?
             } else {
                 0.0
             };
@@ -299,7 +355,7 @@ impl SwitchingFlight {
         }
         let [td_min, td_max] = spec.detection_delay;
         let detection_delay = if td_max > td_min {
-            rng.random_range(td_min..=td_max)
+            uniform(rng, td_min, td_max)?
         } else {
             td_min
         };
@@ -409,6 +465,82 @@ impl SwitchingFlight {
     }
 }
 
+/// A uniform draw on `[lo, hi]`, the same number `rng.random_range(lo..=hi)` draws, but an
+/// error instead of a panic for an interval rand refuses.
+fn uniform(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> Result<f64, FlightError> {
+    use rand::distr::uniform::{UniformFloat, UniformSampler};
+    UniformFloat::<f64>::sample_single_inclusive(lo, hi, rng).map_err(|e| FlightError::Invalid {
+        what: format!("the interval [{lo}, {hi}]"),
+        value: hi - lo,
+        reason: if e == rand::distr::uniform::Error::NonFinite {
+            "its width is not a finite number"
+        } else {
+            "it is empty"
+        },
+    })
+}
+
+/// The most integration steps one flight may take (`duration / dt`).
+pub const MAX_STEPS_PER_FLIGHT: u64 = 10_000_000;
+
+/// The most integration steps all the flights of one campaign may take together: about
+/// 14 hours of one core at the 0.5 µs a step of `montecarlo/flight60s` (docs/performance.md).
+pub const MAX_CAMPAIGN_STEPS: u64 = 100_000_000_000;
+
+/// The work a campaign asks for, computed from its spec before anything is built.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct WorkEstimate {
+    pub cells: u64,
+    pub flights: u64,
+    pub steps_per_flight: u64,
+    pub steps: u64,
+}
+
+/// Estimates the work of `spec` and refuses what is beyond [`crate::campaign::MAX_TRIALS`],
+/// [`MAX_STEPS_PER_FLIGHT`] or [`MAX_CAMPAIGN_STEPS`], with the numbers. `ftc check` and
+/// `ftc run` both call it (through [`SwitchingFlight::new`]), so they agree.
+pub fn estimate_work(spec: &SwitchingCampaignSpec) -> Result<WorkEstimate, FlightError> {
+    let f = &spec.flight;
+    let steps = (f.duration / f.dt).round();
+    if !(steps.is_finite() && steps <= MAX_STEPS_PER_FLIGHT as f64) {
+        return Err(FlightError::TooMuchWork {
+            what: "flight.duration / flight.dt",
+            estimate: format!("{} / {} = {steps:.3e} steps a flight", f.duration, f.dt),
+            limit: format!("{MAX_STEPS_PER_FLIGHT:.0e}"),
+        });
+    }
+    let steps_per_flight = steps as u64 + 1;
+    let cells = (spec.fault_levels.len() as u64)
+        .saturating_mul(spec.controller_levels.len() as u64 + 1);
+    let mut plan = CampaignPlan::new("", spec.seed, vec![], spec.trials_per_cell);
+    plan.cells = vec![
+        Cell {
+            fault: 0.0,
+            controller: String::new()
+        };
+        cells.min(crate::campaign::MAX_TRIALS + 1) as usize
+    ];
+    plan.check()?;
+    let flights = cells * spec.trials_per_cell;
+    let steps = flights.saturating_mul(steps_per_flight);
+    if steps > MAX_CAMPAIGN_STEPS {
+        return Err(FlightError::TooMuchWork {
+            what: "the campaign",
+            estimate: format!(
+                "{flights} flights x {steps_per_flight} steps = {steps:.3e} steps",
+                steps = steps as f64
+            ),
+            limit: format!("{MAX_CAMPAIGN_STEPS:.0e} steps"),
+        });
+    }
+    Ok(WorkEstimate {
+        cells,
+        flights,
+        steps_per_flight,
+        steps,
+    })
+}
+
 /// Normal load factor in g from the thesis states and their derivatives: the flight-path
 /// curvature `V γ̇ / g` plus the gravity component `cos γ cos φ`, with `γ = θ - α` (wings
 /// nearly level, small sideslip). Exact in steady level flight (1 g) and in a symmetric
@@ -486,13 +618,30 @@ fn check_spec(spec: &SwitchingCampaignSpec) -> Result<(), FlightError> {
         ));
     }
     for (i, &h) in spec.initial_deviation.iter().enumerate() {
-        if !(h >= 0.0 && h.is_finite()) {
+        if !(h >= 0.0 && h <= f64::MAX / 2.0) {
             return Err(invalid(
                 &format!("initial_deviation[{i}]"),
                 h,
-                "a half-width must be >= 0",
+                "a half-width must be a finite number >= 0",
             ));
         }
     }
+    for (name, values) in [("q_diag", &spec.q_diag), ("r_diag", &spec.r_diag)] {
+        for (i, &v) in values.iter().enumerate() {
+            let ok = if name == "q_diag" { v >= 0.0 } else { v > 0.0 };
+            if !(ok && v.is_finite()) {
+                return Err(invalid(
+                    &format!("{name}[{i}]"),
+                    v,
+                    if name == "q_diag" {
+                        "a diagonal state weight must be finite and >= 0 (Q positive semidefinite)"
+                    } else {
+                        "a diagonal input weight must be finite and > 0 (R positive definite)"
+                    },
+                ));
+            }
+        }
+    }
+    estimate_work(spec)?;
     Ok(())
 }

@@ -25,12 +25,8 @@
 //! use montecarlo::judge::{JudgeSettings, TrialJudge};
 //! use rand::Rng;
 //!
-//! let plan = CampaignPlan {
-//!     name: "toy".into(),
-//!     seed: 7,
-//!     cells: vec![Cell { fault: 0.0, controller: "nominal".into() }],
-//!     trials_per_cell: 20,
-//! };
+//! let cells = vec![Cell { fault: 0.0, controller: "nominal".into() }];
+//! let plan = CampaignPlan::new("toy", 7, cells, 20);
 //! // A "flight": a bank angle decaying from a random initial value.
 //! let trial = |_: &_, _: &Cell, rng: &mut rand_chacha::ChaCha8Rng| {
 //!     let phi0: f64 = rng.random_range(-0.8..0.8);

@@ -10,17 +10,20 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 fn plan() -> CampaignPlan {
-    CampaignPlan {
-        name: "reproducibility".into(),
-        seed: 42,
-        cells: (0..4)
-            .map(|k| Cell {
-                fault: k as f64 * 0.3,
-                controller: format!("K{k}"),
-            })
-            .collect(),
-        trials_per_cell: 25,
-    }
+    let cells = (0..4)
+        .map(|k| Cell {
+            fault: k as f64 * 0.3,
+            controller: format!("K{k}"),
+        })
+        .collect();
+    let mut plan = CampaignPlan::new("reproducibility", 42, cells, 25);
+    plan.experiment = serde_json::json!({ "plant": "toy bank excursion", "dt": 0.1 });
+    plan.drawn_ranges = [
+        ("phi0".to_string(), [-0.9, 0.9]),
+        ("damping".to_string(), [0.4 - 0.9 * 0.8, 0.4]),
+    ]
+    .into();
+    plan
 }
 
 /// A toy flight whose class depends on the random draws: a decaying bank excursion that
@@ -183,4 +186,191 @@ fn shard_syntax_is_checked() {
             format!("shard `{bad}` is not of the form i/n with 1 <= i <= n")
         );
     }
+}
+
+/// Runs `plan()` whole into a fresh directory and returns it with the sorted records.
+fn finished_run(tag: &str) -> (PathBuf, String) {
+    let dir = temp_dir(tag);
+    run_campaign(&plan(), Shard::ALL, &dir, 0.95, toy_trial, &|_, _| {}).unwrap();
+    let text = std::fs::read_to_string(dir.join("trials.jsonl")).unwrap();
+    (dir, text)
+}
+
+#[test]
+fn resuming_with_another_experiment_is_refused_naming_the_key() {
+    let (dir, _) = finished_run("other-experiment");
+    let mut other = plan();
+    other.experiment["dt"] = serde_json::json!(0.05);
+    let e = run_campaign(&other, Shard::ALL, &dir, 0.95, toy_trial, &|_, _| {}).unwrap_err();
+    match &e {
+        CampaignError::DifferentPlan { difference, .. } => {
+            assert_eq!(difference, "plan.experiment.dt: was 0.1, now 0.05", "{e}")
+        }
+        _ => panic!("{e}"),
+    }
+    // The fingerprint names the experiment too.
+    assert_ne!(plan().fingerprint(), other.fingerprint());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn shards_of_different_experiments_do_not_merge() {
+    let mut other = plan();
+    other.experiment["plant"] = serde_json::json!("another aircraft");
+    let a = temp_dir("mix-a");
+    let b = temp_dir("mix-b");
+    run_campaign(&plan(), Shard::parse("1/2").unwrap(), &a, 0.95, toy_trial, &|_, _| {}).unwrap();
+    run_campaign(&other, Shard::parse("2/2").unwrap(), &b, 0.95, toy_trial, &|_, _| {}).unwrap();
+    let e = merge_shards(&plan(), &[a.clone(), b.clone()], &temp_dir("mix-out"), 0.95)
+        .unwrap_err();
+    match &e {
+        CampaignError::ShardOfOtherCampaign {
+            shard_index: 2,
+            shard_count: 2,
+            difference,
+            ..
+        } => assert!(difference.starts_with("plan.experiment.plant: was"), "{e}"),
+        _ => panic!("{e}"),
+    }
+    for d in [a, b] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+/// Replaces `from` by `to` in line `k` (0-based) of the records.
+fn mutate_line(text: &str, k: usize, from: &str, to: &str) -> String {
+    text.lines()
+        .enumerate()
+        .map(|(i, l)| {
+            let l = if i == k {
+                assert!(l.contains(from), "{l}");
+                l.replacen(from, to, 1)
+            } else {
+                l.to_string()
+            };
+            l + "\n"
+        })
+        .collect()
+}
+
+#[test]
+fn records_that_do_not_belong_to_the_plan_are_refused_on_resume_and_merge() {
+    let (dir, text) = finished_run("bad-records");
+    let first = text.lines().next().unwrap().to_string();
+    let cases: Vec<(String, &str)> = vec![
+        (
+            mutate_line(&text, 3, "\"index\":3,", "\"index\":99999,"),
+            "index 99999 is outside the plan's 0..100",
+        ),
+        (
+            mutate_line(&text, 30, "\"cell\":1,", "\"cell\":2,"),
+            "trial 30 is replicate 5 of cell 1, the record says replicate 5 of cell 2",
+        ),
+        (
+            mutate_line(&text, 7, "\"indicator\":", "\"indicator\":7,\"x\":"),
+            "unknown field",
+        ),
+        (
+            text.replace(&first, &first.replace("\"indicator\":1", "\"indicator\":7")),
+            "indicator 7 but a verdict of class 1",
+        ),
+        (
+            mutate_line(&text, 60, "\"controller\":\"K2\"", "\"controller\":\"K3\""),
+            "cell 2 is fault 0.6 with `K2`, the record says fault 0.6 with `K3`",
+        ),
+        (
+            mutate_line(&text, 5, "\"phi0\":", "\"phi0\":5.0,\"was\":"),
+            "",
+        ),
+        (format!("{text}{first}\n"), ""),
+        (
+            {
+                // The same trial twice with different content.
+                let other = first.replace("\"end_time\":", "\"end_time\":1.0e3,\"zz\":");
+                format!("{text}{other}\n")
+            },
+            "",
+        ),
+    ];
+    for (k, (bad, expected)) in cases.iter().enumerate() {
+        std::fs::write(dir.join("trials.jsonl"), bad).unwrap();
+        let e = run_campaign(&plan(), Shard::ALL, &dir, 0.95, toy_trial, &|_, _| {});
+        match (k, &e) {
+            // An identical duplicate line is harmless: it is dropped.
+            (6, Ok(s)) => {
+                assert_eq!(s.trials, 100);
+                assert_same_lines(&text, &dir.join("trials.jsonl"));
+            }
+            (_, Err(CampaignError::BadRecord { line, reason, .. })) => {
+                assert!(reason.contains(expected), "case {k}: {reason}");
+                assert!(*line >= 1);
+            }
+            (_, Err(e)) => assert!(
+                k == 7 && matches!(e, CampaignError::BadRecord { .. } | CampaignError::ConflictingRecords { .. }),
+                "case {k}: {e}"
+            ),
+            (_, Ok(s)) => panic!("case {k} was accepted: {} trials", s.trials),
+        }
+        // merge reads records with the same checks.
+        if k != 6 {
+            let m = merge_shards(&plan(), std::slice::from_ref(&dir), &temp_dir("bad-merge"), 0.95);
+            assert!(m.is_err(), "case {k} merged");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_drawn_value_outside_its_range_is_refused() {
+    let (dir, text) = finished_run("drawn-range");
+    let line = text.lines().nth(4).unwrap();
+    let at = line.find("\"phi0\":").unwrap() + "\"phi0\":".len();
+    let end = at + line[at..].find([',', '}']).unwrap();
+    let bad_line = format!("{}2.5{}", &line[..at], &line[end..]);
+    std::fs::write(dir.join("trials.jsonl"), text.replace(line, &bad_line)).unwrap();
+    let e = run_campaign(&plan(), Shard::ALL, &dir, 0.95, toy_trial, &|_, _| {}).unwrap_err();
+    assert!(
+        e.to_string()
+            .ends_with("line 5: not a trial record of this campaign: drawn value `phi0` = 2.5 is outside this campaign's [-0.9, 0.9]"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_record_of_another_shard_is_refused() {
+    let dir = temp_dir("foreign-shard");
+    let shard = Shard::parse("1/2").unwrap();
+    run_campaign(&plan(), shard, &dir, 0.95, toy_trial, &|_, _| {}).unwrap();
+    let (full, text) = finished_run("foreign-shard-full");
+    // Trial 1 belongs to shard 2/2.
+    let line1 = text.lines().nth(1).unwrap();
+    let mut shard_text = std::fs::read_to_string(dir.join("trials.jsonl")).unwrap();
+    shard_text.push_str(line1);
+    shard_text.push('\n');
+    std::fs::write(dir.join("trials.jsonl"), shard_text).unwrap();
+    let e = run_campaign(&plan(), shard, &dir, 0.95, toy_trial, &|_, _| {}).unwrap_err();
+    assert!(e.to_string().contains("trial 1 is not in shard 1/2"), "{e}");
+    for d in [dir, full] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn plans_beyond_the_trial_limit_or_overflowing_are_refused_before_any_allocation() {
+    let mut p = plan();
+    p.trials_per_cell = 1_000_000_000;
+    let e = p.check().unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "4 cells x 1000000000 trials per cell = 4000000000 trials; a campaign may plan at most 1000000 (split the study into several campaigns)"
+    );
+    p.trials_per_cell = u64::MAX / 2;
+    let e = p.check().unwrap_err();
+    assert!(e.to_string().contains("= more than 2^64 trials"), "{e}");
+    let dir = temp_dir("too-many");
+    assert!(run_campaign(&p, Shard::ALL, &dir, 0.95, toy_trial, &|_, _| {}).is_err());
+    assert!(!dir.exists(), "a refused plan creates nothing");
+    p.trials_per_cell = 0;
+    assert!(matches!(p.check(), Err(CampaignError::Empty { .. })));
 }

@@ -170,6 +170,13 @@ pub fn solve_care_with(
     };
     qd.symmetrize();
     let outcome = care_core(&ad, &g, &qd, options);
+    if outcome.as_ref().map_or(true, |sol| sol.report.max_closed_loop_real_part >= 0.0) {
+        // Entries near the overflow threshold break the Hamiltonian's products before any
+        // structural reason can be seen: say that, not what the wreckage looks like.
+        if let Some(e) = overflow(&[("A", &ad), ("B", &bd), ("Q", &qd), ("R", &rd), ("B R^-1 B'", &g)]) {
+            return Err(e);
+        }
+    }
     match outcome {
         Ok(sol) if sol.report.max_closed_loop_real_part < 0.0 => Ok(sol),
         Ok(sol) => Err(diagnose(a, b, &ad, &g, &qd, options).unwrap_or(
@@ -194,6 +201,23 @@ pub fn solve_care_with(
             }
         })),
     }
+}
+
+/// The magnitude beyond which a CARE's data is refused once its solve has failed: products of
+/// two entries of this size (`B R^-1 B'`, `X G X`) overflow `f64` (`sqrt(f64::MAX)` is
+/// about 1.3e154).
+pub const OVERFLOW_MAGNITUDE: f64 = 1e150;
+
+/// The first matrix with an entry beyond [`OVERFLOW_MAGNITUDE`] or not finite, as an error.
+fn overflow(mats: &[(&str, &Dense)]) -> Option<RiccatiError> {
+    mats.iter().find_map(|(name, m)| {
+        let largest = m.data.iter().fold(0.0_f64, |a, v| if v.is_nan() { f64::INFINITY } else { a.max(v.abs()) });
+        (largest > OVERFLOW_MAGNITUDE).then(|| RiccatiError::Overflow {
+            name: (*name).to_string(),
+            largest,
+            limit: OVERFLOW_MAGNITUDE,
+        })
+    })
 }
 
 /// Shapes and finiteness of the data of a linear-quadratic problem; returns `(n, m)`.
@@ -1084,11 +1108,20 @@ pub(crate) fn cost_bound(x: &Mat<f64>, x0: Option<&[f64]>) -> Result<f64, Riccat
             found: x0.len(),
         }),
         Some(x0) => {
+            if let Some((index, &value)) = x0.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                return Err(RiccatiError::InitialStateNotFinite { index, value });
+            }
             let mut s = 0.0;
             for j in 0..n {
                 for i in 0..n {
                     s += x0[i] * x[(i, j)] * x0[j];
                 }
+            }
+            if !s.is_finite() {
+                let max_abs_x = (0..n)
+                    .flat_map(|j| (0..n).map(move |i| (i, j)))
+                    .fold(0.0_f64, |m, (i, j)| m.max(x[(i, j)].abs()));
+                return Err(RiccatiError::CostNotFinite { cost: s, max_abs_x });
             }
             Ok(s)
         }

@@ -121,6 +121,16 @@ pub enum RiccatiError {
     SweepTooLarge { cases: u128, max_cases: usize },
     #[error("x0 has {found} entries but the model has {expected} states")]
     InitialStateLength { expected: usize, found: usize },
+    #[error("`{name}` has an entry of magnitude {largest:e}: beyond {limit:e} the products of the Riccati equation overflow, and the solve failed; rescale the problem (states, inputs or weights)")]
+    Overflow {
+        name: String,
+        largest: f64,
+        limit: f64,
+    },
+    #[error("x0[{index}] = {value} is not a finite number")]
+    InitialStateNotFinite { index: usize, value: f64 },
+    #[error("the cost x0'Xx0 = {cost} is not a finite number (x0 too large for X, max |X| = {max_abs_x:e}): scale x0")]
+    CostNotFinite { cost: f64, max_abs_x: f64 },
 }
 
 fn check_square(name: &str, m: MatRef<'_, f64>) -> Result<usize, RiccatiError> {

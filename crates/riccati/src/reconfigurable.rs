@@ -122,6 +122,9 @@ pub fn reconfigurable_design(
                 found: x0.len(),
             });
         }
+        if let Some((index, &value)) = x0.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(RiccatiError::InitialStateNotFinite { index, value });
+        }
     }
     check_detectable(q, a, options.care.rank_tolerance)?;
 
