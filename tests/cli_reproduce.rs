@@ -160,10 +160,17 @@ fn reproduce_starts_each_scenario_afresh_unless_resuming_and_never_clears_foreig
     std::fs::write(&stale, "from an earlier run").unwrap();
     assert!(run(&["--resume"]).status.success());
     assert!(stale.exists(), "--resume keeps what is there");
+    let earlier_output = out.join("example2/summary.json");
+    std::fs::write(&earlier_output, "{\"files\": []}").unwrap();
     assert!(run(&[]).status.success());
     assert!(
-        !stale.exists(),
-        "a fresh run clears the scenario's directory"
+        stale.exists(),
+        "a fresh run removes only the files an earlier run wrote"
+    );
+    assert_ne!(
+        std::fs::read_to_string(&earlier_output).unwrap(),
+        "{\"files\": []}",
+        "an earlier output is replaced"
     );
     assert!(out.join("example2/summary.json").is_file());
     // A directory that is not an ftc output is left alone, and the scenario fails.

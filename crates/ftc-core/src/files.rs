@@ -76,16 +76,31 @@ mod tests {
         std::fs::write(&path, vec![b'#'; 2000]).unwrap();
         let e = read_input_bounded(&path, 1000).unwrap_err();
         assert!(
-            e.to_string().ends_with("is larger than the 1000 bytes an input file may have (2000 bytes)"),
+            e.to_string()
+                .ends_with("is larger than the 1000 bytes an input file may have (2000 bytes)"),
             "{e}"
         );
         assert_eq!(read_input_bounded(&path, 2000).unwrap().len(), 2000);
         std::fs::write(&path, [b'a', 0xff, b'b']).unwrap();
         let e = read_input(&path).unwrap_err();
-        assert!(e.to_string().ends_with("is not UTF-8 text (byte 1 starts an invalid sequence)"), "{e}");
+        assert!(
+            e.to_string()
+                .ends_with("is not UTF-8 text (byte 1 starts an invalid sequence)"),
+            "{e}"
+        );
         // A device has no size: at most one byte past the bound is read.
         let e = read_input_bounded(Path::new("/dev/zero"), 4096).unwrap_err();
-        assert!(matches!(e, InputFileError::TooLarge { size: None, limit: 4096, .. }), "{e}");
+        assert!(
+            matches!(
+                e,
+                InputFileError::TooLarge {
+                    size: None,
+                    limit: 4096,
+                    ..
+                }
+            ),
+            "{e}"
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -142,7 +142,8 @@ impl LinearModel {
 
     /// Parses and checks a model from TOML text.
     pub fn from_toml_str(text: &str) -> Result<Self, ModelError> {
-        let file: ModelFile = toml::from_str(text).map_err(|e| ModelError::Toml(one_line(text, &e)))?;
+        let file: ModelFile =
+            toml::from_str(text).map_err(|e| ModelError::Toml(one_line(text, &e)))?;
         let a = from_rows("A", &file.nominal.a)?;
         let b = from_rows("B", &file.nominal.b)?;
         let n = a.nrows();
@@ -375,4 +376,3 @@ B = [[0.0], [1.0]]
         );
     }
 }
-

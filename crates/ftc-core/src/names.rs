@@ -66,14 +66,25 @@ mod tests {
             ("a/../b", "it contains a path separator"),
             ("/etc/passwd", "it contains a path separator"),
             ("c:\\x", "it contains a path separator"),
-            ("fig 5", "it contains a character other than a letter, a digit, `-`, `_` or `.`"),
-            ("Ä", "it contains a character other than a letter, a digit, `-`, `_` or `.`"),
-            ("a\u{0}b", "it contains a character other than a letter, a digit, `-`, `_` or `.`"),
+            (
+                "fig 5",
+                "it contains a character other than a letter, a digit, `-`, `_` or `.`",
+            ),
+            (
+                "Ä",
+                "it contains a character other than a letter, a digit, `-`, `_` or `.`",
+            ),
+            (
+                "a\u{0}b",
+                "it contains a character other than a letter, a digit, `-`, `_` or `.`",
+            ),
         ];
         for (name, reason) in cases {
             let e = check_file_stem("plots[0].name", name).unwrap_err();
             assert_eq!(e.reason, reason, "{name:?}");
-            assert!(e.to_string().starts_with(&format!("plots[0].name = {name:?}: ")));
+            assert!(e
+                .to_string()
+                .starts_with(&format!("plots[0].name = {name:?}: ")));
         }
         assert_eq!(
             check_file_stem("k", &"a".repeat(101)).unwrap_err().reason,

@@ -122,10 +122,11 @@ pub fn diagonal_weight(flag: &str, values: &[f64], n: usize) -> Result<Mat<f64>,
     }
     // LQR theory asks for Q >= 0 and R > 0; a diagonal weight is that when its entries are.
     let is_input_weight = flag.ends_with("r-diag") || flag.ends_with("r_diag");
-    if let Some((i, v)) = values
-        .iter()
-        .enumerate()
-        .find(|(_, &v)| if is_input_weight { v <= 0.0 } else { v < 0.0 })
+    if let Some((i, v)) =
+        values
+            .iter()
+            .enumerate()
+            .find(|(_, &v)| if is_input_weight { v <= 0.0 } else { v < 0.0 })
     {
         return Err(FtcError::Input(if is_input_weight {
             format!("{flag}[{i}] = {v}: R must be positive definite, every diagonal entry > 0")

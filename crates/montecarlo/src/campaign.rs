@@ -150,8 +150,7 @@ impl CampaignPlan {
             ));
         }
         let cell = &self.cells[id.cell];
-        if record.fault.to_bits() != cell.fault.to_bits() || record.controller != cell.controller
-        {
+        if record.fault.to_bits() != cell.fault.to_bits() || record.controller != cell.controller {
             return Some(format!(
                 "cell {} is fault {} with `{}`, the record says fault {} with `{}`",
                 id.cell, cell.fault, cell.controller, record.fault, record.controller
@@ -172,7 +171,9 @@ impl CampaignPlan {
             .keys()
             .find(|k| !self.drawn_ranges.contains_key(*k))
         {
-            return Some(format!("drawn value `{extra}` is not one this campaign draws"));
+            return Some(format!(
+                "drawn value `{extra}` is not one this campaign draws"
+            ));
         }
         for (key, [lo, hi]) in &self.drawn_ranges {
             match record.drawn.get(key) {
@@ -525,10 +526,7 @@ pub fn merge_shards(
         });
     }
     fs::create_dir_all(out_dir).map_err(io_error(out_dir))?;
-    write_json(
-        &out_dir.join("plan.json"),
-        &PlanFile::new(plan, Shard::ALL),
-    )?;
+    write_json(&out_dir.join("plan.json"), &PlanFile::new(plan, Shard::ALL))?;
     write_sorted(&out_dir.join("trials.jsonl"), &entries, &sources)?;
     let summary = summarize(plan, &entries, confidence, started.elapsed().as_secs_f64());
     write_json(&out_dir.join("campaign.json"), &summary)?;
@@ -556,7 +554,11 @@ impl PlanFile {
 }
 
 /// The first place where two JSON documents differ, as `key.path: was X, now Y`.
-fn first_difference(old: &serde_json::Value, new: &serde_json::Value, path: &str) -> Option<String> {
+fn first_difference(
+    old: &serde_json::Value,
+    new: &serde_json::Value,
+    path: &str,
+) -> Option<String> {
     use serde_json::Value;
     let show = |v: Option<&Value>| {
         let s = v.map_or("(absent)".to_string(), |v| v.to_string());
@@ -591,7 +593,11 @@ fn first_difference(old: &serde_json::Value, new: &serde_json::Value, path: &str
         _ if old == new => None,
         _ => Some(format!(
             "{}: was {}, now {}",
-            if path.is_empty() { "(the whole file)" } else { path },
+            if path.is_empty() {
+                "(the whole file)"
+            } else {
+                path
+            },
             show(Some(old)),
             show(Some(new))
         )),
@@ -617,8 +623,11 @@ fn plan_difference(path: &Path, this: &PlanFile) -> Result<Option<String>, Campa
         }
         v
     };
+    // The experiment is what a person changed; the drawn ranges follow from it.
+    let experiment = |v: &serde_json::Value| v["plan"]["experiment"].clone();
     Ok(Some(
-        first_difference(&without_hash(&old), &without_hash(&new), "")
+        first_difference(&experiment(&old), &experiment(&new), "plan.experiment")
+            .or_else(|| first_difference(&without_hash(&old), &without_hash(&new), ""))
             .or_else(|| first_difference(&old, &new, ""))
             .unwrap_or_else(|| "plan.json differs".to_string()),
     ))
@@ -735,7 +744,10 @@ fn scan_records(
         line_no += 1;
         if buf.last() != Some(&b'\n') {
             if n > MAX_RECORD_BYTES {
-                return Err(bad(line_no, format!("longer than {MAX_RECORD_BYTES} bytes")));
+                return Err(bad(
+                    line_no,
+                    format!("longer than {MAX_RECORD_BYTES} bytes"),
+                ));
             }
             // The file ends inside this line: a run was killed while writing it.
             if mode == Scan::Strict {
@@ -823,7 +835,11 @@ fn write_sorted(path: &Path, entries: &[Entry], sources: &[PathBuf]) -> Result<(
     let mut out = std::io::BufWriter::new(out);
     let mut readers = sources
         .iter()
-        .map(|p| fs::File::open(p).map(std::io::BufReader::new).map_err(io_error(p)))
+        .map(|p| {
+            fs::File::open(p)
+                .map(std::io::BufReader::new)
+                .map_err(io_error(p))
+        })
         .collect::<Result<Vec<_>, _>>()?;
     let mut buf = vec![];
     for e in entries {

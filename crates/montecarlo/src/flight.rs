@@ -510,8 +510,8 @@ pub fn estimate_work(spec: &SwitchingCampaignSpec) -> Result<WorkEstimate, Fligh
         });
     }
     let steps_per_flight = steps as u64 + 1;
-    let cells = (spec.fault_levels.len() as u64)
-        .saturating_mul(spec.controller_levels.len() as u64 + 1);
+    let cells =
+        (spec.fault_levels.len() as u64).saturating_mul(spec.controller_levels.len() as u64 + 1);
     let mut plan = CampaignPlan::new("", spec.seed, vec![], spec.trials_per_cell);
     plan.cells = vec![
         Cell {

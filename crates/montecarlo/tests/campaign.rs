@@ -219,10 +219,25 @@ fn shards_of_different_experiments_do_not_merge() {
     other.experiment["plant"] = serde_json::json!("another aircraft");
     let a = temp_dir("mix-a");
     let b = temp_dir("mix-b");
-    run_campaign(&plan(), Shard::parse("1/2").unwrap(), &a, 0.95, toy_trial, &|_, _| {}).unwrap();
-    run_campaign(&other, Shard::parse("2/2").unwrap(), &b, 0.95, toy_trial, &|_, _| {}).unwrap();
-    let e = merge_shards(&plan(), &[a.clone(), b.clone()], &temp_dir("mix-out"), 0.95)
-        .unwrap_err();
+    run_campaign(
+        &plan(),
+        Shard::parse("1/2").unwrap(),
+        &a,
+        0.95,
+        toy_trial,
+        &|_, _| {},
+    )
+    .unwrap();
+    run_campaign(
+        &other,
+        Shard::parse("2/2").unwrap(),
+        &b,
+        0.95,
+        toy_trial,
+        &|_, _| {},
+    )
+    .unwrap();
+    let e = merge_shards(&plan(), &[a.clone(), b.clone()], &temp_dir("mix-out"), 0.95).unwrap_err();
     match &e {
         CampaignError::ShardOfOtherCampaign {
             shard_index: 2,
@@ -306,14 +321,23 @@ fn records_that_do_not_belong_to_the_plan_are_refused_on_resume_and_merge() {
                 assert!(*line >= 1);
             }
             (_, Err(e)) => assert!(
-                k == 7 && matches!(e, CampaignError::BadRecord { .. } | CampaignError::ConflictingRecords { .. }),
+                k == 7
+                    && matches!(
+                        e,
+                        CampaignError::BadRecord { .. } | CampaignError::ConflictingRecords { .. }
+                    ),
                 "case {k}: {e}"
             ),
             (_, Ok(s)) => panic!("case {k} was accepted: {} trials", s.trials),
         }
         // merge reads records with the same checks.
         if k != 6 {
-            let m = merge_shards(&plan(), std::slice::from_ref(&dir), &temp_dir("bad-merge"), 0.95);
+            let m = merge_shards(
+                &plan(),
+                std::slice::from_ref(&dir),
+                &temp_dir("bad-merge"),
+                0.95,
+            );
             assert!(m.is_err(), "case {k} merged");
         }
     }
@@ -373,4 +397,45 @@ fn plans_beyond_the_trial_limit_or_overflowing_are_refused_before_any_allocation
     assert!(!dir.exists(), "a refused plan creates nothing");
     p.trials_per_cell = 0;
     assert!(matches!(p.check(), Err(CampaignError::Empty { .. })));
+}
+
+mod record_mutations {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+        /// Whatever bytes replace part of a finished run's records, a resume either refuses
+        /// the file or ends with every planned trial exactly once and a consistent profile;
+        /// it never panics.
+        #[test]
+        fn a_resume_of_mutated_records_refuses_or_stays_consistent(
+            at in 0usize..20_000,
+            len in 0usize..40,
+            bytes in proptest::collection::vec(
+                prop_oneof![Just(b'0'), Just(b'9'), Just(b'"'), Just(b','), Just(b'}'), Just(b'\n'), Just(b'-'), Just(b'e'), 32u8..127],
+                0..12,
+            ),
+        ) {
+            let (dir, text) = finished_run(&format!("mutation-{at}-{len}-{}", bytes.len()));
+            let mut data = text.into_bytes();
+            let at = at.min(data.len());
+            let end = (at + len).min(data.len());
+            data.splice(at..end, bytes);
+            std::fs::write(dir.join("trials.jsonl"), &data).unwrap();
+            let outcome = std::panic::catch_unwind(|| {
+                run_campaign(&plan(), Shard::ALL, &dir, 0.95, toy_trial, &|_, _| {})
+            });
+            let outcome = outcome.expect("no panic");
+            if let Ok(summary) = outcome {
+                prop_assert_eq!(summary.trials, 100);
+                let n: u64 = summary.profile.iter().map(|c| c.n).sum();
+                prop_assert_eq!(n, 100);
+                let lines = std::fs::read_to_string(dir.join("trials.jsonl")).unwrap();
+                prop_assert_eq!(lines.lines().count(), 100);
+            }
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+    }
 }

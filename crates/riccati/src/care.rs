@@ -170,10 +170,19 @@ pub fn solve_care_with(
     };
     qd.symmetrize();
     let outcome = care_core(&ad, &g, &qd, options);
-    if outcome.as_ref().map_or(true, |sol| sol.report.max_closed_loop_real_part >= 0.0) {
+    if outcome
+        .as_ref()
+        .map_or(true, |sol| sol.report.max_closed_loop_real_part >= 0.0)
+    {
         // Entries near the overflow threshold break the Hamiltonian's products before any
         // structural reason can be seen: say that, not what the wreckage looks like.
-        if let Some(e) = overflow(&[("A", &ad), ("B", &bd), ("Q", &qd), ("R", &rd), ("B R^-1 B'", &g)]) {
+        if let Some(e) = overflow(&[
+            ("A", &ad),
+            ("B", &bd),
+            ("Q", &qd),
+            ("R", &rd),
+            ("B R^-1 B'", &g),
+        ]) {
             return Err(e);
         }
     }
@@ -211,7 +220,13 @@ pub const OVERFLOW_MAGNITUDE: f64 = 1e150;
 /// The first matrix with an entry beyond [`OVERFLOW_MAGNITUDE`] or not finite, as an error.
 fn overflow(mats: &[(&str, &Dense)]) -> Option<RiccatiError> {
     mats.iter().find_map(|(name, m)| {
-        let largest = m.data.iter().fold(0.0_f64, |a, v| if v.is_nan() { f64::INFINITY } else { a.max(v.abs()) });
+        let largest = m.data.iter().fold(0.0_f64, |a, v| {
+            if v.is_nan() {
+                f64::INFINITY
+            } else {
+                a.max(v.abs())
+            }
+        });
         (largest > OVERFLOW_MAGNITUDE).then(|| RiccatiError::Overflow {
             name: (*name).to_string(),
             largest,

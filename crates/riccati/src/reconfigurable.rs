@@ -210,6 +210,13 @@ fn sweep(
         }
     };
     let cost_bound = cost_of(&xd);
+    if !cost_bound.is_finite() {
+        let max_abs_x = xd.data.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        return Err(RiccatiError::CostNotFinite {
+            cost: cost_bound,
+            max_abs_x,
+        });
+    }
     let mut out = FaultSweepVerification {
         grid_points_per_actuator: grid_points,
         cases_checked: 0,
