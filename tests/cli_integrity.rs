@@ -501,3 +501,80 @@ fn a_usage_error_is_status_2() {
     let out = ftc(&["design", "--no-such-flag"]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+mod hostile_arguments {
+    use super::*;
+    use proptest::prelude::*;
+
+    const COMMANDS: [&[&str]; 7] = [
+        &["design"],
+        &["design", "--method", "reconfigurable"],
+        &["design", "--method", "reliable", "--actuator", "rudder"],
+        &["care"],
+        &["identify"],
+        &["trim"],
+        &["linearize"],
+    ];
+    const FLAGS: [&str; 12] = [
+        "--actuator",
+        "--fault",
+        "--q-diag",
+        "--r-diag",
+        "--x0",
+        "--grid",
+        "--speed",
+        "--altitude",
+        "--gamma-deg",
+        "--grouping",
+        "--json",
+        "--model",
+    ];
+    const VALUES: [&str; 18] = [
+        "rudder",
+        "aileron,rudder",
+        "0.5",
+        "-1",
+        "1e308",
+        "nan",
+        "inf",
+        "0",
+        "",
+        "1,2,3",
+        "1e-320",
+        "2",
+        "x",
+        "/dev/zero",
+        "configs/thesis/fig5_7.toml",
+        "configs/problems/care_b747_nominal.toml",
+        "18446744073709551616",
+        "-0",
+    ];
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 40, ..ProptestConfig::default() })]
+
+        /// Any mix of the flags and hostile values ends with a report or one error line,
+        /// never a panic (status 101).
+        #[test]
+        fn no_argument_list_makes_the_binary_panic(
+            command in 0..COMMANDS.len(),
+            pairs in proptest::collection::vec((0..FLAGS.len(), 0..VALUES.len()), 0..4),
+            file in 0..VALUES.len(),
+        ) {
+            let mut args: Vec<&str> = COMMANDS[command].to_vec();
+            if matches!(args[0], "care" | "identify") {
+                args.push(VALUES[file]);
+            }
+            for (f, v) in pairs {
+                args.push(FLAGS[f]);
+                if FLAGS[f] != "--json" {
+                    args.push(VALUES[v]);
+                }
+            }
+            let out = ftc(&args);
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            prop_assert_ne!(out.status.code(), Some(101), "ftc {:?}: {}", args, stderr);
+            prop_assert!(!stderr.contains("panicked"), "ftc {:?}: {}", args, stderr);
+        }
+    }
+}

@@ -510,15 +510,12 @@ pub fn merge_shards(
     let entries = dedup(entries, &sources)?;
     let total = plan.total_trials();
     if entries.len() as u64 != total {
-        let mut expected = 0u64;
-        let mut first_missing = entries.len() as u64;
-        for e in &entries {
-            if e.index != expected {
-                first_missing = expected;
-                break;
-            }
-            expected += 1;
-        }
+        // Sorted and unique: the first index that is not its position is the first gap.
+        let first_missing = entries
+            .iter()
+            .enumerate()
+            .find(|(k, e)| e.index != *k as u64)
+            .map_or(entries.len() as u64, |(k, _)| k as u64);
         return Err(CampaignError::Incomplete {
             missing: total - entries.len() as u64,
             total,

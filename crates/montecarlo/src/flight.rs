@@ -618,7 +618,7 @@ fn check_spec(spec: &SwitchingCampaignSpec) -> Result<(), FlightError> {
         ));
     }
     for (i, &h) in spec.initial_deviation.iter().enumerate() {
-        if !(h >= 0.0 && h <= f64::MAX / 2.0) {
+        if !(0.0..=f64::MAX / 2.0).contains(&h) {
             return Err(invalid(
                 &format!("initial_deviation[{i}]"),
                 h,
