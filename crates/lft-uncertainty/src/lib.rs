@@ -142,6 +142,7 @@ mod lft;
 mod linalg;
 mod norm_bounded;
 mod polytope;
+pub mod robust;
 mod structure;
 
 pub use error::LftError;
@@ -156,4 +157,8 @@ pub use lft::{
 pub use linalg::Scalar;
 pub use norm_bounded::{NormBoundedModel, ScalarVertex, UncertainSample, DELTA_CHECK_TOLERANCE};
 pub use polytope::{Membership, PolytopicModel, CONVEX_TOLERANCE};
+pub use robust::{
+    hinf_norm, ray_crossing, upper_bound, Crossing, DestabilizingDelta, FaultParameter, HinfNorm,
+    RobustError, RobustProblem, UpperBound, UpperBoundOptions,
+};
 pub use structure::{Block, DeltaStructure, ScalingBlock, ScalingKind, MAX_SAMPLED_FULL_BLOCK};
