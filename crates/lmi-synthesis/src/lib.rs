@@ -33,6 +33,9 @@
 //!   [`DeltaSample`]s.
 //!   A solve that does not end `Solved` is an [`LmiError::SolverFailed`] with Clarabel's status
 //!   and what to change, never a gain.
+//! - [`analyze`]: the robust stability margin of `A + E Δ F` (real parametric Δ, actuator
+//!   loss boxes): a lower bound certified by an LMI rechecked in f64, the upper bound of a
+//!   destabilizing Δ verified by eigenvalues, the complex-block bound ([`robust_margin`]).
 //!
 //! ## Well-posed forms
 //! A strict LMI solved as a feasibility problem with a tiny margin is ill posed on the B747
@@ -90,6 +93,7 @@ mod linalg;
 pub mod lyapunov;
 pub mod polytopic;
 pub mod reliable;
+pub mod robust_margin;
 pub mod scaling;
 pub mod sdp;
 pub mod verify;
@@ -102,6 +106,10 @@ pub use polytopic::{polytopic_design, PolytopicDesign, PolytopicOptions};
 pub use reliable::{
     guaranteed_cost_design, reliable_design, DesignVerification, Formulation, GuaranteedCostDesign,
     GuaranteedCostOptions, MarginObjective, ReliableDesign, ReliableOptions, SolveReport,
+};
+pub use robust_margin::{
+    analyze, AnalyzeOptions, Certificate, CertificateChoice, CertificateKind, MarginBounds,
+    RobustAnalysis,
 };
 pub use scaling::{ScalingReport, StateScaling};
 pub use sdp::{
@@ -214,4 +222,6 @@ pub enum LmiError {
     Uncertainty(String),
     #[error("eigenvalue computation failed: {0}")]
     Eigen(String),
+    #[error("robust stability analysis: {0}")]
+    Robust(#[from] lft_uncertainty::RobustError),
 }

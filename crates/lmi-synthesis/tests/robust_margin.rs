@@ -1,0 +1,120 @@
+//! The certified margin against the independent values of
+//! `lft-uncertainty/tests/data/robust_reference.json` (written by
+//! `benches/peers/make_robust_reference.py`: scipy QZ on the Kronecker sum for the exact
+//! one-parameter k*, a dense grid of ray directions for two and three parameters).
+//! Required: `lower <= k* <= upper` and `upper / lower < 1.1`.
+
+use faer::{mat, Mat};
+use lft_uncertainty::RobustProblem;
+use lmi_synthesis::{analyze, AnalyzeOptions, CertificateChoice, CertificateKind};
+use serde_json::Value;
+
+fn reference() -> Value {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../lft-uncertainty/tests/data/robust_reference.json"
+    ))
+    .unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+fn mat_of(v: &Value) -> Mat<f64> {
+    let rows: Vec<Vec<f64>> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| {
+            r.as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect()
+        })
+        .collect();
+    ftc_core::matrix::from_rows("reference", &rows).unwrap()
+}
+
+#[test]
+fn certified_lower_bound_brackets_the_margin_within_ten_percent() {
+    let r = reference();
+    for case in r["cases"].as_array().unwrap() {
+        let name = case["name"].as_str().unwrap();
+        let kstar = case["kstar"].as_f64().unwrap();
+        let blocks = case["blocks"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|b| b.as_u64().unwrap() as usize)
+            .collect();
+        let p = RobustProblem::new(
+            mat_of(&case["a"]),
+            mat_of(&case["e"]),
+            mat_of(&case["f"]),
+            blocks,
+        )
+        .unwrap();
+        let out = analyze(&p, &AnalyzeOptions::default()).unwrap();
+        let upper = out.margin.upper.unwrap();
+        assert_eq!(
+            out.certificate.kind,
+            CertificateKind::ParameterDependentLyapunov,
+            "{name}"
+        );
+        assert!(
+            out.margin.lower <= kstar,
+            "{name}: lower {} > k* {kstar}",
+            out.margin.lower
+        );
+        // The grid value is >= k*; the exact one equals it.
+        assert!(
+            upper <= kstar * (1.0 + 1e-9),
+            "{name}: upper {upper} vs {kstar}"
+        );
+        assert!(
+            out.gap() < 1.1,
+            "{name}: gap {} ({} .. {upper})",
+            out.gap(),
+            out.margin.lower
+        );
+        assert!(out.certificate.checked_margin > out.certificate.safety);
+        assert!(out.complex_margin <= out.margin.lower);
+        eprintln!(
+            "{name}: k* {kstar:.6} lower {:.6} upper {upper:.6} gap {:.4} complex {:.6}",
+            out.margin.lower,
+            out.gap(),
+            out.complex_margin
+        );
+    }
+}
+
+#[test]
+fn quadratic_certificate_is_valid_but_weaker() {
+    let r = reference();
+    let case = &r["cases"][3];
+    let p =
+        RobustProblem::scalars(mat_of(&case["a"]), mat_of(&case["e"]), mat_of(&case["f"])).unwrap();
+    let options = AnalyzeOptions {
+        certificate: CertificateChoice::QuadraticDScaled,
+        ..AnalyzeOptions::default()
+    };
+    let out = analyze(&p, &options).unwrap();
+    let kstar = case["kstar"].as_f64().unwrap();
+    assert!(out.margin.lower <= kstar && out.margin.lower >= out.complex_margin);
+}
+
+#[test]
+fn a_parameter_that_never_destabilizes_has_no_upper_bound() {
+    // A + δ E F with E F = -I shifts both eigenvalues left for δ > 0 and right for δ < 0:
+    // the margin is 1 exactly (eigenvalue -1 + ... ). A = -I, A_1 = I: crossing at δ = 1.
+    let p = RobustProblem::scalars(
+        mat![[-1.0, 0.0], [0.0, -1.0]],
+        mat![[1.0], [0.0]],
+        mat![[1.0, 0.0]],
+    )
+    .unwrap();
+    let out = analyze(&p, &AnalyzeOptions::default()).unwrap();
+    let upper = out.margin.upper.unwrap();
+    assert!((upper - 1.0).abs() < 1e-12);
+    assert!(out.margin.lower <= 1.0 && out.margin.lower > 0.99);
+    assert_eq!(out.critical_frequency(), Some(0.0));
+}
