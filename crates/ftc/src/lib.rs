@@ -25,6 +25,8 @@
 //! - [`campaign`], [`campaign_plots`]: the campaign study (Monte Carlo on the nonlinear
 //!   B747 with `montecarlo`, optionally one `--shard`), `ftc merge`, and the
 //!   robustness-profile heat map and single-flight figures.
+//! - [`analyze`]: `ftc analyze FILE`, the certified robust stability margin of a closed
+//!   loop (numerics in `lmi_synthesis::analyze`), and the margin the LMI designs report.
 //! - [`html`]: the `index.html` pages.
 //! - [`reproduce`]: `ftc reproduce`, every scenario of `configs/thesis/`, `index.html` and
 //!   `index.md`.
@@ -36,6 +38,7 @@
 //! ```
 
 pub mod aircraft;
+pub mod analyze;
 pub mod campaign;
 pub mod campaign_plots;
 pub mod check;

@@ -146,6 +146,14 @@ enum Command {
     Trim(ConditionArgs),
     /// Trim the nonlinear B747 and linearize it there (A, B in the Appendix B state/input order).
     Linearize(ConditionArgs),
+    /// Certified robust stability margin of A + EΔF (Δ real diagonal, |δ_i| <= k).
+    Analyze {
+        /// TOML file: `A`, `E`, `F` (closed loop), or `builtin`/`model` with `K` and `[[faults]]`.
+        file: PathBuf,
+        /// Print one JSON document instead of text.
+        #[arg(long)]
+        json: bool,
+    },
     /// Linearize the B747 on a grid over the Section 2.3 envelope.
     Envelope {
         /// Points in V_TAS x gamma x h, e.g. 4x5x5.
@@ -347,6 +355,8 @@ fn main() -> ExitCode {
             .map(|out| render(&out, args.json, |o| o.to_text())),
         Command::Linearize(args) => ftc::aircraft::linearize_command(&args.condition())
             .map(|out| render(&out, args.json, |o| o.to_text())),
+        Command::Analyze { file, json } => ftc::analyze::analyze_file(&file)
+            .map(|out| (render(&out, json, |o| o.to_text()).0, true)),
         Command::Envelope { grid, json } => ftc::aircraft::parse_grid(&grid)
             .and_then(ftc::aircraft::envelope_command)
             .map(|out| render(&out, json, |o| o.to_text())),
