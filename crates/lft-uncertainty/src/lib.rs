@@ -26,6 +26,11 @@
 //!   `F_u([A B; C D], I/s) = D + C (sI - A)^-1 B`.
 //! - [`PolytopicModel`] is (2.11)-(2.12): vertices, evaluation at convex coordinates θ,
 //!   and membership/containment tests with a certificate ([`Membership`]).
+//! - [`robust`]: robust stability of `A + E Δ F` (Δ real diagonal, `|δ_i| <= k`) without a
+//!   solver: [`ray_crossing`] (the exact first crossing of the imaginary axis along a ray),
+//!   [`upper_bound`] (a destabilizing Δ, verified by eigenvalues), [`hinf_norm`] (the
+//!   complex-block bound), [`RobustProblem::closed_loop`] (a model with a gain and fault
+//!   boxes); errors are [`RobustError`]. The certified lower bound is in `lmi-synthesis`.
 //!
 //! Every fallible function returns an [`LftError`] whose message carries the numbers
 //! (both shapes of a mismatch, the norm of a block outside the ball, ...). Nothing

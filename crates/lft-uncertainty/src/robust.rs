@@ -434,7 +434,7 @@ impl RayContext {
     /// Needs `A` Hurwitz (then `A` and `2A⊙I` are invertible).
     pub fn new(a: MatRef<'_, f64>) -> Result<Self, RobustError> {
         let alpha = spectral_abscissa(a)?;
-        if !(alpha < 0.0) {
+        if alpha.is_nan() || alpha >= 0.0 {
             return Err(RobustError::NotHurwitz {
                 max_real_part: alpha,
             });
@@ -640,7 +640,8 @@ pub fn upper_bound(
     let q = problem.n_parameters();
     let mut rays = 0usize;
     let mut directions: Vec<Vec<f64>> = Vec::new();
-    let search = if q <= options.max_vertex_parameters {
+    // 2^(q-1) rays; beyond 20 parameters that is never meant, so sample instead.
+    let search = if q <= options.max_vertex_parameters.min(20) {
         for bits in 0..(1u64 << (q - 1)) {
             directions.push(
                 (0..q)
@@ -836,7 +837,7 @@ pub fn hinf_norm(
     c: MatRef<'_, f64>,
     tolerance: f64,
 ) -> Result<HinfNorm, RobustError> {
-    if !(tolerance > 0.0 && tolerance < 1.0) {
+    if tolerance.is_nan() || tolerance <= 0.0 || tolerance >= 1.0 {
         return Err(RobustError::InvalidOption {
             name: "tolerance",
             value: tolerance,
@@ -845,7 +846,7 @@ pub fn hinf_norm(
     }
     let n = a.nrows();
     let alpha = spectral_abscissa(a)?;
-    if !(alpha < 0.0) {
+    if alpha.is_nan() || alpha >= 0.0 {
         return Err(RobustError::NotHurwitz {
             max_real_part: alpha,
         });

@@ -222,6 +222,11 @@ pub enum LmiError {
     Uncertainty(String),
     #[error("eigenvalue computation failed: {0}")]
     Eigen(String),
+    #[error("the parameter-dependent certificate has 2^{parameters} vertex LMIs; it is limited to {max_parameters} parameters (use the quadratic certificate)")]
+    TooManyParameterVertices {
+        parameters: usize,
+        max_parameters: usize,
+    },
     #[error("robust stability analysis: {0}")]
     Robust(#[from] lft_uncertainty::RobustError),
 }

@@ -211,7 +211,7 @@ fn pdlf_at(
     }
     problem.maximize(margin)?;
     let sol = problem.solve_resilient(&options.solver)?;
-    if !usable(sol.status) || !(sol.scalar(t) > 0.0) {
+    if !usable(sol.status) || sol.scalar(t).is_nan() || sol.scalar(t) <= 0.0 {
         return Ok(None);
     }
     let pv: Vec<Mat<f64>> = p
@@ -248,7 +248,7 @@ fn pdlf_at(
         }
         blocks += 2;
     }
-    if !(worst.0 > options.safety) {
+    if worst.0.is_nan() || worst.0 <= options.safety {
         return Ok(None);
     }
     Ok(Some(Checked {
@@ -292,7 +292,7 @@ fn quadratic_at(
     problem.lmi_ge("D", &d, &margin)?;
     problem.maximize(margin)?;
     let sol = problem.solve_resilient(&options.solver)?;
-    if !usable(sol.status) || !(sol.scalar(t) > 0.0) {
+    if !usable(sol.status) || sol.scalar(t).is_nan() || sol.scalar(t) <= 0.0 {
         return Ok(None);
     }
     let pm = ftc_core::matrix::symmetrize(sol.value(&p).as_ref());
@@ -314,7 +314,7 @@ fn quadratic_at(
     let dmin = (0..m).map(|i| dm[(i, i)]).fold(f64::INFINITY, f64::min);
     let dmax = (0..m).map(|i| dm[(i, i)].abs()).fold(0.0, f64::max);
     worst = worst.min_by_margin(dmin / dmax.max(f64::MIN_POSITIVE), "D");
-    if !(worst.0 > options.safety) {
+    if worst.0.is_nan() || worst.0 <= options.safety {
         return Ok(None);
     }
     Ok(Some(Checked {
@@ -351,7 +351,17 @@ pub fn analyze(
     problem: &RobustProblem,
     options: &AnalyzeOptions,
 ) -> Result<RobustAnalysis, LmiError> {
-    if !(options.relative_gap > 0.0) || !(options.safety >= 0.0) {
+    if options.max_vertex_parameters > 16 {
+        return Err(LmiError::TooManyParameterVertices {
+            parameters: options.max_vertex_parameters,
+            max_parameters: 16,
+        });
+    }
+    if options.relative_gap.is_nan()
+        || options.relative_gap <= 0.0
+        || options.safety.is_nan()
+        || options.safety < 0.0
+    {
         return Err(LmiError::Uncertainty(format!(
             "analyze: relative_gap = {} must be > 0 and safety = {} >= 0",
             options.relative_gap, options.safety
@@ -389,9 +399,9 @@ pub fn analyze(
         CertificateChoice::Auto => CertificateKind::QuadraticDScaled,
         CertificateChoice::ParameterDependentLyapunov => {
             if q > options.max_vertex_parameters {
-                return Err(LmiError::TooManyFaultVertices {
-                    actuators: q,
-                    max: 1 << options.max_vertex_parameters.min(30),
+                return Err(LmiError::TooManyParameterVertices {
+                    parameters: q,
+                    max_parameters: options.max_vertex_parameters,
                 });
             }
             CertificateKind::ParameterDependentLyapunov
