@@ -103,9 +103,9 @@ fn quadratic_certificate_is_valid_but_weaker() {
 }
 
 #[test]
-fn a_parameter_that_never_destabilizes_has_no_upper_bound() {
-    // A + δ E F with E F = -I shifts both eigenvalues left for δ > 0 and right for δ < 0:
-    // the margin is 1 exactly (eigenvalue -1 + ... ). A = -I, A_1 = I: crossing at δ = 1.
+fn a_real_crossing_at_zero_is_found_exactly() {
+    // A = -I, E F = e1 e1': the eigenvalue -1 + δ reaches 0 at δ = 1 (ω = 0); δ < 0 never
+    // destabilizes.
     let p = RobustProblem::scalars(
         mat![[-1.0, 0.0], [0.0, -1.0]],
         mat![[1.0], [0.0]],
