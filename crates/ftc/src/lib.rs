@@ -25,6 +25,8 @@
 //! - [`campaign`], [`campaign_plots`]: the campaign study (Monte Carlo on the nonlinear
 //!   B747 with `montecarlo`, optionally one `--shard`), `ftc merge`, and the
 //!   robustness-profile heat map and single-flight figures.
+//! - [`analyze`]: `ftc analyze FILE`, the certified robust stability margin of a closed
+//!   loop (numerics in `lmi_synthesis::analyze`), and the margin the LMI designs report.
 //! - [`html`]: the `index.html` pages.
 //! - [`output`]: the output directory: created if needed, refused when it holds a symbolic
 //!   link, and cleared of exactly the files an earlier run wrote.
@@ -38,6 +40,7 @@
 //! ```
 
 pub mod aircraft;
+pub mod analyze;
 pub mod campaign;
 pub mod campaign_plots;
 pub mod check;

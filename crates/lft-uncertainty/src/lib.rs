@@ -26,6 +26,11 @@
 //!   `F_u([A B; C D], I/s) = D + C (sI - A)^-1 B`.
 //! - [`PolytopicModel`] is (2.11)-(2.12): vertices, evaluation at convex coordinates θ,
 //!   and membership/containment tests with a certificate ([`Membership`]).
+//! - [`robust`]: robust stability of `A + E Δ F` (Δ real diagonal, `|δ_i| <= k`) without a
+//!   solver: [`ray_crossing`] (the exact first crossing of the imaginary axis along a ray),
+//!   [`upper_bound`] (a destabilizing Δ, verified by eigenvalues), [`hinf_norm`] (the
+//!   complex-block bound), [`RobustProblem::closed_loop`] (a model with a gain and fault
+//!   boxes); errors are [`RobustError`]. The certified lower bound is in `lmi-synthesis`.
 //!
 //! Every fallible function returns an [`LftError`] whose message carries the numbers
 //! (both shapes of a mismatch, the norm of a block outside the ball, ...). Nothing
@@ -142,6 +147,7 @@ mod lft;
 mod linalg;
 mod norm_bounded;
 mod polytope;
+pub mod robust;
 mod structure;
 
 pub use error::LftError;
@@ -156,4 +162,8 @@ pub use lft::{
 pub use linalg::Scalar;
 pub use norm_bounded::{NormBoundedModel, ScalarVertex, UncertainSample, DELTA_CHECK_TOLERANCE};
 pub use polytope::{Membership, PolytopicModel, CONVEX_TOLERANCE};
+pub use robust::{
+    hinf_norm, ray_crossing, upper_bound, Crossing, DestabilizingDelta, FaultParameter, HinfNorm,
+    RobustError, RobustProblem, UpperBound, UpperBoundOptions,
+};
 pub use structure::{Block, DeltaStructure, ScalingBlock, ScalingKind, MAX_SAMPLED_FULL_BLOCK};
