@@ -278,8 +278,7 @@ pub fn analyze_problem(
 
 /// `ftc analyze FILE`.
 pub fn analyze_file(path: &Path) -> Result<AnalyzeOutput, FtcError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| input(format!("cannot read {}: {e}", path.display())))?;
+    let text = crate::scenario::read_text(path)?;
     let spec: AnalysisSpec =
         toml::from_str(&text).map_err(|e| input(format!("{}: {}", path.display(), e.message())))?;
     analyze_spec(&spec, path.parent().unwrap_or(Path::new(".")))
