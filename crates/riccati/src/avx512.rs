@@ -25,8 +25,9 @@
 //! (a masked store keeps later loads that overlap it from being forwarded, which stalled
 //! the next column's loads).
 //!
-//! Chosen at run time: [`invert`] and [`sign_update`] return `None` when the CPU lacks
-//! AVX-512F or the size does not fit, and the caller uses the portable code. FMAs and a
+//! Chosen at run time: [`invert`] and [`sign_update`] return `None` when the AVX-512 path is
+//! not in force ([`crate::simd`]) or the size does not fit, and the caller uses the portable
+//! code. FMAs and a
 //! different order of operations change the last bits against the portable code; the tests
 //! below compare the two.
 
@@ -39,10 +40,11 @@ use std::mem::MaybeUninit;
 /// The largest dimension the kernels take (four zmm per column).
 const MAX_N: usize = 32;
 
-/// Whether the CPU runs AVX-512F (the detection is cached by `std`: one atomic load).
+/// Whether the AVX-512 path is in force (the CPU has AVX-512F and `RICCATI_PORTABLE` does
+/// not force the portable path; see [`crate::simd`]).
 #[inline(always)]
 fn available() -> bool {
-    std::is_x86_feature_detected!("avx512f")
+    crate::simd::avx512()
 }
 
 /// Gauss-Jordan inverse with partial pivoting of the column-major `n x n` matrix in `a`, in
@@ -991,7 +993,10 @@ mod tests {
 
     #[test]
     fn fused_sign_step_matches_the_portable_step() {
-        if !available() {
+        if !crate::simd::kernel_test_runs(
+            crate::SimdPath::Avx512,
+            "fused_sign_step_matches_the_portable_step",
+        ) {
             return;
         }
         for n in [9, 16, 20, 27, 32] {
@@ -1056,7 +1061,10 @@ mod tests {
 
     #[test]
     fn predicted_pivots_give_the_searched_step_bit_for_bit_and_a_wrong_prediction_falls_back() {
-        if !available() {
+        if !crate::simd::kernel_test_runs(
+            crate::SimdPath::Avx512,
+            "predicted_pivots_give_the_searched_step_bit_for_bit_and_a_wrong_prediction_falls_back",
+        ) {
             return;
         }
         let fresh = |scaling: bool, pivots: [u8; MAX_N], predict: bool| FusedStep {
@@ -1142,7 +1150,10 @@ mod tests {
 
     #[test]
     fn matches_the_portable_inverse_on_random_matrices() {
-        if !available() {
+        if !crate::simd::kernel_test_runs(
+            crate::SimdPath::Avx512,
+            "matches_the_portable_inverse_on_random_matrices",
+        ) {
             return;
         }
         for n in 9..=MAX_N {
@@ -1161,7 +1172,10 @@ mod tests {
 
     #[test]
     fn matches_the_portable_inverse_on_badly_scaled_matrices() {
-        if !available() {
+        if !crate::simd::kernel_test_runs(
+            crate::SimdPath::Avx512,
+            "matches_the_portable_inverse_on_badly_scaled_matrices",
+        ) {
             return;
         }
         // A = D1 S D2 with D1, D2 spanning 1e-3..1e3 (entries over twelve decades; wider and
@@ -1200,7 +1214,10 @@ mod tests {
 
     #[test]
     fn pivots_on_the_largest_entry_of_a_permuted_matrix() {
-        if !available() {
+        if !crate::simd::kernel_test_runs(
+            crate::SimdPath::Avx512,
+            "pivots_on_the_largest_entry_of_a_permuted_matrix",
+        ) {
             return;
         }
         // A permutation matrix with tiny entries elsewhere: every step must pick the row of
@@ -1226,7 +1243,10 @@ mod tests {
 
     #[test]
     fn nan_and_singular_matrices_give_none() {
-        if !available() {
+        if !crate::simd::kernel_test_runs(
+            crate::SimdPath::Avx512,
+            "nan_and_singular_matrices_give_none",
+        ) {
             return;
         }
         for n in [9, 20, 32] {
@@ -1252,7 +1272,10 @@ mod tests {
 
     #[test]
     fn sign_update_matches_the_portable_loop() {
-        if !available() {
+        if !crate::simd::kernel_test_runs(
+            crate::SimdPath::Avx512,
+            "sign_update_matches_the_portable_loop",
+        ) {
             return;
         }
         for n in [8, 9, 20, 23, 40] {

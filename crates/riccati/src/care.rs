@@ -244,24 +244,11 @@ fn check_lq_shapes(
     Ok((n, m))
 }
 
-/// `G = B R⁻¹ B'` as `M M'` with `M = B L⁻ᵀ`, `R = L L'` (symmetric by construction), or
-/// `None` when `R` (symmetrized) is not positive definite to working precision. On x86-64
-/// it runs compiled for AVX2 and FMA when the CPU has them, like the solve.
-fn input_weight(b: &Dense, r: &Dense) -> Option<Dense> {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if crate::dense::has_avx2_fma() {
-            // SAFETY: the CPU supports the features this copy was compiled for.
-            return unsafe { input_weight_avx2(b, r) };
-        }
-    }
-    input_weight_impl(b, r)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn input_weight_avx2(b: &Dense, r: &Dense) -> Option<Dense> {
-    input_weight_impl(b, r)
+crate::simd::compiled_for_paths! {
+    /// `G = B R⁻¹ B'` as `M M'` with `M = B L⁻ᵀ`, `R = L L'` (symmetric by construction),
+    /// or `None` when `R` (symmetrized) is not positive definite to working precision.
+    /// Compiled for each path like the solve.
+    fn input_weight(b: &Dense, r: &Dense) -> Option<Dense> = input_weight_impl;
 }
 
 #[inline(always)]
@@ -314,35 +301,17 @@ fn input_weight_faer(b: MatRef<'_, f64>, r: MatRef<'_, f64>) -> Result<Dense, Ri
     Ok(g)
 }
 
-/// Solves the CARE written as `A'X + XA - XGX + Q = 0` and reports on it.
-///
-/// The kernels are small-matrix loops that the compiler vectorises; on x86-64 the whole
-/// solve is compiled a second time with AVX2 and FMA and picked at run time.
-pub(crate) fn care_core(
-    a: &Dense,
-    g: &Dense,
-    q: &Dense,
-    options: &CareOptions,
-) -> Result<CareSolution, RiccatiError> {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if crate::dense::has_avx2_fma() {
-            // SAFETY: the CPU supports the features this copy was compiled for.
-            return unsafe { care_core_avx2(a, g, q, options) };
-        }
-    }
-    care_core_impl(a, g, q, options)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn care_core_avx2(
-    a: &Dense,
-    g: &Dense,
-    q: &Dense,
-    options: &CareOptions,
-) -> Result<CareSolution, RiccatiError> {
-    care_core_impl(a, g, q, options)
+crate::simd::compiled_for_paths! {
+    /// Solves the CARE written as `A'X + XA - XGX + Q = 0` and reports on it.
+    ///
+    /// The kernels are small-matrix loops that the compiler vectorises; the whole solve is
+    /// compiled once per path of [`crate::simd`] and the path in force picked at run time.
+    pub(crate) fn care_core(
+        a: &Dense,
+        g: &Dense,
+        q: &Dense,
+        options: &CareOptions,
+    ) -> Result<CareSolution, RiccatiError> = care_core_impl;
 }
 
 #[inline(always)]
@@ -721,29 +690,21 @@ fn fused_sign_step(
     scaling: bool,
     carry: &mut SignCarry,
 ) -> Option<Option<(f64, f64)>> {
-    #[cfg(target_arch = "x86_64")]
-    {
-        let mut step = crate::avx512::FusedStep {
-            scaling,
-            norm_1: carry.norm_1,
-            mu: 1.0,
-            diff_norm: 0.0,
-            new_norm: 0.0,
-            pivots: carry.pivots,
-            predict: carry.predict,
-            predicted: false,
-        };
-        let n = z.rows;
-        let outcome = crate::avx512::sign_step(&mut z.data, n, &mut step)
-            .map(|log_det| log_det.map(|_| (step.diff_norm, step.new_norm)));
-        (carry.pivots, carry.predict) = (step.pivots, step.predict);
-        outcome
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        let _ = (z, scaling, carry);
-        None
-    }
+    let mut step = crate::simd::FusedStep {
+        scaling,
+        norm_1: carry.norm_1,
+        mu: 1.0,
+        diff_norm: 0.0,
+        new_norm: 0.0,
+        pivots: carry.pivots,
+        predict: carry.predict,
+        predicted: false,
+    };
+    let n = z.rows;
+    let outcome = crate::simd::sign_step(&mut z.data, n, &mut step)
+        .map(|log_det| log_det.map(|_| (step.diff_norm, step.new_norm)));
+    (carry.pivots, carry.predict) = (step.pivots, step.predict);
+    outcome
 }
 
 /// `R(X) = A'X + XA - XGX + Q` with the terms its relative size is measured against.

@@ -147,9 +147,8 @@ pub(crate) fn gemm(
             b.data[j * b.rows + l]
         }
     };
-    #[cfg(target_arch = "x86_64")]
     if !trans_a
-        && crate::avx512::gemm_small(
+        && crate::simd::gemm_small(
             alpha,
             &a.data,
             m,
@@ -310,14 +309,6 @@ pub(crate) fn sum_of_squares(x: &[f64]) -> f64 {
     ((acc[0] + acc[4]) + (acc[2] + acc[6])) + ((acc[1] + acc[5]) + (acc[3] + acc[7]))
 }
 
-/// Whether the CPU runs AVX2 and FMA, for which the solve's hot paths have a second,
-/// dispatched copy (the detection is cached by `std`).
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-pub(crate) fn has_avx2_fma() -> bool {
-    std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
-}
-
 /// `op(A) op(B)` as a new matrix.
 #[inline(always)]
 pub(crate) fn mul(a: &Dense, trans_a: bool, b: &Dense, trans_b: bool) -> Dense {
@@ -339,12 +330,11 @@ pub(crate) const fn invert_work_len(n: usize) -> usize {
 /// working precision (pivot below `n * eps * ||A||_1`). `perm` (length `n`) and `work`
 /// (length [`invert_work_len`]) are scratch space so that iterative callers allocate once.
 ///
-/// On x86-64 CPUs with AVX-512F, `9 <= n <= 32` goes to the kernel in [`crate::avx512`]
+/// On the AVX-512 path ([`crate::simd`]), `9 <= n <= 32` goes to the kernel `avx512::invert`
 /// (same contract; FMAs and no row swaps, so the last bits differ from the portable code).
 #[inline(always)]
 pub(crate) fn invert_in_place(a: &mut Dense, perm: &mut [usize], work: &mut [f64]) -> Option<f64> {
-    #[cfg(target_arch = "x86_64")]
-    if let Some(result) = crate::avx512::invert(&mut a.data, a.rows) {
+    if let Some(result) = crate::simd::invert(&mut a.data, a.rows) {
         return result;
     }
     invert_in_place_portable(a, perm, work)
@@ -437,14 +427,13 @@ pub(crate) fn invert_in_place_portable(
 }
 
 /// The sign iteration's step `Z <- h1 Z + h2 inv` (`inv` = `Z⁻¹`), returning the 1-norms
-/// `(‖new - old‖_1, ‖new‖_1)` for its convergence test. With AVX-512F (and `n >= 8`) the
-/// column sums run in eight lanes ([`crate::avx512::sign_update`]); the new entries are the
+/// `(‖new - old‖_1, ‖new‖_1)` for its convergence test. On the AVX-512 path (and `n >= 8`) the
+/// column sums run in eight lanes (`avx512::sign_update`); the new entries are the
 /// same either way.
 #[inline(always)]
 pub(crate) fn sign_update(z: &mut Dense, inv: &Dense, h1: f64, h2: f64) -> (f64, f64) {
     let n = z.rows;
-    #[cfg(target_arch = "x86_64")]
-    if let Some(norms) = crate::avx512::sign_update(&mut z.data, &inv.data, n, h1, h2) {
+    if let Some(norms) = crate::simd::sign_update(&mut z.data, &inv.data, n, h1, h2) {
         return norms;
     }
     sign_update_portable(z, inv, h1, h2)

@@ -11,9 +11,9 @@
 //!   Hamiltonian with determinant scaling (Byers 1987; Gardiner-Laub), then Newton-Kleinman
 //!   refinement with Bartels-Stewart Lyapunov solves on an accurately evaluated residual,
 //!   until X is the solution rounded; the closed-loop poles are the refinement's Schur form
-//!   moved to first order (a fresh QR when first order is not enough). The hot kernels have
-//!   AVX-512 versions chosen at run time. The answer is checked, not assumed: a closed loop
-//!   that is not stable is an error.
+//!   moved to first order (a fresh QR when first order is not enough). The code path
+//!   (below) is chosen at run time. The answer is checked, not assumed: a closed loop that is
+//!   not stable is an error.
 //! - [`lqr`] turns it into the thesis's gain `u = Kx`, `K = -R⁻¹B'X` (4.4).
 //! - [`solve_lyapunov`] solves `A'X + XA + Q = 0` (Bartels-Stewart on a real Schur form).
 //! - [`check_stabilizable`] / [`check_detectable`]: PBH rank tests (on a balanced `A`, so the
@@ -24,6 +24,24 @@
 //!   [`FaultSweepVerification`] that sweeps every `ε ∈ [0, ε_max]` on a grid with its corners
 //!   and reports the worst closed-loop real part, the worst violation of the Lemma 2
 //!   inequality (4.13), and the cost bound `x0'Xx0` against the true costs.
+//!
+//! ## SIMD paths
+//! One function decides which code the solve runs ([`simd_path`], one of [`SimdPath`]):
+//! - `portable`: the target's default compilation (SSE2 on x86-64, NEON on aarch64);
+//! - `avx2+fma`: the whole solve compiled a second time with AVX2 and FMA, on x86-64 CPUs
+//!   that have both; X is bit for bit the portable one's (no operation is contracted or
+//!   reordered, the vectors are only wider);
+//! - `avx512`: that copy plus AVX-512F kernels for the sign iteration's Gauss-Jordan inverse
+//!   and update and for small products (Hamiltonians of 9 to 32 rows: 5- to 16-state
+//!   CAREs); FMAs change the last bits of the sign iterate, and `tests/paths.rs` requires the
+//!   refined X to agree with the portable one to 1e-12 relative (on CPUs with AVX-512F).
+//!
+//! The best path the CPU has is used, unless the environment variable
+//! **`RICCATI_PORTABLE=1`** (or `true`, `yes`, `on`) forces the portable path; the variable and
+//! the CPU features are read once, on the first solve, and cached for the process.
+//! [`with_simd_path`] runs a closure on another supported path on the calling thread (how
+//! `tests/paths.rs` compares X across the paths). Measurements per path and CPU are in
+//! docs/performance.md.
 //!
 //! Every fallible function returns a [`RiccatiError`] carrying the numbers that explain the
 //! failure; nothing panics on user input and nothing prints.
@@ -51,6 +69,7 @@ mod lyapunov;
 mod pbh;
 mod reconfigurable;
 mod schur;
+mod simd;
 
 pub use care::{
     lqr, solve_care, solve_care_with, CareOptions, CareReport, CareSolution, LqrSolution,
@@ -60,6 +79,7 @@ pub use pbh::{check_detectable, check_stabilizable, uncontrollable_modes, PbhMod
 pub use reconfigurable::{
     reconfigurable_design, FaultSweepVerification, ReconfigurableDesign, SweepOptions,
 };
+pub use simd::{simd_path, with_simd_path, SimdPath, SimdPathUnavailable};
 
 pub use faer::c64;
 use faer::MatRef;
@@ -178,26 +198,14 @@ pub mod bench_support {
         /// `log|det A|` or `None` when singular.
         pub fn invert_portable(&mut self, a: &[f64]) -> Option<f64> {
             self.m.data.copy_from_slice(a);
-            #[cfg(target_arch = "x86_64")]
-            if crate::dense::has_avx2_fma() {
-                // SAFETY: the CPU supports the features `portable_avx2` is compiled for.
-                return unsafe { portable_avx2(&mut self.m, &mut self.perm, &mut self.work) };
-            }
-            invert_in_place_portable(&mut self.m, &mut self.perm, &mut self.work)
+            invert_without_kernel(&mut self.m, &mut self.perm, &mut self.work)
         }
 
         /// The same with the AVX-512 kernel (`9 <= n <= 32`): `None` when the CPU lacks
         /// AVX-512F or `n` is out of range, else `Some` of what the portable kernel returns.
         pub fn invert_avx512(&mut self, a: &[f64]) -> Option<Option<f64>> {
             self.m.data.copy_from_slice(a);
-            #[cfg(target_arch = "x86_64")]
-            {
-                crate::avx512::invert(&mut self.m.data, self.m.rows)
-            }
-            #[cfg(not(target_arch = "x86_64"))]
-            {
-                None
-            }
+            crate::simd::invert(&mut self.m.data, self.m.rows)
         }
     }
 
@@ -228,37 +236,18 @@ pub mod bench_support {
 
         /// The AVX-512 loop (`None` when the CPU lacks AVX-512F or `n < 8`).
         pub fn avx512(&mut self, h1: f64, h2: f64) -> Option<(f64, f64)> {
-            #[cfg(target_arch = "x86_64")]
-            {
-                let n = self.z.rows;
-                crate::avx512::sign_update(&mut self.z.data, &self.inv.data, n, h1, h2)
-            }
-            #[cfg(not(target_arch = "x86_64"))]
-            {
-                let _ = (h1, h2);
-                None
-            }
+            let n = self.z.rows;
+            crate::simd::sign_update(&mut self.z.data, &self.inv.data, n, h1, h2)
         }
     }
 
-    fn portable_update(z: &mut Dense, inv: &Dense, h1: f64, h2: f64) -> (f64, f64) {
-        #[cfg(target_arch = "x86_64")]
-        if crate::dense::has_avx2_fma() {
-            // SAFETY: the CPU supports the features `portable_update_avx2` is compiled for.
-            return unsafe { portable_update_avx2(z, inv, h1, h2) };
-        }
-        crate::dense::sign_update_portable(z, inv, h1, h2)
+    crate::simd::compiled_for_paths! {
+        fn portable_update(z: &mut Dense, inv: &Dense, h1: f64, h2: f64) -> (f64, f64)
+            = crate::dense::sign_update_portable;
     }
 
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
-    fn portable_update_avx2(z: &mut Dense, inv: &Dense, h1: f64, h2: f64) -> (f64, f64) {
-        crate::dense::sign_update_portable(z, inv, h1, h2)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
-    fn portable_avx2(m: &mut Dense, perm: &mut [usize], work: &mut [f64]) -> Option<f64> {
-        invert_in_place_portable(m, perm, work)
+    crate::simd::compiled_for_paths! {
+        fn invert_without_kernel(m: &mut Dense, perm: &mut [usize], work: &mut [f64]) -> Option<f64>
+            = invert_in_place_portable;
     }
 }
