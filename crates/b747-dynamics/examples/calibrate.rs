@@ -1,5 +1,6 @@
 //! Re-runs the Appendix B calibration from the published coefficients and rewrites the `value`
-//! fields of `configs/aircraft/b747.toml` (pass `--check` to only print the result).
+//! fields of the crate's `data/b747.toml` and of its user-facing copy
+//! `configs/aircraft/b747.toml` (pass `--check` to only print the result).
 
 use b747_dynamics::calibration::{calibrate, published_start, rewrite_values, APPENDIX_B_TOML};
 use b747_dynamics::data::AircraftFile;
@@ -9,7 +10,9 @@ use std::process::ExitCode;
 
 fn main() -> ExitCode {
     let check_only = std::env::args().any(|a| a == "--check");
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/aircraft/b747.toml");
+    let crate_dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let path = crate_dir.join("data/b747.toml");
+    let user_copy = crate_dir.join("../../configs/aircraft/b747.toml");
     let run = || -> Result<(), Box<dyn std::error::Error>> {
         let text = std::fs::read_to_string(&path)?;
         let file = AircraftFile::from_toml_str(&text)?;
@@ -31,8 +34,13 @@ fn main() -> ExitCode {
             println!("  {key:12} = {v:>12.6}   published {published:?}");
         }
         if !check_only {
-            std::fs::write(&path, rewrite_values(&text, &cal.values))?;
+            let rewritten = rewrite_values(&text, &cal.values);
+            std::fs::write(&path, &rewritten)?;
             println!("rewrote {}", path.display());
+            if user_copy.is_file() {
+                std::fs::write(&user_copy, &rewritten)?;
+                println!("rewrote {}", user_copy.display());
+            }
         }
         Ok(())
     };

@@ -10,8 +10,10 @@ use crate::trim::{linearize, trim, TrimError, TrimRequest};
 use faer::MatRef;
 use thiserror::Error;
 
-/// The thesis's Appendix B model file, compiled in.
-pub const APPENDIX_B_TOML: &str = include_str!("../../../configs/models/b747_appendix_b.toml");
+/// The thesis's Appendix B model file, compiled in (`data/b747_appendix_b.toml`;
+/// `configs/models/b747_appendix_b.toml` is the repository's user-facing copy, kept identical
+/// by `tests/configs_copies.rs`).
+pub const APPENDIX_B_TOML: &str = include_str!("../data/b747_appendix_b.toml");
 
 /// What one coefficient is calibrated to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -5,8 +5,10 @@ use serde::Deserialize;
 use std::path::Path;
 use thiserror::Error;
 
-/// The data file shipped with the project, compiled in so that the crate needs no file at run time.
-pub const B747_TOML: &str = include_str!("../../../configs/aircraft/b747.toml");
+/// The data file shipped with the crate (`data/b747.toml`; `configs/aircraft/b747.toml` is the
+/// repository's user-facing copy, kept identical by `tests/configs_copies.rs`), compiled in so
+/// that the crate needs no file at run time.
+pub const B747_TOML: &str = include_str!("../data/b747.toml");
 
 /// Why an aircraft data file cannot be used.
 #[derive(Debug, Error)]

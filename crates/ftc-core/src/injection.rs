@@ -252,6 +252,7 @@ mod tests {
         ));
     }
 
+    #[cfg(feature = "toml")]
     #[test]
     fn schedules_read_from_toml() {
         #[derive(Deserialize)]

@@ -8,7 +8,8 @@
 //!   helpers (symmetry, norms) that several crates need to validate input.
 //! - [`model`]: a [`LinearModel`](model::LinearModel) `xdot = A x + B u` with named states and
 //!   inputs and their units, optionally carrying the norm-bounded uncertainty data
-//!   `A0 + E1 Δ1 F1`, `B0 + E2 Δ2 F2` of thesis (2.6)-(2.7), loaded from a model file such as
+//!   `A0 + E1 Δ1 F1`, `B0 + E2 Δ2 F2` of thesis (2.6)-(2.7), built from matrices
+//!   ([`LinearModel::new`](model::LinearModel::new)) or loaded from a model file such as
 //!   `configs/models/b747_appendix_b.toml`.
 //! - [`fault`]: actuator loss-of-effectiveness faults `B (I - Σ e_i e_i' ε_i)` (thesis (3.2),
 //!   (4.16)): which inputs fail and how badly at worst.
@@ -19,7 +20,14 @@
 //!
 //! A type lives here only when more than one crate needs it.
 //!
+//! ## Features
+//! - `toml` (default): [`LinearModel::from_toml_str`](model::LinearModel::from_toml_str) and
+//!   [`LinearModel::from_file`](model::LinearModel::from_file), through the `toml` crate.
+//!   Without it nothing here parses TOML (`riccati` depends on `ftc-core` so, and
+//!   `cargo tree -p riccati -e normal` lists no `toml`).
+//!
 //! ```
+//! # #[cfg(feature = "toml")] {
 //! use ftc_core::model::LinearModel;
 //! let text = r#"
 //! name = "double integrator"
@@ -32,6 +40,7 @@
 //! let model = LinearModel::from_toml_str(text).unwrap();
 //! assert_eq!(model.input_index("force"), Some(0));
 //! assert_eq!(model.a[(0, 1)], 1.0);
+//! # }
 //! ```
 
 pub mod fault;

@@ -1,5 +1,6 @@
 //! Linear aircraft models with named signals, and the norm-bounded uncertainty data of
-//! thesis (2.6)-(2.7), loaded from TOML model files.
+//! thesis (2.6)-(2.7), built from matrices ([`LinearModel::new`]) or loaded from TOML model
+//! files (feature `toml`, on by default).
 //!
 //! File layout (see `configs/models/b747_appendix_b.toml`):
 //! ```toml
@@ -16,10 +17,14 @@
 //! F2 = ...           # k2 x m
 //! ```
 
-use crate::matrix::{expect_shape, from_rows, MatrixError};
+#[cfg(feature = "toml")]
+use crate::matrix::from_rows;
+use crate::matrix::{expect_shape, MatrixError};
 use faer::Mat;
 use serde::Deserialize;
-use std::path::{Path, PathBuf};
+#[cfg(feature = "toml")]
+use std::path::Path;
+use std::path::PathBuf;
 use thiserror::Error;
 
 /// A named state or input with its unit.
@@ -91,6 +96,7 @@ pub enum ModelError {
     },
 }
 
+#[cfg(feature = "toml")]
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ModelFile {
@@ -105,6 +111,7 @@ struct ModelFile {
     uncertainty: Option<UncertaintySection>,
 }
 
+#[cfg(feature = "toml")]
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct NominalSection {
@@ -114,6 +121,7 @@ struct NominalSection {
     b: Vec<Vec<f64>>,
 }
 
+#[cfg(feature = "toml")]
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct UncertaintySection {
@@ -127,25 +135,91 @@ struct UncertaintySection {
     f2: Option<Vec<Vec<f64>>>,
 }
 
+impl From<&str> for Signal {
+    /// A signal with a name and no unit.
+    fn from(name: &str) -> Self {
+        Signal::new(name, "")
+    }
+}
+
+impl From<(&str, &str)> for Signal {
+    /// `(name, unit)`.
+    fn from((name, unit): (&str, &str)) -> Self {
+        Signal::new(name, unit)
+    }
+}
+
+impl Signal {
+    pub fn new(name: impl Into<String>, unit: impl Into<String>) -> Self {
+        Signal {
+            name: name.into(),
+            unit: unit.into(),
+            description: String::new(),
+        }
+    }
+}
+
 impl LinearModel {
-    /// Loads and checks a model file; errors name the file.
-    pub fn from_file(path: impl AsRef<Path>) -> Result<Self, ModelError> {
-        let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
-            path: path.to_owned(),
-            source,
-        })?;
-        Self::from_toml_str(&text).map_err(|e| ModelError::InFile {
-            path: path.to_owned(),
-            source: Box::new(e),
-        })
+    /// A model `xdot = A x + B u` from its state and input names (or [`Signal`]s with units)
+    /// and matrices, checked as a model file is: `A` square and not empty, `B` with one row
+    /// per state, every entry finite, one name per state and per input, no name twice (case
+    /// does not count). Name, description and source are empty until set.
+    ///
+    /// ```
+    /// use faer::mat;
+    /// use ftc_core::{LinearModel, ModelError};
+    /// let a = mat![[0.0, 1.0], [0.0, 0.0]];
+    /// let b = mat![[0.0], [1.0]];
+    /// let model = LinearModel::new([("x", "m"), ("v", "m/s")], ["force"], a.clone(), b).unwrap();
+    /// assert_eq!(model.input_index("FORCE"), Some(0));
+    /// let err = LinearModel::new(["x", "X"], ["force"], a, mat![[0.0], [1.0]]).unwrap_err();
+    /// assert!(matches!(err, ModelError::DuplicateName { what: "state", .. }));
+    /// ```
+    pub fn new<S: Into<Signal>, I: Into<Signal>>(
+        states: impl IntoIterator<Item = S>,
+        inputs: impl IntoIterator<Item = I>,
+        a: Mat<f64>,
+        b: Mat<f64>,
+    ) -> Result<Self, ModelError> {
+        crate::matrix::expect_finite("A", a.as_ref())?;
+        crate::matrix::expect_finite("B", b.as_ref())?;
+        Self::checked(
+            states.into_iter().map(Into::into).collect(),
+            inputs.into_iter().map(Into::into).collect(),
+            a,
+            b,
+        )
     }
 
-    /// Parses and checks a model from TOML text.
-    pub fn from_toml_str(text: &str) -> Result<Self, ModelError> {
-        let file: ModelFile = toml::from_str(text).map_err(|e| ModelError::Toml(e.to_string()))?;
-        let a = from_rows("A", &file.nominal.a)?;
-        let b = from_rows("B", &file.nominal.b)?;
+    /// The model with a name.
+    pub fn with_name(mut self, name: impl Into<String>) -> Self {
+        self.name = name.into();
+        self
+    }
+
+    /// The model with the norm-bounded uncertainty `A0 + E1 Δ1 F1`, `B0 + E2 Δ2 F2`, checked
+    /// as a model file's `[uncertainty]` is (pairs, shapes against `A` and `B`, finite).
+    pub fn with_uncertainty(mut self, data: NormBoundedData) -> Result<Self, ModelError> {
+        let (n, m) = (self.n_states(), self.n_inputs());
+        let NormBoundedData { e1, f1, e2, f2 } = data;
+        for (name, f) in [("E1", &e1), ("F1", &f1), ("E2", &e2), ("F2", &f2)] {
+            if let Some(f) = f {
+                crate::matrix::expect_finite(name, f.as_ref())?;
+            }
+        }
+        let (e1, f1) = factor_pair((e1, f1), ["E1", "F1"], n, n, format!("A is {n}x{n}"))?;
+        let (e2, f2) = factor_pair((e2, f2), ["E2", "F2"], n, m, format!("B is {n}x{m}"))?;
+        self.uncertainty = Some(NormBoundedData { e1, f1, e2, f2 });
+        Ok(self)
+    }
+
+    /// The checks [`LinearModel::new`] and the model files share (entries already finite).
+    fn checked(
+        states: Vec<Signal>,
+        inputs: Vec<Signal>,
+        a: Mat<f64>,
+        b: Mat<f64>,
+    ) -> Result<Self, ModelError> {
         let n = a.nrows();
         if n == 0 {
             return Err(MatrixError::Empty { name: "A".into() }.into());
@@ -159,22 +233,48 @@ impl LinearModel {
             m,
             &format!("B needs one row per state, A is {n}x{n}"),
         )?;
-        check_names("state", &file.states, "A", n, format!("{n}x{n}"))?;
-        check_names("input", &file.inputs, "B", m, format!("{m} columns"))?;
-        let uncertainty = match file.uncertainty {
-            None => None,
-            Some(section) => Some(uncertainty_from(section, n, m)?),
-        };
+        check_names("state", &states, "A", n, format!("{n}x{n}"))?;
+        check_names("input", &inputs, "B", m, format!("{m} columns"))?;
         Ok(Self {
-            name: file.name,
-            description: file.description,
-            source: file.source,
-            states: file.states,
-            inputs: file.inputs,
+            name: String::new(),
+            description: String::new(),
+            source: String::new(),
+            states,
+            inputs,
             a,
             b,
-            uncertainty,
+            uncertainty: None,
         })
+    }
+
+    /// Loads and checks a model file; errors name the file.
+    #[cfg(feature = "toml")]
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Self, ModelError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        Self::from_toml_str(&text).map_err(|e| ModelError::InFile {
+            path: path.to_owned(),
+            source: Box::new(e),
+        })
+    }
+
+    /// Parses and checks a model from TOML text.
+    #[cfg(feature = "toml")]
+    pub fn from_toml_str(text: &str) -> Result<Self, ModelError> {
+        let file: ModelFile = toml::from_str(text).map_err(|e| ModelError::Toml(e.to_string()))?;
+        let a = from_rows("A", &file.nominal.a)?;
+        let b = from_rows("B", &file.nominal.b)?;
+        let mut model = Self::checked(file.states, file.inputs, a, b)?;
+        model.name = file.name;
+        model.description = file.description;
+        model.source = file.source;
+        if let Some(section) = file.uncertainty {
+            model = model.with_uncertainty(uncertainty_from(section)?)?;
+        }
+        Ok(model)
     }
 
     pub fn n_states(&self) -> usize {
@@ -235,70 +335,62 @@ fn check_names(
 /// `(E, F)` of one norm-bounded factorization, both present or both absent.
 type FactorPair = (Option<Mat<f64>>, Option<Mat<f64>>);
 
-fn uncertainty_from(
-    section: UncertaintySection,
+/// Checks one pair: both or neither, `E` with `n` rows, `F` with `E`'s column count of rows
+/// and `f_cols` columns (`f_why` says whose).
+fn factor_pair(
+    pair: FactorPair,
+    [e_name, f_name]: [&'static str; 2],
     n: usize,
-    m: usize,
-) -> Result<NormBoundedData, ModelError> {
-    let pair = |e: Option<Vec<Vec<f64>>>,
-                f: Option<Vec<Vec<f64>>>,
-                e_name: &'static str,
-                f_name: &'static str,
-                f_cols: usize,
-                f_why: String|
-     -> Result<FactorPair, ModelError> {
-        match (e, f) {
-            (None, None) => Ok((None, None)),
-            (Some(_), None) => Err(ModelError::UnpairedFactor {
-                present: e_name,
-                missing: f_name,
-            }),
-            (None, Some(_)) => Err(ModelError::UnpairedFactor {
-                present: f_name,
-                missing: e_name,
-            }),
-            (Some(e), Some(f)) => {
-                let e = from_rows(e_name, &e)?;
-                let f = from_rows(f_name, &f)?;
-                let k = e.ncols();
-                expect_shape(
-                    e_name,
-                    e.as_ref(),
-                    n,
-                    k,
-                    &format!("{e_name} needs one row per state (A is {n}x{n})"),
-                )?;
-                expect_shape(
-                    f_name,
-                    f.as_ref(),
-                    k,
-                    f_cols,
-                    &format!("{e_name} has {k} columns and {f_why}"),
-                )?;
-                Ok((Some(e), Some(f)))
-            }
+    f_cols: usize,
+    f_why: String,
+) -> Result<FactorPair, ModelError> {
+    match pair {
+        (None, None) => Ok((None, None)),
+        (Some(_), None) => Err(ModelError::UnpairedFactor {
+            present: e_name,
+            missing: f_name,
+        }),
+        (None, Some(_)) => Err(ModelError::UnpairedFactor {
+            present: f_name,
+            missing: e_name,
+        }),
+        (Some(e), Some(f)) => {
+            let k = e.ncols();
+            expect_shape(
+                e_name,
+                e.as_ref(),
+                n,
+                k,
+                &format!("{e_name} needs one row per state (A is {n}x{n})"),
+            )?;
+            expect_shape(
+                f_name,
+                f.as_ref(),
+                k,
+                f_cols,
+                &format!("{e_name} has {k} columns and {f_why}"),
+            )?;
+            Ok((Some(e), Some(f)))
         }
-    };
-    let (e1, f1) = pair(
-        section.e1,
-        section.f1,
-        "E1",
-        "F1",
-        n,
-        format!("A is {n}x{n}"),
-    )?;
-    let (e2, f2) = pair(
-        section.e2,
-        section.f2,
-        "E2",
-        "F2",
-        m,
-        format!("B is {n}x{m}"),
-    )?;
-    Ok(NormBoundedData { e1, f1, e2, f2 })
+    }
 }
 
-#[cfg(test)]
+/// The `[uncertainty]` section's matrices (shapes are checked by
+/// [`LinearModel::with_uncertainty`]).
+#[cfg(feature = "toml")]
+fn uncertainty_from(section: UncertaintySection) -> Result<NormBoundedData, ModelError> {
+    let read = |name: &str, rows: Option<Vec<Vec<f64>>>| -> Result<Option<Mat<f64>>, ModelError> {
+        Ok(rows.map(|r| from_rows(name, &r)).transpose()?)
+    };
+    Ok(NormBoundedData {
+        e1: read("E1", section.e1)?,
+        f1: read("F1", section.f1)?,
+        e2: read("E2", section.e2)?,
+        f2: read("F2", section.f2)?,
+    })
+}
+
+#[cfg(all(test, feature = "toml"))]
 mod tests {
     use super::*;
 
@@ -358,6 +450,129 @@ B = [[0.0], [1.0]]
         assert_eq!(
             err.to_string(),
             "matrix `A` has a non-finite entry NaN at row 1, column 1"
+        );
+    }
+}
+
+#[cfg(test)]
+mod new_tests {
+    use super::*;
+    use faer::mat;
+
+    fn model() -> LinearModel {
+        LinearModel::new(
+            [("x", "m"), ("v", "m/s")],
+            [("f", "N")],
+            mat![[0.0, 1.0], [0.0, 0.0]],
+            mat![[0.0], [1.0]],
+        )
+        .unwrap()
+        .with_name("t")
+    }
+
+    #[cfg(feature = "toml")]
+    #[test]
+    fn new_builds_what_the_model_file_gives() {
+        let text = r#"
+name = "t"
+states = [{ name = "x", unit = "m" }, { name = "v", unit = "m/s" }]
+inputs = [{ name = "f", unit = "N" }]
+[nominal]
+A = [[0.0, 1.0], [0.0, 0.0]]
+B = [[0.0], [1.0]]
+[uncertainty]
+E1 = [[1.0], [0.0]]
+F1 = [[0.0, 2.0]]
+"#;
+        let from_file = LinearModel::from_toml_str(text).unwrap();
+        let built = model()
+            .with_uncertainty(NormBoundedData {
+                e1: Some(mat![[1.0], [0.0]]),
+                f1: Some(mat![[0.0, 2.0]]),
+                e2: None,
+                f2: None,
+            })
+            .unwrap();
+        assert_eq!(built, from_file);
+    }
+
+    #[test]
+    fn new_checks_as_the_model_file_does() {
+        let a = mat![[0.0, 1.0], [0.0, 0.0]];
+        let err =
+            LinearModel::new(["x", "v"], ["f"], a.clone(), mat![[0.0], [1.0], [2.0]]).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "matrix `B` is 3x1 but must be 2x1: B needs one row per state, A is 2x2"
+        );
+        let err = LinearModel::new(["x"], ["f"], a.clone(), mat![[0.0], [1.0]]).unwrap_err();
+        assert_eq!(err.to_string(), "state: 1 names given but A has 2x2");
+        let err = LinearModel::new(
+            ["x", "v"],
+            ["f", "F"],
+            a.clone(),
+            mat![[0.0, 1.0], [1.0, 0.0]],
+        )
+        .unwrap_err();
+        assert_eq!(err.to_string(), "input name `F` is used twice");
+        let err = LinearModel::new(
+            ["x", "v"],
+            ["f"],
+            mat![[f64::NAN, 1.0], [0.0, 0.0]],
+            mat![[0.0], [1.0]],
+        )
+        .unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "matrix `A` has a non-finite entry NaN at row 1, column 1"
+        );
+        let err = LinearModel::new(["x", "v"], ["f"], mat![[0.0, 1.0]], mat![[0.0]]).unwrap_err();
+        assert!(
+            matches!(err, ModelError::Matrix(MatrixError::Shape { .. })),
+            "{err}"
+        );
+        let empty = LinearModel::new(
+            Vec::<&str>::new(),
+            Vec::<&str>::new(),
+            Mat::zeros(0, 0),
+            Mat::zeros(0, 0),
+        )
+        .unwrap_err();
+        assert!(matches!(
+            empty,
+            ModelError::Matrix(MatrixError::Empty { .. })
+        ));
+    }
+
+    #[test]
+    fn with_uncertainty_checks_pairs_shapes_and_entries() {
+        let data = |f1: Option<Mat<f64>>| NormBoundedData {
+            e1: Some(mat![[1.0], [0.0]]),
+            f1,
+            e2: None,
+            f2: None,
+        };
+        let err = model().with_uncertainty(data(None)).unwrap_err();
+        assert!(matches!(
+            err,
+            ModelError::UnpairedFactor {
+                present: "E1",
+                missing: "F1"
+            }
+        ));
+        let err = model()
+            .with_uncertainty(data(Some(mat![[1.0, 0.0, 0.0]])))
+            .unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "matrix `F1` is 1x3 but must be 1x2: E1 has 1 columns and A is 2x2"
+        );
+        let err = model()
+            .with_uncertainty(data(Some(mat![[f64::INFINITY, 0.0]])))
+            .unwrap_err();
+        assert!(
+            err.to_string().contains("`F1` has a non-finite entry"),
+            "{err}"
         );
     }
 }

@@ -43,7 +43,7 @@ impl Plant for LinearModel {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "toml"))]
 mod tests {
     use super::*;
 

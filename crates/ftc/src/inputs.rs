@@ -9,7 +9,7 @@ use std::path::Path;
 
 /// The thesis's Appendix B model, compiled into the binary so that the tool works from
 /// any directory.
-pub const APPENDIX_B_MODEL: &str = include_str!("../../../configs/models/b747_appendix_b.toml");
+pub const APPENDIX_B_MODEL: &str = b747_dynamics::calibration::APPENDIX_B_TOML;
 
 /// A CARE problem `A'X + XA - XBR⁻¹B'X + Q = 0` read from TOML.
 pub struct CareProblem {

@@ -43,6 +43,11 @@
 //! `tests/paths.rs` compares X across the paths). Measurements per path and CPU are in
 //! docs/performance.md.
 //!
+//! ## Examples
+//! - `cargo run -p riccati --example b747_care`: the Boeing 747 CARE of the thesis's Appendix B
+//!   (`Q = I`, `R = I`), with the residual, the symmetry of X and the closed-loop poles checked
+//!   outside the solver (run by `cargo test` too).
+//!
 //! Every fallible function returns a [`RiccatiError`] carrying the numbers that explain the
 //! failure; nothing panics on user input and nothing prints.
 //!
@@ -60,7 +65,10 @@
 //! assert!(lqr.report.max_closed_loop_real_part < 0.0);
 //! ```
 
+// The intrinsics and `target_feature` kernels: the one module with unsafe code (besides the
+// calls into the compiled-per-path copies that `simd::compiled_for_paths!` writes).
 #[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code)]
 mod avx512;
 mod care;
 mod dense;

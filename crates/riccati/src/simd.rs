@@ -205,6 +205,7 @@ pub(crate) fn kernel_test_runs(path: SimdPath, test: &str) -> bool {
 macro_rules! compiled_for_paths {
     ($(#[$attr:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty = $body_fn:path;) => {
         $(#[$attr])*
+        #[allow(unsafe_code)]
         $vis fn $name($($arg: $ty),*) -> $ret {
             #[cfg(target_arch = "x86_64")]
             {
