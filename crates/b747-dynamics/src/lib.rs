@@ -8,7 +8,8 @@
 //! ## Brief overview
 //! - [`Aircraft`]: the 747 with the thesis's 10 states `[p, q, r, V_TAS, alpha, beta, phi,
 //!   theta, psi, h]` and 8 inputs `[elevator, aileron, rudder, stabilizer, engine1..4]`; data from
-//!   `configs/aircraft/b747.toml` (published 747 values, calibrated to Appendix B where the thesis
+//!   the crate's `data/b747.toml`, compiled in (`configs/aircraft/b747.toml` is the repository's
+//!   identical user-facing copy) (published 747 values, calibrated to Appendix B where the thesis
 //!   implies other values, both kept). ISA atmosphere ([`atmosphere`]), forces scaled by dynamic
 //!   pressure, Mach and alpha dependence, drag polar, inertial coupling, thrust moments.
 //! - [`ActuatedB747`]: the same aircraft with rate-limited first-order actuators (never past
@@ -21,6 +22,11 @@
 //! - [`simulate()`]: RK4 at a fixed step, ftc-core's [`FaultSchedule`](ftc_core::FaultSchedule)
 //!   applied at the plant input. [`calibration`]: how the coefficients were fitted.
 //!   [`envelope`]: linearizations over a grid of the Section 2.3 envelope.
+//!
+//! ## Examples
+//! - `cargo run -p b747-dynamics --example trim_and_fly`: trim for level flight at 237.5 m/s
+//!   and 8000 m, fly 10 s with the trim inputs held and with an aileron pulse (run by
+//!   `cargo test` with 4 s).
 //!
 //! ```
 //! use b747_dynamics::{trim, linearize, modes, Aircraft, TrimRequest};
