@@ -84,8 +84,16 @@ fn level_flight_stays_level_and_the_pulse_rolls() {
     let f = fly(4.0).unwrap();
     assert!(f.trim_residual < 1e-9, "{:e}", f.trim_residual);
     let last = f.held.states.last().unwrap();
-    assert!((last[state::H] - 8000.0).abs() < 0.05, "h = {}", last[state::H]);
-    assert!((last[state::V] - 237.5).abs() < 1e-3, "V = {}", last[state::V]);
+    assert!(
+        (last[state::H] - 8000.0).abs() < 0.05,
+        "h = {}",
+        last[state::H]
+    );
+    assert!(
+        (last[state::V] - 237.5).abs() < 1e-3,
+        "V = {}",
+        last[state::V]
+    );
     let roll = f.pulse.states.last().unwrap()[state::PHI].to_degrees();
     // 0.91 deg at 4 s (the actuator lags and the 747 rolls slowly).
     assert!(roll.abs() > 0.5, "the aileron pulse rolled only {roll} deg");

@@ -26,6 +26,11 @@
 //!   everything, `()` nothing; [`ClosedLoop::run`] returns the [`SimulationOutcome`]
 //!   (detections, switches, largest state excursion).
 //!
+//! ## Examples
+//! - `cargo run -p fdi-observer --example rudder_fault`: Theorem 1 residuals on the linear
+//!   B747 (Appendix B) in closed loop, no alarm without a fault, a 60 % rudder loss detected
+//!   in 0.4 s and estimated at ε = 0.59 (run by `cargo test` with a shorter flight).
+//!
 //! ```
 //! use faer::mat;
 //! use fdi_observer::*;
