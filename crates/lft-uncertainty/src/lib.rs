@@ -31,6 +31,11 @@
 //! (both shapes of a mismatch, the norm of a block outside the ball, ...). Nothing
 //! panics on user input and nothing prints.
 //!
+//! ## Examples
+//! - `cargo run -p lft-uncertainty --example identify_example2`: the identification of the
+//!   thesis's Example 2 from its three state matrices, each input rebuilt as
+//!   `A0 + E diag(δ_i) F` outside the identification (run by `cargo test`).
+//!
 //! ## Norm-bounded models
 //! ```
 //! use faer::mat;
