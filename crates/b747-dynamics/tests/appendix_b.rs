@@ -86,7 +86,7 @@ fn engine_columns_reproduce_the_thrust_row_and_the_moment_signs() {
 fn five_modes_within_10_percent_in_frequency_and_damping() {
     let model = modes(centre().a.as_ref()).unwrap();
     let reference = modes(thesis().a.as_ref()).unwrap();
-    // Appendix B's eigenvalues, as DATA-NOTES lists them, pin the classification.
+    // Appendix B's eigenvalues (docs/appendix-b-data.md) pin the classification.
     assert!((reference[0].eigenvalue.re + 0.599).abs() < 1e-3);
     assert!((reference[2].eigenvalue.im - 1.145).abs() < 1e-3);
     for (m, r) in model.iter().zip(reference.iter()) {
