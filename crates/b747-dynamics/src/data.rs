@@ -19,6 +19,8 @@ pub enum DataError {
         source: std::io::Error,
     },
     #[error("aircraft data file: {0}")]
+    Read(#[from] ftc_core::files::InputFileError),
+    #[error("aircraft data file: {0}")]
     Parse(#[from] toml::de::Error),
     #[error("aircraft data: {what} = {value} must be {requirement}")]
     Invalid {
@@ -167,10 +169,7 @@ impl AircraftFile {
     /// Reads and parses a data file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self, DataError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| DataError::Io {
-            path: path.display().to_string(),
-            source,
-        })?;
+        let text = ftc_core::files::read_input(path)?;
         Self::from_toml_str(&text)
     }
 
