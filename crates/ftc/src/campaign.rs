@@ -161,14 +161,10 @@ pub fn run_checked(
     scenario: CampaignScenario,
     flight: &SwitchingFlight,
     out: &Path,
-    shard: Option<&str>,
+    shard: Option<Shard>,
 ) -> Result<CampaignOutput, FtcError> {
     std::fs::create_dir_all(out)
         .map_err(|e| FtcError::Input(format!("cannot create {}: {e}", out.display())))?;
-    let shard = shard
-        .map(Shard::parse)
-        .transpose()
-        .map_err(|e| FtcError::Input(e.to_string()))?;
     let mut files = vec![];
     let mut summary = None;
     if scenario.report.run_campaign {

@@ -229,9 +229,10 @@ pub fn run_parsed(
     shard: Option<&str>,
 ) -> Result<ScenarioSummary, FtcError> {
     let studies = parts.studies();
-    if let Some(text) = shard {
-        montecarlo::campaign::Shard::parse(text).map_err(|e| FtcError::Input(e.to_string()))?;
-    }
+    let shard = shard
+        .map(montecarlo::campaign::Shard::parse)
+        .transpose()
+        .map_err(|e| FtcError::Input(e.to_string()))?;
     if shard.is_some()
         && (parts.campaign.is_none() || parts.study.is_some() || parts.flight.is_some())
     {

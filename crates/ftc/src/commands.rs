@@ -77,8 +77,8 @@ pub fn design(req: &DesignRequest<'_>) -> Result<DesignOutput, FtcError> {
 pub fn design_on(model: &LinearModel, req: &DesignRequest<'_>) -> Result<DesignOutput, FtcError> {
     let n = model.n_states();
     let m = model.n_inputs();
-    let q = diagonal_weight("--q-diag", &req.q_diag, n)?;
-    let r = diagonal_weight("--r-diag", &req.r_diag, m)?;
+    let q = diagonal_weight("--q-diag", &req.q_diag, n, crate::inputs::Weight::State)?;
+    let r = diagonal_weight("--r-diag", &req.r_diag, m, crate::inputs::Weight::Input)?;
     crate::inputs::check_x0("--x0", req.x0.as_deref(), n)?;
     let states: Vec<String> = model.states.iter().map(|s| s.name.clone()).collect();
     let inputs: Vec<String> = model.inputs.iter().map(|s| s.name.clone()).collect();

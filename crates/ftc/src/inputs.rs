@@ -99,8 +99,23 @@ pub fn fault_set(
         .collect()
 }
 
-/// A diagonal weight from `--q-diag`/`--r-diag`, or the identity (the thesis's choice).
-pub fn diagonal_weight(flag: &str, values: &[f64], n: usize) -> Result<Mat<f64>, FtcError> {
+/// Which LQR weight a diagonal is: LQR theory asks for `Q >= 0` and `R > 0`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Weight {
+    /// `Q`, on the states: positive semidefinite.
+    State,
+    /// `R`, on the inputs: positive definite.
+    Input,
+}
+
+/// A diagonal weight from `--q-diag`/`--r-diag`, or the identity (the thesis's choice);
+/// `weight` says which definiteness its entries must give.
+pub fn diagonal_weight(
+    flag: &str,
+    values: &[f64],
+    n: usize,
+    weight: Weight,
+) -> Result<Mat<f64>, FtcError> {
     if values.is_empty() {
         return Ok(Mat::identity(n, n));
     }
@@ -120,15 +135,12 @@ pub fn diagonal_weight(flag: &str, values: &[f64], n: usize) -> Result<Mat<f64>,
             "{flag} has a non-finite value {v}"
         )));
     }
-    // LQR theory asks for Q >= 0 and R > 0; a diagonal weight is that when its entries are.
-    let is_input_weight = flag.ends_with("r-diag") || flag.ends_with("r_diag");
-    if let Some((i, v)) =
-        values
-            .iter()
-            .enumerate()
-            .find(|(_, &v)| if is_input_weight { v <= 0.0 } else { v < 0.0 })
-    {
-        return Err(FtcError::Input(if is_input_weight {
+    // A diagonal weight is semidefinite (definite) when its entries are >= 0 (> 0).
+    if let Some((i, v)) = values.iter().enumerate().find(|(_, &v)| match weight {
+        Weight::State => v < 0.0,
+        Weight::Input => v <= 0.0,
+    }) {
+        return Err(FtcError::Input(if weight == Weight::Input {
             format!("{flag}[{i}] = {v}: R must be positive definite, every diagonal entry > 0")
         } else {
             format!("{flag}[{i}] = {v}: Q must be positive semidefinite, every diagonal entry >= 0")

@@ -324,8 +324,8 @@ pub fn design_on(
     vertices: Option<Vec<Mat<f64>>>,
 ) -> Result<LmiDesignOutput, FtcError> {
     let (n, m) = (model.n_states(), model.n_inputs());
-    let q = diagonal_weight("--q-diag", &req.q_diag, n)?;
-    let r = diagonal_weight("--r-diag", &req.r_diag, m)?;
+    let q = diagonal_weight("--q-diag", &req.q_diag, n, crate::inputs::Weight::State)?;
+    let r = diagonal_weight("--r-diag", &req.r_diag, m, crate::inputs::Weight::Input)?;
     crate::inputs::check_x0("--x0", req.x0.as_deref(), n)?;
     let formulation = formulation(req.formulation.as_deref())?;
     if req.method != DesignMethod::Polytopic && (req.vertices.is_some() || vertices.is_some()) {

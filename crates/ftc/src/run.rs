@@ -723,8 +723,18 @@ pub fn check_scenario(scenario: FlightScenario) -> Result<CheckedScenario, FtcEr
     };
 
     // Weights and the bank.
-    let q = diagonal_weight("controllers.q_diag", &s.controllers.q_diag, n)?;
-    let r = diagonal_weight("controllers.r_diag", &s.controllers.r_diag, m)?;
+    let q = diagonal_weight(
+        "controllers.q_diag",
+        &s.controllers.q_diag,
+        n,
+        crate::inputs::Weight::State,
+    )?;
+    let r = diagonal_weight(
+        "controllers.r_diag",
+        &s.controllers.r_diag,
+        m,
+        crate::inputs::Weight::Input,
+    )?;
     if s.controllers.bank.is_empty() {
         return Err(FtcError::Input(
             "controllers.bank: the bank is empty; add at least the nominal gain".into(),

@@ -424,8 +424,18 @@ fn check_method_keys(key: &str, d: &DesignSpec, kind: DesignMethodKind) -> Resul
 
 fn check_design_inputs(key: &str, d: &DesignSpec, model: &LinearModel) -> Result<(), FtcError> {
     let (n, m) = (model.n_states(), model.n_inputs());
-    crate::inputs::diagonal_weight(&format!("{key}.q_diag"), &d.q_diag, n)?;
-    crate::inputs::diagonal_weight(&format!("{key}.r_diag"), &d.r_diag, m)?;
+    crate::inputs::diagonal_weight(
+        &format!("{key}.q_diag"),
+        &d.q_diag,
+        n,
+        crate::inputs::Weight::State,
+    )?;
+    crate::inputs::diagonal_weight(
+        &format!("{key}.r_diag"),
+        &d.r_diag,
+        m,
+        crate::inputs::Weight::Input,
+    )?;
     for a in &d.actuators {
         if model.input_index(a).is_none() {
             return Err(FtcError::Input(format!(

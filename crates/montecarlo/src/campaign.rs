@@ -98,21 +98,7 @@ impl CampaignPlan {
     /// Refuses a plan with no trial or with more than [`MAX_TRIALS`] (an overflow of the
     /// count included), with the numbers.
     pub fn check(&self) -> Result<(), CampaignError> {
-        let cells = self.cells.len();
-        if cells == 0 || self.trials_per_cell == 0 {
-            return Err(CampaignError::Empty {
-                cells,
-                trials_per_cell: self.trials_per_cell,
-            });
-        }
-        match (cells as u64).checked_mul(self.trials_per_cell) {
-            Some(total) if total <= MAX_TRIALS => Ok(()),
-            total => Err(CampaignError::TooManyTrials {
-                cells,
-                trials_per_cell: self.trials_per_cell,
-                total,
-            }),
-        }
+        check_trial_count(self.cells.len(), self.trials_per_cell).map(|_| ())
     }
 
     /// Trial `index` is replicate `index % trials_per_cell` of cell `index / trials_per_cell`.
@@ -187,6 +173,25 @@ impl CampaignPlan {
             }
         }
         None
+    }
+}
+
+/// The number of trials of `cells` x `trials_per_cell`, refused when it is 0 or more than
+/// [`MAX_TRIALS`] (an overflow of the count included), with the numbers.
+pub fn check_trial_count(cells: usize, trials_per_cell: u64) -> Result<u64, CampaignError> {
+    if cells == 0 || trials_per_cell == 0 {
+        return Err(CampaignError::Empty {
+            cells,
+            trials_per_cell,
+        });
+    }
+    match (cells as u64).checked_mul(trials_per_cell) {
+        Some(total) if total <= MAX_TRIALS => Ok(total),
+        total => Err(CampaignError::TooManyTrials {
+            cells,
+            trials_per_cell,
+            total,
+        }),
     }
 }
 
@@ -417,9 +422,14 @@ where
         .append(true)
         .open(&trials_path)
         .map_err(io_error(&trials_path))?;
-    let writer = Mutex::new(file);
+    // Appends land at the end, so each new line's place is known as it is written: the file
+    // need not be read again after the run.
+    let end = fs::metadata(&trials_path)
+        .map_err(io_error(&trials_path))?
+        .len();
+    let lines = earlier.iter().map(|e| e.line).max().unwrap_or(0);
     let finished = AtomicU64::new(earlier.len() as u64);
-    drop(earlier);
+    let writer = Mutex::new((file, end, lines, earlier));
     progress(finished.load(Ordering::Relaxed), total);
     // `check` bounds the plan to MAX_TRIALS, so the indices fit a usize.
     (shard.index as usize..total_planned as usize)
@@ -462,19 +472,30 @@ where
             }
             {
                 // One write per line: a kill loses at most the line in flight.
-                let mut file = writer.lock().unwrap_or_else(|p| p.into_inner());
+                let mut guard = writer.lock().unwrap_or_else(|p| p.into_inner());
+                let (file, end, lines, entries) = &mut *guard;
                 file.write_all(line.as_bytes())
                     .map_err(io_error(&trials_path))?;
+                *lines += 1;
+                entries.push(Entry {
+                    index,
+                    source: 0,
+                    offset: *end,
+                    len: line.len() as u32,
+                    line: *lines,
+                    cell: id.cell as u32,
+                    indicator: record.verdict.indicator,
+                    hash: fnv1a(line.as_bytes()),
+                });
+                *end += line.len() as u64;
             }
             let n = finished.fetch_add(1, Ordering::Relaxed) + 1;
             progress(n, total);
             Ok(())
         })?;
-    drop(writer);
-    let entries = dedup(
-        scan_records(&trials_path, plan, Some(shard), Scan::Strict)?,
-        &sources,
-    )?;
+    let (file, _, _, entries) = writer.into_inner().unwrap_or_else(|p| p.into_inner());
+    drop(file);
+    let entries = dedup(entries, &sources)?;
     write_sorted(&trials_path, &entries, &sources)?;
     let summary = summarize(plan, &entries, confidence, started.elapsed().as_secs_f64());
     write_json(&out_dir.join("campaign.json"), &summary)?;
@@ -601,16 +622,15 @@ fn first_difference(
     }
 }
 
-/// How `plan.json` at `path` differs from `this`, if it does.
-fn plan_difference(path: &Path, this: &PlanFile) -> Result<Option<String>, CampaignError> {
-    let text = read_small(path)?;
-    let old: serde_json::Value = match serde_json::from_str(&text) {
+/// How the `plan.json` text `old` differs from `this`, if it does.
+fn plan_difference(old: &str, this: &PlanFile) -> Option<String> {
+    let old: serde_json::Value = match serde_json::from_str(old) {
         Ok(v) => v,
-        Err(e) => return Ok(Some(format!("its plan.json is not JSON ({e})"))),
+        Err(e) => return Some(format!("its plan.json is not JSON ({e})")),
     };
     let new = serde_json::to_value(this).unwrap_or_default();
     if old == new {
-        return Ok(None);
+        return None;
     }
     // The hash follows from the rest: name the setting that differs, not the hash.
     let without_hash = |v: &serde_json::Value| {
@@ -622,12 +642,12 @@ fn plan_difference(path: &Path, this: &PlanFile) -> Result<Option<String>, Campa
     };
     // The experiment is what a person changed; the drawn ranges follow from it.
     let experiment = |v: &serde_json::Value| v["plan"]["experiment"].clone();
-    Ok(Some(
+    Some(
         first_difference(&experiment(&old), &experiment(&new), "plan.experiment")
             .or_else(|| first_difference(&without_hash(&old), &without_hash(&new), ""))
             .or_else(|| first_difference(&old, &new, ""))
             .unwrap_or_else(|| "plan.json differs".to_string()),
-    ))
+    )
 }
 
 fn read_small(path: &Path) -> Result<String, CampaignError> {
@@ -648,7 +668,7 @@ fn check_plan(plan: &CampaignPlan, shard: Shard, out_dir: &Path) -> Result<(), C
     if !path.exists() {
         return write_json(&path, &this);
     }
-    match plan_difference(&path, &this)? {
+    match plan_difference(&read_small(&path)?, &this) {
         None => Ok(()),
         Some(difference) => Err(CampaignError::DifferentPlan { path, difference }),
     }
@@ -671,7 +691,7 @@ fn shard_of(plan: &CampaignPlan, dir: &Path) -> Result<Shard, CampaignError> {
             shard.count
         )));
     }
-    match plan_difference(&path, &PlanFile::new(plan, shard))? {
+    match plan_difference(&text, &PlanFile::new(plan, shard)) {
         None => Ok(shard),
         Some(difference) => Err(CampaignError::ShardOfOtherCampaign {
             path,

@@ -510,18 +510,11 @@ pub fn estimate_work(spec: &SwitchingCampaignSpec) -> Result<WorkEstimate, Fligh
         });
     }
     let steps_per_flight = steps as u64 + 1;
-    let cells =
-        (spec.fault_levels.len() as u64).saturating_mul(spec.controller_levels.len() as u64 + 1);
-    let mut plan = CampaignPlan::new("", spec.seed, vec![], spec.trials_per_cell);
-    plan.cells = vec![
-        Cell {
-            fault: 0.0,
-            controller: String::new()
-        };
-        cells.min(crate::campaign::MAX_TRIALS + 1) as usize
-    ];
-    plan.check()?;
-    let flights = cells * spec.trials_per_cell;
+    let cells = spec
+        .fault_levels
+        .len()
+        .saturating_mul(spec.controller_levels.len() + 1);
+    let flights = crate::campaign::check_trial_count(cells, spec.trials_per_cell)?;
     let steps = flights.saturating_mul(steps_per_flight);
     if steps > MAX_CAMPAIGN_STEPS {
         return Err(FlightError::TooMuchWork {
@@ -534,7 +527,7 @@ pub fn estimate_work(spec: &SwitchingCampaignSpec) -> Result<WorkEstimate, Fligh
         });
     }
     Ok(WorkEstimate {
-        cells,
+        cells: cells as u64,
         flights,
         steps_per_flight,
         steps,
@@ -626,22 +619,27 @@ fn check_spec(spec: &SwitchingCampaignSpec) -> Result<(), FlightError> {
             ));
         }
     }
-    for (name, values) in [("q_diag", &spec.q_diag), ("r_diag", &spec.r_diag)] {
-        for (i, &v) in values.iter().enumerate() {
-            let ok = if name == "q_diag" { v >= 0.0 } else { v > 0.0 };
-            if !(ok && v.is_finite()) {
-                return Err(invalid(
-                    &format!("{name}[{i}]"),
-                    v,
-                    if name == "q_diag" {
-                        "a diagonal state weight must be finite and >= 0 (Q positive semidefinite)"
-                    } else {
-                        "a diagonal input weight must be finite and > 0 (R positive definite)"
-                    },
-                ));
-            }
-        }
-    }
+    // LQR theory asks for Q >= 0 and R > 0; a diagonal weight is that when its entries are.
+    let weight = |name: &str, values: &[f64], definite: bool, reason| match values
+        .iter()
+        .enumerate()
+        .find(|(_, &v)| !(v.is_finite() && (v > 0.0 || (!definite && v == 0.0))))
+    {
+        Some((i, &v)) => Err(invalid(&format!("{name}[{i}]"), v, reason)),
+        None => Ok(()),
+    };
+    weight(
+        "q_diag",
+        &spec.q_diag,
+        false,
+        "a diagonal state weight must be finite and >= 0 (Q positive semidefinite)",
+    )?;
+    weight(
+        "r_diag",
+        &spec.r_diag,
+        true,
+        "a diagonal input weight must be finite and > 0 (R positive definite)",
+    )?;
     estimate_work(spec)?;
     Ok(())
 }
