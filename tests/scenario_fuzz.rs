@@ -299,8 +299,8 @@ fn fly_without_panic(text: &str) -> Result<(), String> {
         let Ok(checked) = ftc::run::check_scenario(s) else {
             return;
         };
-        let sim = &checked.scenario.simulation;
-        let steps = sim.duration / sim.dt * checked.scenario.runs.len().max(1) as f64;
+        let sim = &checked.scenario.spec.simulation;
+        let steps = sim.duration / sim.dt * checked.scenario.spec.runs.len().max(1) as f64;
         if steps <= 1e5 {
             let _ = ftc::run::fly_checked(checked);
         }

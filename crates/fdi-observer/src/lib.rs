@@ -71,6 +71,7 @@ pub mod linalg;
 pub mod residual;
 pub mod sensors;
 pub mod sim;
+pub mod simulation;
 pub mod supervisor;
 
 pub use detection::{

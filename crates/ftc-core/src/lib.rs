@@ -50,9 +50,13 @@ pub mod matrix;
 pub mod model;
 pub mod names;
 pub mod plant;
+pub mod values;
+pub mod weights;
 
 pub use fault::{ActuatorFault, FaultError};
 pub use injection::{ActuatorFaultKind, FaultSchedule, ScheduleError, ScheduledFault};
 pub use matrix::MatrixError;
 pub use model::{LinearModel, ModelError, NormBoundedData, Signal};
 pub use plant::Plant;
+pub use values::ValueError;
+pub use weights::{diagonal_weight, Weight, WeightError};

@@ -49,6 +49,31 @@ pub fn check_file_stem(key: &str, name: &str) -> Result<(), NameError> {
     }
 }
 
+/// A label as a file stem: lower-case ASCII letters and digits, every other run of
+/// characters one `_` (`"Nominal + Theorem 2"` -> `nominal_theorem_2`); `run` if nothing is left.
+pub fn slug(label: &str) -> String {
+    let s: String = label
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let s = s
+        .split('_')
+        .filter(|p| !p.is_empty())
+        .collect::<Vec<_>>()
+        .join("_");
+    if s.is_empty() {
+        "run".into()
+    } else {
+        s
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -119,7 +119,7 @@ pub fn check_campaign(scenario: &CampaignScenario) -> Result<SwitchingFlight, Ft
     })?;
     for (i, f) in scenario.flights.iter().enumerate() {
         let key = format!("flights[{i}]");
-        crate::run::in_range(&format!("{key}.fault"), f.fault, 0.0, 1.0)?;
+        ftc_core::values::in_range(&format!("{key}.fault"), f.fault, 0.0, 1.0)?;
         if scenario.flights[..i].iter().any(|o| o.label == f.label) {
             return Err(FtcError::Input(format!(
                 "{key}.label: `{}` is used twice",

@@ -99,58 +99,16 @@ pub fn fault_set(
         .collect()
 }
 
-/// Which LQR weight a diagonal is: LQR theory asks for `Q >= 0` and `R > 0`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Weight {
-    /// `Q`, on the states: positive semidefinite.
-    State,
-    /// `R`, on the inputs: positive definite.
-    Input,
-}
+pub use ftc_core::weights::Weight;
 
-/// A diagonal weight from `--q-diag`/`--r-diag`, or the identity (the thesis's choice);
-/// `weight` says which definiteness its entries must give.
+/// A diagonal weight from `--q-diag`/`--r-diag` or a scenario key ([`ftc_core::diagonal_weight`]).
 pub fn diagonal_weight(
     flag: &str,
     values: &[f64],
     n: usize,
     weight: Weight,
 ) -> Result<Mat<f64>, FtcError> {
-    if values.is_empty() {
-        return Ok(Mat::identity(n, n));
-    }
-    let values: Vec<f64> = if values.len() == 1 {
-        vec![values[0]; n]
-    } else {
-        values.to_vec()
-    };
-    if values.len() != n {
-        return Err(FtcError::Input(format!(
-            "{flag} has {} values but {n} are needed (or one for all)",
-            values.len()
-        )));
-    }
-    if let Some(v) = values.iter().find(|v| !v.is_finite()) {
-        return Err(FtcError::Input(format!(
-            "{flag} has a non-finite value {v}"
-        )));
-    }
-    // A diagonal weight is semidefinite (definite) when its entries are >= 0 (> 0).
-    if let Some((i, v)) = values.iter().enumerate().find(|(_, &v)| match weight {
-        Weight::State => v < 0.0,
-        Weight::Input => v <= 0.0,
-    }) {
-        return Err(FtcError::Input(if weight == Weight::Input {
-            format!("{flag}[{i}] = {v}: R must be positive definite, every diagonal entry > 0")
-        } else {
-            format!("{flag}[{i}] = {v}: Q must be positive semidefinite, every diagonal entry >= 0")
-        }));
-    }
-    Ok(Mat::from_fn(
-        n,
-        n,
-        |i, j| if i == j { values[i] } else { 0.0 },
-    ))
+    ftc_core::diagonal_weight(flag, values, n, weight).map_err(|e| FtcError::Input(e.to_string()))
 }
 
 /// An initial state `x0` of `n` finite values (`flag` names it in errors).

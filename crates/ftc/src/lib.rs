@@ -73,4 +73,17 @@ pub enum FtcError {
     /// An LMI design failed (solver status, infeasibility, bad data), with what to change.
     #[error("{0}")]
     Lmi(String),
+    /// A number of a file or flag out of its range.
+    #[error(transparent)]
+    Value(#[from] ftc_core::ValueError),
+    /// The simulation study could not be checked, designed or flown.
+    #[error(transparent)]
+    Simulation(#[from] fdi_observer::simulation::SimulationError),
+    /// An error about the scenario file `path`.
+    #[error("{}: {source}", path.display())]
+    InFile {
+        path: std::path::PathBuf,
+        #[source]
+        source: Box<FtcError>,
+    },
 }

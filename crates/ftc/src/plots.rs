@@ -2,9 +2,9 @@
 //! PNG with `plotters`. The font is DejaVu Sans, embedded (`assets/DejaVuSans.ttf`, license in
 //! `assets/DejaVuSans-LICENSE.txt`), so no system font library is needed.
 
-use crate::run::{Flown, RunResult};
 use crate::scenario::PanelSpec;
 use crate::FtcError;
+use fdi_observer::simulation::{RunResult, SimulationResult as Flown};
 use ftc_core::LinearModel;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -265,13 +265,13 @@ const MAX_PIXELS: u32 = 20_000;
 /// Checks every `[[plots]]` entry against the model, the monitored inputs and the run
 /// labels, before anything is computed (part of `crate::run::check_scenario`).
 pub(crate) fn check_plots(
-    scenario: &crate::scenario::FlightScenario,
+    plots: &[crate::scenario::PlotSpec],
     model: &LinearModel,
     monitored_inputs: &[usize],
     tracked_state: Option<usize>,
     run_labels: &[&str],
 ) -> Result<(), FtcError> {
-    for (pi, plot) in scenario.plots.iter().enumerate() {
+    for (pi, plot) in plots.iter().enumerate() {
         let key = format!("plots[{pi}] (`{}`)", plot.name);
         if plot.panels.is_empty() {
             return Err(FtcError::Input(format!("{key}: no panels")));
@@ -576,11 +576,15 @@ where
 
 /// Writes `DIR/<name>.svg` and `DIR/<name>.png` for every `[[plots]]` entry; returns the
 /// file names.
-pub fn render(flown: &Flown, out: &Path) -> Result<Vec<String>, FtcError> {
+pub fn render(
+    plots: &[crate::scenario::PlotSpec],
+    flown: &Flown,
+    out: &Path,
+) -> Result<Vec<String>, FtcError> {
     register_font();
     let mut files = vec![];
-    let t_end = flown.scenario.simulation.duration;
-    for (pi, plot) in flown.scenario.plots.iter().enumerate() {
+    let t_end = flown.duration;
+    for (pi, plot) in plots.iter().enumerate() {
         let key = format!("plots[{pi}] (`{}`)", plot.name);
         let panels = plot
             .panels

@@ -122,10 +122,10 @@ fn pngs(files: &[String], dir: &str) -> Vec<String> {
 pub fn fdi_numbers(s: &Summary) -> Vec<String> {
     let mut v = vec![format!(
         "detections: {}, switches: {}",
-        s.detections.len(),
-        s.switches.len()
+        s.report.detections.len(),
+        s.report.switches.len()
     )];
-    for d in &s.detections {
+    for d in &s.report.detections {
         v.push(format!(
             "run `{}`: {} fault at {} detected at {:.2} s, isolated at {:.2} s, estimated eps {}",
             d.run,
@@ -138,13 +138,13 @@ pub fn fdi_numbers(s: &Summary) -> Vec<String> {
                 .map_or("unknown".into(), |e| format!("{e:.3}"))
         ));
     }
-    for w in &s.switches {
+    for w in &s.report.switches {
         v.push(format!(
             "run `{}`: switch from `{}` to `{}` at {:.2} s",
             w.run, w.from, w.controller, w.time
         ));
     }
-    for r in &s.runs {
+    for r in &s.report.runs {
         v.push(format!(
             "run `{}`: {:?} at {} s, final controller `{}`",
             r.label, r.stop, r.final_time, r.final_controller

@@ -16,9 +16,15 @@
 //! Signals (states, inputs) are referred to by the model's names. SI units and radians,
 //! except keys ending in `_deg`.
 //!
-//! This module only reads and checks; [`crate::run`] builds the loop with `fdi-observer`.
+//! This module only reads; each study's crate checks its sections (the simulation's are
+//! `fdi_observer::simulation::spec`), and [`crate::run`] wires the simulation.
 
 use crate::FtcError;
+use fdi_observer::simulation::spec::{
+    ControllersSection, FaultSpec, FdiSection, RunSpec, SensorsSection, SimulationSection,
+    SupervisorSection,
+};
+use fdi_observer::simulation::SimulationSpec;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -159,243 +165,6 @@ pub struct DesignSpec {
 
 fn default_design_grid() -> usize {
     11
-}
-
-/// `[sensors]`: `y = C x + noise + faults`; `C` defaults to the identity (every state
-/// measured, Assumption 3.1).
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SensorsSection {
-    #[serde(rename = "C")]
-    pub c: Option<Vec<Vec<f64>>>,
-    /// Standard deviation per output (or one for all); empty: no noise.
-    #[serde(default)]
-    pub noise_std: Vec<f64>,
-    #[serde(default)]
-    pub faults: Vec<SensorFaultSpec>,
-}
-
-/// `[[sensors.faults]]`: Section 3.1.1 sensor faults on output `output` (0-based).
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SensorFaultSpec {
-    pub output: usize,
-    pub start_time: f64,
-    /// `bias` (`value`), `drift` (`rate`), `loss_of_accuracy` (`bound`), `freezing`.
-    pub kind: String,
-    pub value: Option<f64>,
-    pub rate: Option<f64>,
-    pub bound: Option<f64>,
-}
-
-/// `[controllers]`: weights and the bank.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ControllersSection {
-    /// Diagonal of Q (one per state, or one for all; default Q = I).
-    #[serde(default)]
-    pub q_diag: Vec<f64>,
-    /// Diagonal of R (default R = I).
-    #[serde(default)]
-    pub r_diag: Vec<f64>,
-    /// Grid points per actuator of the Theorem 2/3 verification sweep.
-    #[serde(default = "default_grid")]
-    pub sweep_grid: usize,
-    pub bank: Vec<GainSpec>,
-}
-
-fn default_grid() -> usize {
-    5
-}
-
-/// `[[controllers.bank]]`: one gain.
-///
-/// `method = "lqr"` (nominal, (4.4)), `"reconfigurable"` (Theorem 2 for one actuator,
-/// Theorem 3 for several; needs `actuators` and `eps_max`), `"reliable"` (Theorem 5 on the
-/// model's norm-bounded uncertainty), or `"gain"` (a given `K`, with `actuators`/`eps_max`
-/// saying what it was designed for).
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct GainSpec {
-    pub name: String,
-    pub method: String,
-    #[serde(default)]
-    pub actuators: Vec<String>,
-    #[serde(default)]
-    pub eps_max: Vec<f64>,
-    #[serde(rename = "K")]
-    pub k: Option<Vec<Vec<f64>>>,
-    pub origin: Option<String>,
-}
-
-/// `[fdi]`: Theorem 1 and the threshold logic.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct FdiSection {
-    pub alpha: f64,
-    /// Actuators that get a residual (input names).
-    pub channels: Vec<String>,
-    /// Threshold levels on the filtered residual, for every channel (input units).
-    pub thresholds: Vec<f64>,
-    /// Per-actuator levels that replace `thresholds` for that channel, e.g.
-    /// `channel_thresholds = { rudder = [0.004, 0.02] }`.
-    #[serde(default)]
-    pub channel_thresholds: std::collections::BTreeMap<String, Vec<f64>>,
-    #[serde(default = "default_release")]
-    pub release_ratio: f64,
-    #[serde(default = "default_persistence")]
-    pub persistence: f64,
-    #[serde(default)]
-    pub filter_time_constant: Option<f64>,
-    pub window: Option<f64>,
-    pub settle_time: Option<f64>,
-    pub min_input: Option<f64>,
-    pub min_informative_fraction: Option<f64>,
-    pub max_isolation_wait: Option<f64>,
-    pub escalation_margin: Option<f64>,
-    /// `"exact"` (default) or `"truncated"`.
-    #[serde(default = "default_inverse")]
-    pub inverse: String,
-    /// Exact: refuse `cond(B_S)` above this. Truncated: drop `σ < tol σ_max`.
-    pub max_condition: Option<f64>,
-    pub truncation_tolerance: Option<f64>,
-}
-
-fn default_release() -> f64 {
-    0.5
-}
-fn default_persistence() -> f64 {
-    0.1
-}
-fn default_inverse() -> String {
-    "exact".into()
-}
-
-/// `[supervisor]`: Section 4.2 switching with the delays of Section 5.4.
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SupervisorSection {
-    #[serde(default)]
-    pub detection_delay: f64,
-    #[serde(default)]
-    pub switching_delay: f64,
-    #[serde(default)]
-    pub min_dwell: f64,
-    #[serde(default)]
-    pub level_tolerance: f64,
-    #[serde(default)]
-    pub improper: Vec<ImproperSpec>,
-}
-
-/// `[[supervisor.improper]]`: the `switch_index`-th switch goes to `controller` (Definition 5.3).
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ImproperSpec {
-    pub switch_index: usize,
-    pub controller: String,
-}
-
-/// `[[faults]]`: an actuator fault at the plant input.
-///
-/// `kind = "loss_of_effectiveness"` (`eps` in [0, 1]), `"abrupt"` (`eps` in [-1, 1]),
-/// `"stuck"`, `"drift"` (`rate`, input units per second), `"hard_over"` (`position`).
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct FaultSpec {
-    pub actuator: String,
-    pub start_time: f64,
-    pub kind: String,
-    pub eps: Option<f64>,
-    pub rate: Option<f64>,
-    pub position: Option<f64>,
-}
-
-/// `[simulation]`.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SimulationSection {
-    pub dt: f64,
-    pub duration: f64,
-    /// Initial state (default zeros).
-    #[serde(default)]
-    pub x0: Vec<f64>,
-    #[serde(default)]
-    pub seed: u64,
-    /// Keep every n-th sample in the CSV and plots.
-    #[serde(default = "one")]
-    pub record_every: usize,
-    #[serde(default = "default_divergence")]
-    pub divergence_limit: f64,
-    /// Travel limits by input name, `[min, max]` (input units), e.g. from thesis Table A.1.
-    #[serde(default)]
-    pub input_limits: std::collections::BTreeMap<String, [f64; 2]>,
-    /// The same in degrees.
-    #[serde(default)]
-    pub input_limits_deg: std::collections::BTreeMap<String, [f64; 2]>,
-    pub tracking: Option<TrackingSpec>,
-    /// `"linear"` (default): fly `[model]`'s linear model (exact zero-order hold);
-    /// `"nonlinear_b747"`: fly the nonlinear B747 of `[model] aircraft = "b747"` about its
-    /// trim (RK4), with the bank and the residual generator designed on its linearization.
-    #[serde(default = "linear")]
-    pub plant: String,
-}
-
-fn linear() -> String {
-    "linear".into()
-}
-
-fn one() -> usize {
-    1
-}
-fn default_divergence() -> f64 {
-    1e6
-}
-
-/// `[simulation.tracking]`: Figure 4.1's outer loop.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TrackingSpec {
-    /// State name, e.g. "phi".
-    pub state: String,
-    #[serde(default)]
-    pub integral_gain: f64,
-    pub reference: ReferenceSpec,
-}
-
-/// `kind = "constant" | "step" | "square" | "sine"`; values in the state's unit or `_deg`.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ReferenceSpec {
-    pub kind: String,
-    pub value: Option<f64>,
-    pub value_deg: Option<f64>,
-    pub amplitude: Option<f64>,
-    pub amplitude_deg: Option<f64>,
-    pub period: Option<f64>,
-    pub start: Option<f64>,
-    pub time: Option<f64>,
-}
-
-/// `[[runs]]`: variants flown with the same setup (e.g. nominal-only against the switched
-/// bank). Without any, one run flies the whole bank with `[[faults]]`.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RunSpec {
-    pub label: String,
-    /// Bank subset by name (must contain the nominal gain); default: the whole bank.
-    pub controllers: Option<Vec<String>>,
-    /// Replaces `[[faults]]` for this run.
-    pub faults: Option<Vec<FaultSpec>>,
-    pub seed: Option<u64>,
-    /// `"solid"` (default) or `"dashed"` in plots.
-    #[serde(default = "solid")]
-    pub line: String,
-    /// Colour index in the plot palette (default: run order).
-    pub color: Option<usize>,
-}
-
-fn solid() -> String {
-    "solid".into()
 }
 
 /// `[[plots]]`: one figure (SVG and PNG) of stacked panels.
@@ -571,13 +340,13 @@ impl Scenario {
         for (i, d) in self.designs.iter().enumerate() {
             unique(
                 format!("designs[{i}].name"),
-                format!("{}_eigenvalues.csv", crate::run::slug(&d.name)),
+                format!("{}_eigenvalues.csv", ftc_core::names::slug(&d.name)),
             )?;
         }
         for (i, r) in self.runs.iter().enumerate() {
             unique(
                 format!("runs[{i}].label"),
-                format!("{}.csv", crate::run::slug(&r.label)),
+                format!("{}.csv", ftc_core::names::slug(&r.label)),
             )?;
         }
         Ok(())
@@ -619,17 +388,19 @@ impl Scenario {
                 Some(FlightScenario {
                     scenario: self.scenario.clone(),
                     model: self.model.clone(),
-                    sensors: self.sensors.unwrap_or_default(),
-                    controllers: self
-                        .controllers
-                        .ok_or_else(|| missing("[controllers] (the bank)"))?,
-                    fdi: self
-                        .fdi
-                        .ok_or_else(|| missing("[fdi] (alpha, channels, thresholds)"))?,
-                    supervisor: self.supervisor.unwrap_or_default(),
-                    faults: self.faults,
-                    simulation,
-                    runs: self.runs,
+                    spec: SimulationSpec {
+                        sensors: self.sensors.unwrap_or_default(),
+                        controllers: self
+                            .controllers
+                            .ok_or_else(|| missing("[controllers] (the bank)"))?,
+                        fdi: self
+                            .fdi
+                            .ok_or_else(|| missing("[fdi] (alpha, channels, thresholds)"))?,
+                        supervisor: self.supervisor.unwrap_or_default(),
+                        faults: self.faults,
+                        simulation,
+                        runs: self.runs,
+                    },
                     plots: self.plots,
                     path: self.path.clone(),
                 })
@@ -703,13 +474,8 @@ fn base_dir_of(path: &Path) -> PathBuf {
 pub struct FlightScenario {
     pub scenario: Meta,
     pub model: ModelSection,
-    pub sensors: SensorsSection,
-    pub controllers: ControllersSection,
-    pub fdi: FdiSection,
-    pub supervisor: SupervisorSection,
-    pub faults: Vec<FaultSpec>,
-    pub simulation: SimulationSection,
-    pub runs: Vec<RunSpec>,
+    /// The sections `fdi_observer::simulation` checks and flies.
+    pub spec: SimulationSpec,
     pub plots: Vec<PlotSpec>,
     pub path: PathBuf,
 }
@@ -860,9 +626,9 @@ duration = 1.0
     fn a_minimal_scenario_parses_with_defaults() {
         let s = Scenario::from_toml_str(MINIMAL).unwrap();
         let flight = s.into_parts().unwrap().flight.unwrap();
-        assert_eq!(flight.controllers.bank.len(), 1);
-        assert_eq!(flight.simulation.record_every, 1);
-        assert!(flight.runs.is_empty());
+        assert_eq!(flight.spec.controllers.bank.len(), 1);
+        assert_eq!(flight.spec.simulation.record_every, 1);
+        assert!(flight.spec.runs.is_empty());
     }
 
     #[test]

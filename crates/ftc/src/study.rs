@@ -14,11 +14,11 @@ use crate::identify::{
 };
 use crate::lmi_design::{LmiBlockOutput, LmiDesignOutput};
 use crate::report::{rows, DesignOutput};
-use crate::run::in_range;
 use crate::scenario::{DesignSpec, StudyScenario};
 use crate::FtcError;
 use faer::Mat;
 use ftc_core::matrix::{from_rows, to_rows};
+use ftc_core::values::in_range;
 use ftc_core::{LinearModel, NormBoundedData, Signal};
 use lft_uncertainty::{IdentifyOptions, NormBoundedModel};
 use serde::Serialize;
@@ -598,7 +598,7 @@ pub fn run_study(checked: &CheckedStudy, out: &Path) -> Result<StudyOutput, FtcE
                         plot_files.push(write_spectra_csv(
                             &o.verification.spectrum.first_model_spectra,
                             out,
-                            &format!("{}_eigenvalues.csv", crate::run::slug(&d.name)),
+                            &format!("{}_eigenvalues.csv", ftc_core::names::slug(&d.name)),
                         )?);
                         let title = format!(
                             "{}: closed-loop eigenvalues for every fault on the grid ({}, Δ = 0)",
@@ -608,7 +608,7 @@ pub fn run_study(checked: &CheckedStudy, out: &Path) -> Result<StudyOutput, FtcE
                             &o.verification.spectrum.first_model_spectra,
                             &title,
                             out,
-                            &format!("{}_eigenvalues", crate::run::slug(&d.name)),
+                            &format!("{}_eigenvalues", ftc_core::names::slug(&d.name)),
                         )?);
                     }
                     DesignResult {
