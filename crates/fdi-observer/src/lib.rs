@@ -25,6 +25,11 @@
 //!   ([`Tracking`], Figure 4.1). Each sample goes to a [`Recorder`]: [`TimeSeries`] keeps
 //!   everything, `()` nothing; [`ClosedLoop::run`] returns the [`SimulationOutcome`]
 //!   (detections, switches, largest state excursion).
+//! - [`simulation`]: the simulation study of a scenario file: its sections as written
+//!   ([`simulation::SimulationSpec`], serde), checked against a model with errors that carry
+//!   the key path ([`simulation::check_simulation`]), the bank designed and every run flown
+//!   on the linear model or a [`ftc_core::Plant`], and the report by signal name
+//!   ([`simulation::SimulationReport`]); `tests/simulation.rs` flies one from JSON.
 //!
 //! ## Examples
 //! - `cargo run -p fdi-observer --example rudder_fault`: Theorem 1 residuals on the linear
