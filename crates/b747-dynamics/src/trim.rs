@@ -287,6 +287,29 @@ pub struct Linearization {
     pub max_relative_error_estimate: f64,
 }
 
+impl Linearization {
+    /// The linearization as a `LinearModel` with the states and inputs of the thesis's
+    /// Appendix B model (names, units and order, which this crate's state and input vectors
+    /// follow), named `name`; it carries no norm-bounded uncertainty.
+    pub fn to_linear_model(
+        &self,
+        name: String,
+        description: String,
+    ) -> Result<ftc_core::LinearModel, ftc_core::ModelError> {
+        let reference = ftc_core::LinearModel::from_toml_str(crate::calibration::APPENDIX_B_TOML)?;
+        let mut model = ftc_core::LinearModel::new(
+            reference.states,
+            reference.inputs,
+            self.a.clone(),
+            self.b.clone(),
+        )?;
+        model.name = name;
+        model.description = description;
+        model.source = "b747-dynamics (trim + Richardson central differences)".into();
+        Ok(model)
+    }
+}
+
 /// Typical sizes of the states and inputs, for the difference steps.
 pub const STATE_TYPICAL: [f64; N_STATES] = [0.1, 0.1, 0.1, 100.0, 0.1, 0.1, 0.1, 0.1, 0.1, 1000.0];
 

@@ -150,3 +150,19 @@ fn calibration_from_the_published_values_reproduces_the_data_file() {
         );
     }
 }
+
+#[test]
+fn the_linear_model_has_appendix_b_signals_in_this_crates_order() {
+    let lin = centre();
+    let model = lin
+        .to_linear_model("centre".into(), "envelope centre".into())
+        .unwrap();
+    let names = |s: &[ftc_core::Signal]| s.iter().map(|s| s.name.clone()).collect::<Vec<_>>();
+    assert_eq!(names(&model.states), state::NAMES);
+    assert_eq!(names(&model.inputs), input::NAMES);
+    assert_eq!(model.states, thesis().states);
+    assert_eq!(model.a, lin.a);
+    assert_eq!(model.b, lin.b);
+    assert!(model.uncertainty.is_none());
+    assert_eq!(model.name, "centre");
+}

@@ -238,23 +238,13 @@ pub fn trimmed_b747(
     let lin = linearize(&ac, &t);
     let plant = b747_dynamics::DeviationPlant::new(ac.clone(), t.x.to_vec(), t.u.to_vec())
         .map_err(|e| FtcError::Aircraft(e.to_string()))?;
-    let mut model = crate::inputs::load_model(None)?;
-    let same = |signals: &[ftc_core::Signal], names: &[&str]| {
-        signals.len() == names.len() && signals.iter().zip(names).all(|(s, n)| s.name == *n)
-    };
-    if !same(&model.states, &state::NAMES) || !same(&model.inputs, &input::NAMES) {
-        return Err(FtcError::Aircraft(
-            "b747-dynamics' states or inputs are not the Appendix B model's (names or order differ)".into(),
-        ));
-    }
-    model.name = format!("b747_linearized_V{speed}_h{altitude}_gamma{gamma_deg}");
-    model.description = format!(
-        "the nonlinear B747 of b747-dynamics trimmed at V = {speed} m/s, h = {altitude} m, gamma = {gamma_deg} deg and linearized there"
-    );
-    model.source = "b747-dynamics (trim + Richardson central differences)".into();
-    model.a = lin.a;
-    model.b = lin.b;
-    model.uncertainty = None;
+    let model = lin
+        .to_linear_model(
+            format!("b747_linearized_V{speed}_h{altitude}_gamma{gamma_deg}"),
+            format!(
+                "the nonlinear B747 of b747-dynamics trimmed at V = {speed} m/s, h = {altitude} m, gamma = {gamma_deg} deg and linearized there"
+            ),
+        )?;
     Ok((model, plant))
 }
 

@@ -145,34 +145,20 @@ const VERTICES_FLAG: &str = "--vertices FILE (vertices = [A_1, A_2, ...], each a
 /// `remedy` says how the caller's user gives a polytope instead.
 pub fn delta1_vertices(model: &LinearModel, remedy: &str) -> Result<Vec<Mat<f64>>, FtcError> {
     const MAX: usize = 64;
-    let Some((e1, f1)) = model
+    let k = model
         .uncertainty
         .as_ref()
-        .and_then(|u| u.e1.as_ref().zip(u.f1.as_ref()))
-    else {
-        return Ok(vec![model.a.clone()]);
-    };
-    let k = e1.ncols();
+        .and_then(|u| u.e1.as_ref())
+        .map_or(0, |e1| e1.ncols());
     if k > 6 {
         return Err(FtcError::Input(format!(
             "the polytope: model `{}` has {k} uncertain entries in A, so its Δ1 box has 2^{k} vertices (more than {MAX}); give the polytope with {remedy}",
             model.name
         )));
     }
-    Ok((0..1usize << k)
-        .map(|mask| {
-            let d = Mat::from_fn(k, k, |i, j| {
-                if i != j {
-                    0.0
-                } else if mask >> i & 1 == 1 {
-                    1.0
-                } else {
-                    -1.0
-                }
-            });
-            &model.a + e1 * &d * f1
-        })
-        .collect())
+    lft_uncertainty::NormBoundedModel::from_linear_model(model)
+        .and_then(|m| m.delta1_vertices(MAX))
+        .map_err(|e| FtcError::Input(format!("the polytope: {e}")))
 }
 
 fn lmi_error(e: lmi_synthesis::LmiError) -> FtcError {
@@ -204,31 +190,10 @@ fn faults_of(
     fault_set(model, &req.actuators, &req.faults)
 }
 
-/// Bound from the certificate: `x0'Y⁻¹x0`, or `λ_max(Y⁻¹) = 1/λ_min(Y)`.
+/// Bound from the certificate (`lmi_synthesis::certificate_bound`).
 fn certificate_bound(y: &Mat<f64>, x0: Option<&[f64]>) -> Result<(f64, &'static str), FtcError> {
-    use faer::linalg::solvers::DenseSolveCore;
-    let n = y.nrows();
-    match x0 {
-        Some(x0) => {
-            if x0.len() != n {
-                return Err(FtcError::Input(format!(
-                    "--x0 has {} values but the model has {n} states",
-                    x0.len()
-                )));
-            }
-            let yinv = y.partial_piv_lu().inverse();
-            let v = (0..n)
-                .map(|i| (0..n).map(|j| x0[i] * yinv[(i, j)] * x0[j]).sum::<f64>())
-                .sum();
-            Ok((v, "x0'Y^-1x0"))
-        }
-        None => {
-            let ev = ftc_core::matrix::symmetrize(y.as_ref())
-                .self_adjoint_eigenvalues(faer::Side::Lower)
-                .map_err(|_| FtcError::Lmi("eigenvalues of Y failed".into()))?;
-            Ok((1.0 / ev[0], "lambda_max(Y^-1)"))
-        }
-    }
+    let bound = lmi_synthesis::certificate_bound(y.as_ref(), x0).map_err(lmi_error)?;
+    Ok((bound.value, bound.kind))
 }
 
 #[allow(clippy::too_many_arguments)]

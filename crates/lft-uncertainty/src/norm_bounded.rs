@@ -305,6 +305,30 @@ impl NormBoundedModel {
             .collect())
     }
 
+    /// The state matrices `A0 + E1 Δ1 F1` at the `2^k1` vertices of the Δ1 box (Δ2 left
+    /// out: the polytope of `A` alone, Corollary 1's `A_i`), in the order of
+    /// [`Self::scalar_vertices`]; refused when `2^k1 > limit` or Δ1 has a full block.
+    pub fn delta1_vertices(&self, limit: usize) -> Result<Vec<Mat<f64>>, LftError> {
+        let a_only = Self::new(
+            self.a0.clone(),
+            self.b0.clone(),
+            self.e1.clone(),
+            self.f1.clone(),
+            self.delta1.clone(),
+            Mat::zeros(self.n_states(), 0),
+            Mat::zeros(0, self.n_inputs()),
+            DeltaStructure::scalars(0),
+        )?;
+        a_only
+            .scalar_vertices(limit)?
+            .iter()
+            .map(|v| {
+                let d1 = self.delta1.scalar_delta(&v.delta1)?;
+                Ok(&self.a0 + &self.e1 * &d1 * &self.f1)
+            })
+            .collect()
+    }
+
     /// The polytopic model (2.12) whose vertices are the models at
     /// [`Self::scalar_vertices`]: since `A` and `B` are affine in each δ, the set of models
     /// of an all-scalar norm-bounded model is exactly this polytope.

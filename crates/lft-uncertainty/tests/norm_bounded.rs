@@ -398,3 +398,36 @@ fn rejection_acceptance_rates_are_as_documented() {
         assert!((lo..hi).contains(&rate), "k = {k}: {rate}");
     }
 }
+
+#[test]
+fn delta1_vertices_are_the_a_matrices_at_the_corners_of_the_delta1_box() {
+    // A0 + E1 diag(δ1, δ2) F1 with E1 = I, F1 = diag(2, 3): A at the corners by hand.
+    let m = NormBoundedModel::new(
+        mat![[1.0, 0.5], [0.0, -1.0]],
+        mat![[1.0], [0.0]],
+        Mat::identity(2, 2),
+        mat![[2.0, 0.0], [0.0, 3.0]],
+        DeltaStructure::scalars(2),
+        mat![[1.0], [1.0]],
+        mat![[0.1]],
+        DeltaStructure::scalars(1),
+    )
+    .unwrap();
+    let v = m.delta1_vertices(64).unwrap();
+    assert_eq!(v.len(), 4, "Δ2 is not part of the A polytope");
+    // Vertex bit i set means δ_i = +1.
+    let corner = |d1: f64, d2: f64| mat![[1.0 + 2.0 * d1, 0.5], [0.0, -1.0 + 3.0 * d2]];
+    for (i, (d1, d2)) in [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)]
+        .iter()
+        .enumerate()
+    {
+        assert_eq!(v[i], corner(*d1, *d2), "vertex {i}");
+    }
+    assert!(matches!(
+        m.delta1_vertices(3),
+        Err(LftError::TooManyVertices {
+            parameters: 2,
+            limit: 3
+        })
+    ));
+}

@@ -116,7 +116,10 @@ pub use sdp::{
     BlockMatrix, ChordalOptions, LinExpr, MatExpr, MergeMethod, ProblemSize, Scalar, SdpProblem,
     SdpSolution, SdpStatus, SolverOptions,
 };
-pub use verify::{delta_samples, DeltaSample, DeltaSampling, LmiBlockCheck, SpectrumCheck};
+pub use verify::{
+    certificate_bound, delta_samples, CertificateBound, DeltaSample, DeltaSampling, LmiBlockCheck,
+    SpectrumCheck,
+};
 
 use ftc_core::{FaultError, MatrixError};
 use thiserror::Error;

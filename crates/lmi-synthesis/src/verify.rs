@@ -329,3 +329,46 @@ pub(crate) fn summarize(blocks: &[LmiBlockCheck]) -> (f64, bool) {
         .fold(f64::INFINITY, f64::min);
     (min, blocks.iter().all(|b| b.holds))
 }
+
+/// What the certificate `X = Y⁻¹` of a stabilizing design bounds: the LQ cost from `x0`,
+/// `x0' Y⁻¹ x0`, or for every unit initial state, `λ_max(Y⁻¹) = 1 / λ_min(Y)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CertificateBound {
+    pub value: f64,
+    /// `"x0'Y^-1x0"` or `"lambda_max(Y^-1)"`.
+    pub kind: &'static str,
+}
+
+/// The cost bound of certificate `y` (symmetric positive definite) from `x0`, or over
+/// every unit initial state without one.
+pub fn certificate_bound(
+    y: MatRef<'_, f64>,
+    x0: Option<&[f64]>,
+) -> Result<CertificateBound, LmiError> {
+    let n = y.nrows();
+    match x0 {
+        Some(x0) => {
+            if x0.len() != n {
+                return Err(LmiError::InitialStateLength {
+                    expected: n,
+                    found: x0.len(),
+                });
+            }
+            let yinv = crate::linalg::inverse(y);
+            let value = (0..n)
+                .map(|i| (0..n).map(|j| x0[i] * yinv[(i, j)] * x0[j]).sum::<f64>())
+                .sum();
+            Ok(CertificateBound {
+                value,
+                kind: "x0'Y^-1x0",
+            })
+        }
+        None => {
+            let ev = sym_eigenvalues(y, "Y")?;
+            Ok(CertificateBound {
+                value: 1.0 / ev[0],
+                kind: "lambda_max(Y^-1)",
+            })
+        }
+    }
+}
