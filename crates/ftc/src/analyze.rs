@@ -2,10 +2,10 @@
 //! (`lmi_synthesis::analyze`), from `A E F` or from a model, a gain and fault boxes; also
 //! the margin every LMI design reports for its gain. No numerics here.
 
-use crate::report::rows;
 use crate::FtcError;
 use faer::Mat;
 use ftc_core::matrix::from_rows;
+use ftc_core::matrix::to_rows as rows;
 use ftc_core::LinearModel;
 use lft_uncertainty::{FaultParameter, RobustProblem};
 use lmi_synthesis::{analyze, AnalyzeOptions, CertificateChoice, RobustAnalysis};

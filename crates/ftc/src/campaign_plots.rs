@@ -420,7 +420,7 @@ where
 /// from the healthy end to the worst fault, in two panels (all poles, and a zoom on the
 /// slowest ones). Writes `eigenvalues.svg` and `eigenvalues.png` into `out`.
 pub fn render_eigenvalue_map(
-    spectra: &[crate::lmi_design::SpectrumPoint],
+    spectra: &[lmi_synthesis::designs::SpectrumPoint],
     title: &str,
     out: &Path,
     stem: &str,
@@ -434,7 +434,7 @@ pub fn render_eigenvalue_map(
 
 fn draw_eigenvalues<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
-    spectra: &[crate::lmi_design::SpectrumPoint],
+    spectra: &[lmi_synthesis::designs::SpectrumPoint],
     title: &str,
 ) -> Result<(), FtcError>
 where

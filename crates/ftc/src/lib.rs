@@ -10,8 +10,8 @@
 //! - [`inputs`]: CARE problem files (`A`, `B`, `Q`, `R` as arrays of rows), model files
 //!   (with the thesis's Appendix B model embedded as the default), and the parsing of
 //!   flag values such as `--actuator rudder,aileron --fault 0.8,0.5`.
-//! - [`commands`]: one function per subcommand that returns a serialisable report.
-//! - [`report`]: the JSON shapes documented in `docs/cli.md` and their text rendering.
+//! - [`commands`]: `ftc care` and `ftc design` (the designs and their reports are
+//!   `lmi_synthesis::designs`).
 //! - [`identify`]: `ftc identify`, the black-box identification of Section 2.3.1 on a
 //!   file of `[[model]]` tables (numerics in `lft_uncertainty::identify`).
 //! - [`scenario`]: the one scenario format (every section's serde struct) and
@@ -48,10 +48,8 @@ pub mod commands;
 pub mod html;
 pub mod identify;
 pub mod inputs;
-pub mod lmi_design;
 pub mod output;
 pub mod plots;
-pub mod report;
 pub mod reproduce;
 pub mod run;
 pub mod scenario;

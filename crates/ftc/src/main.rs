@@ -1,7 +1,8 @@
 //! The `ftc` command line. Parses flags, calls `ftc::commands`, prints the report.
 
 use clap::{Parser, Subcommand, ValueEnum};
-use ftc::commands::{self, DesignMethod, DesignRequest};
+use ftc::commands;
+use lmi_synthesis::designs::{DesignMethod, DesignReport, DesignRequest};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -247,7 +248,6 @@ fn main() -> ExitCode {
                 return ExitCode::from(1);
             }
             let request = DesignRequest {
-                model: model.as_deref(),
                 method: match method {
                     Method::Nominal => DesignMethod::Nominal,
                     Method::Reconfigurable => DesignMethod::Reconfigurable,
@@ -261,32 +261,29 @@ fn main() -> ExitCode {
                 r_diag,
                 x0,
                 grid_points: grid,
-                vertices: vertices.as_deref(),
                 formulation,
             };
             if plot.is_some() && !request.method.is_lmi() {
                 print_stderr("error: --plot draws the fault-grid spectrum of the LMI methods (polytopic, reliable, guaranteed-cost)");
                 return ExitCode::from(1);
             }
-            if request.method.is_lmi() {
-                ftc::lmi_design::design(&request).and_then(|out| {
-                    if let Some(dir) = &plot {
+            commands::design(model.as_deref(), vertices.as_deref(), &request)
+                .and_then(|out| {
+                    if let (Some(dir), DesignReport::Lmi(o)) = (&plot, &out) {
                         let title = format!(
                             "Closed-loop eigenvalues over the fault grid ({} design, Δ = 0); cf. thesis Figure 4.4",
-                            out.method
+                            o.method
                         );
-                        ftc::campaign_plots::render_eigenvalue_map(&out.verification.spectrum.first_model_spectra, &title, dir, "eigenvalues")?;
+                        ftc::campaign_plots::render_eigenvalue_map(
+                            &o.verification.spectrum.first_model_spectra,
+                            &title,
+                            dir,
+                            "eigenvalues",
+                        )?;
                     }
                     Ok(out)
-                }).map(|out| (render(&out, json, |o| o.to_text()).0, out.verification.passed))
-            } else {
-                commands::design(&request).map(|out| {
-                    (
-                        render(&out, json, |o| o.to_text()).0,
-                        out.verification.passed,
-                    )
                 })
-            }
+                .map(|out| (render(&out, json, |o| o.to_text()).0, out.passed()))
         }
         Command::Identify {
             file,

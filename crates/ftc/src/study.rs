@@ -8,19 +8,19 @@
 //! numerics are `lft-uncertainty`, `riccati` and `lmi-synthesis`'; this module only routes
 //! the sections to them and shapes their reports.
 
-use crate::commands::{DesignMethod, DesignRequest};
 use crate::identify::{
     identify_models, models_from_tables, parse_grouping, IdentifyOutput, Models,
 };
-use crate::lmi_design::{LmiBlockOutput, LmiDesignOutput};
-use crate::report::{rows, DesignOutput};
 use crate::scenario::{DesignSpec, StudyScenario};
 use crate::FtcError;
 use faer::Mat;
-use ftc_core::matrix::{from_rows, to_rows};
+use ftc_core::matrix::{from_rows, to_rows, to_rows as rows};
 use ftc_core::values::in_range;
 use ftc_core::{LinearModel, NormBoundedData, Signal};
 use lft_uncertainty::{IdentifyOptions, NormBoundedModel};
+use lmi_synthesis::designs::{
+    DesignMethod, DesignReport as MethodReport, DesignRequest, LmiBlockReport,
+};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -60,7 +60,7 @@ pub struct LyapunovInequalityOutput {
 pub struct LyapunovCheckOutput {
     pub passed: bool,
     pub min_margin: f64,
-    pub blocks: Vec<LmiBlockOutput>,
+    pub blocks: Vec<LmiBlockReport>,
 }
 
 #[derive(Debug, Serialize)]
@@ -74,8 +74,8 @@ pub struct GivenPOutput {
 #[derive(Debug, Serialize)]
 #[serde(untagged)]
 pub enum DesignReport {
-    Riccati(Box<DesignOutput>),
-    Lmi(Box<LmiDesignOutput>),
+    /// A controller design (`lmi_synthesis::designs`).
+    Design(MethodReport),
     LyapunovInequality(Box<LyapunovInequalityOutput>),
 }
 
@@ -169,7 +169,8 @@ const VERTICES_KEY: &str = "[uncertainty] vertices = [A_1, A_2, ...] (each an ar
 
 /// The vertices of `model`'s Δ1 box for design `key`, refused when too many to enumerate.
 fn box_vertices(key: &str, model: &LinearModel) -> Result<Vec<Mat<f64>>, FtcError> {
-    crate::lmi_design::delta1_vertices(model, VERTICES_KEY).map_err(|e| in_design(key, e))
+    lmi_synthesis::designs::delta1_vertices(model, VERTICES_KEY)
+        .map_err(|e| in_design(key, crate::commands::design_error(e)))
 }
 
 fn matrices(key: &str, list: &[Vec<Vec<f64>>]) -> Result<Vec<Mat<f64>>, FtcError> {
@@ -524,7 +525,7 @@ fn lyapunov_check(c: &lmi_synthesis::LyapunovInequalityCheck) -> LyapunovCheckOu
     LyapunovCheckOutput {
         passed: c.holds,
         min_margin: c.min_margin,
-        blocks: c.blocks.iter().map(LmiBlockOutput::from).collect(),
+        blocks: c.blocks.iter().map(LmiBlockReport::from).collect(),
     }
 }
 
@@ -574,7 +575,6 @@ pub fn run_study(checked: &CheckedStudy, out: &Path) -> Result<StudyOutput, FtcE
             DesignMethodKind::Design(method) => {
                 check_design_inputs(&key, d, &model)?;
                 let request = DesignRequest {
-                    model: None,
                     method: *method,
                     actuators: d.actuators.clone(),
                     faults: d.eps_max.clone(),
@@ -582,54 +582,35 @@ pub fn run_study(checked: &CheckedStudy, out: &Path) -> Result<StudyOutput, FtcE
                     r_diag: d.r_diag.clone(),
                     x0: d.x0.clone(),
                     grid_points: d.grid,
-                    vertices: None,
                     formulation: d.formulation.clone(),
                 };
-                if method.is_lmi() {
-                    let polytope = match (&vertices, *method == DesignMethod::Polytopic) {
-                        (_, false) => None,
-                        (Some(v), true) => Some(v.clone()),
-                        (None, true) => Some(box_vertices(&key, &model)?),
-                    };
-                    let o = crate::lmi_design::design_on(&model, &request, polytope)
-                        .map_err(|e| in_design(&key, e))?;
-                    let mut plot_files = vec![];
-                    if d.eigenvalue_map {
-                        plot_files.push(write_spectra_csv(
-                            &o.verification.spectrum.first_model_spectra,
-                            out,
-                            &format!("{}_eigenvalues.csv", ftc_core::names::slug(&d.name)),
-                        )?);
-                        let title = format!(
-                            "{}: closed-loop eigenvalues for every fault on the grid ({}, Δ = 0)",
-                            d.name, o.method
-                        );
-                        plot_files.extend(crate::campaign_plots::render_eigenvalue_map(
-                            &o.verification.spectrum.first_model_spectra,
-                            &title,
-                            out,
-                            &format!("{}_eigenvalues", ftc_core::names::slug(&d.name)),
-                        )?);
-                    }
-                    DesignResult {
-                        name: d.name.clone(),
-                        method: d.method.clone(),
-                        model: model.name.clone(),
-                        passed: o.verification.passed,
-                        report: DesignReport::Lmi(Box::new(o)),
-                        files: plot_files,
-                    }
-                } else {
-                    let o = crate::commands::design_on(&model, &request)
-                        .map_err(|e| in_design(&key, e))?;
-                    DesignResult {
-                        name: d.name.clone(),
-                        method: d.method.clone(),
-                        model: model.name.clone(),
-                        passed: o.verification.passed,
-                        report: DesignReport::Riccati(Box::new(o)),
-                        files: vec![],
-                    }
+                let polytope = match (&vertices, *method == DesignMethod::Polytopic) {
+                    (_, false) => None,
+                    (Some(v), true) => Some(v.clone()),
+                    (None, true) => Some(box_vertices(&key, &model)?),
+                };
+                let report = lmi_synthesis::designs::design(&model, &request, polytope)
+                    .map_err(|e| in_design(&key, crate::commands::design_error(e)))?;
+                let mut plot_files = vec![];
+                if let (MethodReport::Lmi(o), true) = (&report, d.eigenvalue_map) {
+                    let spectra = &o.verification.spectrum.first_model_spectra;
+                    let stem = format!("{}_eigenvalues", ftc_core::names::slug(&d.name));
+                    plot_files.push(write_spectra_csv(spectra, out, &format!("{stem}.csv"))?);
+                    let title = format!(
+                        "{}: closed-loop eigenvalues for every fault on the grid ({}, Δ = 0)",
+                        d.name, o.method
+                    );
+                    plot_files.extend(crate::campaign_plots::render_eigenvalue_map(
+                        spectra, &title, out, &stem,
+                    )?);
+                }
+                DesignResult {
+                    name: d.name.clone(),
+                    method: d.method.clone(),
+                    model: model.name.clone(),
+                    passed: report.passed(),
+                    report: DesignReport::Design(report),
+                    files: plot_files,
                 }
             }
         };
@@ -645,7 +626,7 @@ pub fn run_study(checked: &CheckedStudy, out: &Path) -> Result<StudyOutput, FtcE
 
 /// The poles of the eigenvalue map, one row per pole: the fault levels, then `re`, `im`.
 fn write_spectra_csv(
-    spectra: &[crate::lmi_design::SpectrumPoint],
+    spectra: &[lmi_synthesis::designs::SpectrumPoint],
     out: &Path,
     name: &str,
 ) -> Result<String, FtcError> {
@@ -761,7 +742,7 @@ pub fn numbers(
     for d in designs {
         let verdict = if d.passed { "verified" } else { "NOT verified" };
         match &d.report {
-            DesignReport::Riccati(o) => v.push(format!(
+            DesignReport::Design(MethodReport::Riccati(o)) => v.push(format!(
                 "design `{}` ({}): {verdict}; worst closed-loop real part over the fault sweep {}, cost bound {} ({})",
                 d.name,
                 o.method,
@@ -769,7 +750,7 @@ pub fn numbers(
                 short(o.verification.cost_bound),
                 o.verification.cost_bound_kind
             )),
-            DesignReport::Lmi(o) => {
+            DesignReport::Design(MethodReport::Lmi(o)) => {
                 v.push(format!(
                     "design `{}` ({}): Clarabel {}, {verdict}; smallest LMI margin {}, worst closed-loop real part {} over {} cases, {} = {}",
                     d.name,

@@ -37,6 +37,11 @@
 //!   loss boxes): a lower bound certified by an LMI rechecked in f64, the upper bound of a
 //!   destabilizing Δ verified by eigenvalues, the complex-block bound ([`robust_margin`]).
 //!
+//! - [`designs`]: one front end for every controller design of a scenario's `[[designs]]`
+//!   and of `ftc design` (nominal LQR and Theorems 2/3 through `riccati`, Corollary 1 and
+//!   Theorems 5/6 here): a [`designs::DesignRequest`] with actuators by name gives a
+//!   [`designs::DesignReport`] that names every signal and serializes to the documented JSON.
+//!
 //! ## Well-posed forms
 //! A strict LMI solved as a feasibility problem with a tiny margin is ill posed on the B747
 //! data. The designs therefore default to: the state congruence `T = X_w^{-1/2}`
@@ -89,6 +94,7 @@
 //! ```
 
 mod decouple;
+pub mod designs;
 mod linalg;
 pub mod lyapunov;
 pub mod polytopic;

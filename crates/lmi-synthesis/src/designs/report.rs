@@ -1,0 +1,454 @@
+//! The reports of [`super::design`]: every signal by name, matrices as arrays of rows, and
+//! the verification; JSON through `serde`, text through `to_text`.
+
+use faer::c64;
+use serde::Serialize;
+use std::fmt::Write;
+
+/// An LQR solution as `ftc care --json` shows it.
+#[derive(Debug, Serialize)]
+pub struct LqrReport {
+    #[serde(rename = "X")]
+    pub x: Vec<Vec<f64>>,
+    #[serde(rename = "K")]
+    pub k: Vec<Vec<f64>>,
+    pub closed_loop_poles: Vec<[f64; 2]>,
+    pub relative_residual: f64,
+    pub max_closed_loop_real_part: f64,
+    pub method: String,
+    pub sign_iterations: usize,
+    pub newton_steps: usize,
+}
+
+impl From<&riccati::LqrSolution> for LqrReport {
+    fn from(sol: &riccati::LqrSolution) -> Self {
+        Self {
+            x: ftc_core::matrix::to_rows(sol.x.as_ref()),
+            k: ftc_core::matrix::to_rows(sol.k.as_ref()),
+            closed_loop_poles: poles(&sol.closed_loop_poles),
+            relative_residual: sol.report.relative_residual,
+            max_closed_loop_real_part: sol.report.max_closed_loop_real_part,
+            method: sol.report.method.to_owned(),
+            sign_iterations: sol.report.sign_iterations,
+            newton_steps: sol.report.newton_steps,
+        }
+    }
+}
+
+impl LqrReport {
+    pub fn to_text(&self) -> String {
+        let n = self.x.len();
+        let m = self.k.len();
+        let names = |p: &str, k: usize| (1..=k).map(|i| format!("{p}{i}")).collect::<Vec<_>>();
+        let mut out = String::new();
+        let _ = writeln!(
+            out,
+            "Stabilizing solution X of A'X + XA - XBR⁻¹B'X + Q = 0 ({n} states, {m} inputs)"
+        );
+        let _ = writeln!(out, "method: {}", self.method);
+        let _ = writeln!(
+            out,
+            "relative residual: {:.2e}   ({} sign iterations, {} Newton steps)",
+            self.relative_residual, self.sign_iterations, self.newton_steps
+        );
+        let _ = writeln!(out, "\nX:");
+        write_matrix(&mut out, &self.x, &names("x", n), &names("x", n));
+        let _ = writeln!(out, "\nK = -R⁻¹B'X (u = Kx):");
+        write_matrix(&mut out, &self.k, &names("u", m), &names("x", n));
+        let _ = writeln!(
+            out,
+            "\nclosed-loop poles (max real part {:.4e}):",
+            self.max_closed_loop_real_part
+        );
+        write_poles(&mut out, &self.closed_loop_poles);
+        out
+    }
+}
+
+/// One faulty actuator in a design report.
+#[derive(Debug, Serialize)]
+pub struct FaultReport {
+    pub actuator: String,
+    /// 0-based input index.
+    pub input: usize,
+    pub eps_max: f64,
+}
+
+/// The verification block of `ftc design --json`.
+#[derive(Debug, Serialize)]
+pub struct RiccatiVerification {
+    /// Largest closed-loop real part (over the fault sweep for reconfigurable designs).
+    pub max_real_part: f64,
+    /// `x0'Xx0`, or `λ_max(X)` without `--x0`.
+    pub cost_bound: f64,
+    /// `"x0'Xx0"` or `"lambda_max(X)"`.
+    pub cost_bound_kind: &'static str,
+    pub passed: bool,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<SweepReport>,
+}
+
+/// The fault sweep of a reconfigurable design (Theorems 2/3).
+#[derive(Debug, Serialize)]
+pub struct SweepReport {
+    pub grid_points_per_actuator: usize,
+    pub cases_checked: usize,
+    pub worst_stability_eps: Vec<f64>,
+    pub max_cost: f64,
+    pub worst_cost_eps: Vec<f64>,
+    pub cost_tolerance: f64,
+    pub x_consistency_gap: f64,
+    pub max_lemma2_eigenvalue: f64,
+    pub lemma2_tolerance: f64,
+    pub lemma2_holds_on_box: bool,
+}
+
+/// `ftc design --json`.
+#[derive(Debug, Serialize)]
+pub struct RiccatiDesignReport {
+    pub model: String,
+    pub method: String,
+    pub states: Vec<String>,
+    pub inputs: Vec<String>,
+    pub faults: Vec<FaultReport>,
+    #[serde(rename = "K")]
+    pub k: Vec<Vec<f64>>,
+    #[serde(rename = "X")]
+    pub x: Vec<Vec<f64>>,
+    pub closed_loop_poles: Vec<[f64; 2]>,
+    pub relative_residual: f64,
+    pub verification: RiccatiVerification,
+}
+
+/// Poles as `[re, im]` pairs.
+pub(crate) fn poles(p: &[c64]) -> Vec<[f64; 2]> {
+    p.iter().map(|z| [z.re, z.im]).collect()
+}
+
+fn write_poles(out: &mut String, poles: &[[f64; 2]]) {
+    for p in poles {
+        if p[1] == 0.0 {
+            let _ = writeln!(out, "  {:>12.6}", p[0]);
+        } else if p[1] > 0.0 {
+            let (wn, zeta) = natural_frequency(p);
+            let _ = writeln!(
+                out,
+                "  {:>12.6} ± {:<10.6}i   (ωn = {wn:.4} rad/s, ζ = {zeta:.4})",
+                p[0], p[1]
+            );
+        }
+    }
+}
+
+fn eps_list(eps: &[f64]) -> String {
+    let parts: Vec<String> = eps.iter().map(|e| format!("{e:.3}")).collect();
+    format!("[{}]", parts.join(", "))
+}
+
+fn natural_frequency(p: &[f64; 2]) -> (f64, f64) {
+    let wn = p[0].hypot(p[1]);
+    (wn, -p[0] / wn)
+}
+
+fn write_matrix(out: &mut String, m: &[Vec<f64>], row_names: &[String], col_names: &[String]) {
+    let _ = write!(out, "  {:>12}", "");
+    for c in col_names {
+        let _ = write!(out, " {c:>11}");
+    }
+    let _ = writeln!(out);
+    for (r, name) in m.iter().zip(row_names) {
+        let _ = write!(out, "  {name:>12}");
+        for v in r {
+            let _ = write!(out, " {v:>11.4e}");
+        }
+        let _ = writeln!(out);
+    }
+}
+
+/// One LMI block of the verification.
+#[derive(Debug, Serialize)]
+pub struct LmiBlockReport {
+    pub name: String,
+    pub size: usize,
+    /// `-λ_max` for `⪯ 0` blocks, `λ_min` for `⪰ 0` blocks.
+    pub margin: f64,
+    pub tolerance: f64,
+    pub strict: bool,
+    pub holds: bool,
+}
+
+impl From<&crate::LmiBlockCheck> for LmiBlockReport {
+    fn from(b: &crate::LmiBlockCheck) -> Self {
+        Self {
+            name: b.name.clone(),
+            size: b.size,
+            margin: b.margin,
+            tolerance: b.tolerance,
+            strict: b.strict,
+            holds: b.holds,
+        }
+    }
+}
+
+/// The closed-loop spectrum part of the verification.
+#[derive(Debug, Serialize)]
+pub struct SpectrumReport {
+    pub cases: usize,
+    pub fault_grid_points: usize,
+    /// Δ cases (`Δ = 0` and samples) or polytope vertices.
+    pub model_cases: usize,
+    pub worst_eps: Vec<f64>,
+    pub worst_model_case: usize,
+    /// Closed-loop poles `[re, im]` of the first model case (`Δ = 0`, or the first vertex) at
+    /// each point of the fault grid (thesis Figure 4.4).
+    pub first_model_spectra: Vec<SpectrumPoint>,
+}
+
+/// The poles at one point of the fault grid.
+#[derive(Debug, Serialize)]
+pub struct SpectrumPoint {
+    pub eps: Vec<f64>,
+    pub poles: Vec<[f64; 2]>,
+}
+
+/// `verification` of an LMI design.
+#[derive(Debug, Serialize)]
+pub struct LmiVerification {
+    /// Every LMI block holds with margin beyond roundoff, and the sampled closed loops are
+    /// stable (and, for Theorem 6, every sampled cost is below λ).
+    pub passed: bool,
+    pub max_real_part: f64,
+    pub lmi_holds: bool,
+    pub lmi_min_margin: f64,
+    /// Theorem 6: the optimal λ. Corollary 1 / Theorem 5: `x0'Y⁻¹x0`, or `λ_max(Y⁻¹)` without
+    /// `--x0` (the certificate `X = Y⁻¹` bounds the LQ cost in every case the LMIs cover).
+    pub cost_bound: f64,
+    pub cost_bound_kind: &'static str,
+    /// Theorem 6: the largest true cost `x0'P x0` over the sampled cases.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_true_cost: Option<f64>,
+    pub proved: String,
+    pub sampled: String,
+    pub lmi_blocks: Vec<LmiBlockReport>,
+    pub spectrum: SpectrumReport,
+}
+
+/// `ftc design --method polytopic|reliable|guaranteed-cost --json`.
+#[derive(Debug, Serialize)]
+pub struct LmiDesignReport {
+    pub model: String,
+    pub method: String,
+    pub states: Vec<String>,
+    pub inputs: Vec<String>,
+    pub faults: Vec<FaultReport>,
+    #[serde(rename = "K")]
+    pub k: Vec<Vec<f64>>,
+    /// The certificate `Y` (`X = Y⁻¹`).
+    #[serde(rename = "Y")]
+    pub y: Vec<Vec<f64>>,
+    /// Eigenvalues of `A0 + B0(I - E_εmax)K` (first vertex for polytopic).
+    pub closed_loop_poles: Vec<[f64; 2]>,
+    /// Clarabel's status (`"solved"`; anything else is an error, never a gain).
+    pub status: String,
+    pub iterations: u32,
+    pub solve_seconds: f64,
+    pub lmi_min_margin: f64,
+    pub formulation: String,
+    pub scaling: String,
+    pub objective: String,
+    /// The solver's margin `t` (or the fixed margin kept by Theorem 6).
+    pub margin_t: f64,
+    pub components: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
+    pub verification: LmiVerification,
+}
+
+/// A design's report, by family.
+#[derive(Debug, Serialize)]
+#[serde(untagged)]
+pub enum DesignReport {
+    /// Nominal LQR, Theorems 2 and 3.
+    Riccati(Box<RiccatiDesignReport>),
+    /// Corollary 1, Theorems 5 and 6.
+    Lmi(Box<LmiDesignReport>),
+}
+
+impl DesignReport {
+    /// The verification passed.
+    pub fn passed(&self) -> bool {
+        match self {
+            DesignReport::Riccati(r) => r.verification.passed,
+            DesignReport::Lmi(r) => r.verification.passed,
+        }
+    }
+    /// The method as the report names it (e.g. `reliable (Theorem 5)`).
+    pub fn method(&self) -> &str {
+        match self {
+            DesignReport::Riccati(r) => &r.method,
+            DesignReport::Lmi(r) => &r.method,
+        }
+    }
+    pub fn to_text(&self) -> String {
+        match self {
+            DesignReport::Riccati(r) => r.to_text(),
+            DesignReport::Lmi(r) => r.to_text(),
+        }
+    }
+}
+
+impl RiccatiDesignReport {
+    pub fn to_text(&self) -> String {
+        let mut out = String::new();
+        let _ = writeln!(out, "model: {}", self.model);
+        let _ = writeln!(out, "method: {}", self.method);
+        if self.faults.is_empty() {
+            let _ = writeln!(out, "faults: none (nominal LQR, thesis (4.3)-(4.4))");
+        } else {
+            let list: Vec<String> = self
+                .faults
+                .iter()
+                .map(|f| format!("{} up to {:.0} % loss", f.actuator, 100.0 * f.eps_max))
+                .collect();
+            let _ = writeln!(out, "faults: {}", list.join(", "));
+        }
+        let _ = writeln!(out, "ARE relative residual: {:.2e}", self.relative_residual);
+        let _ = writeln!(out, "\ngain K (u = Kx):");
+        write_matrix(&mut out, &self.k, &self.inputs, &self.states);
+        let _ = writeln!(
+            out,
+            "\nclosed-loop poles{}:",
+            if self.faults.is_empty() {
+                ""
+            } else {
+                " at the worst fault"
+            }
+        );
+        write_poles(&mut out, &self.closed_loop_poles);
+        let v = &self.verification;
+        let _ = writeln!(
+            out,
+            "\nverification: {}",
+            if v.passed { "PASSED" } else { "FAILED" }
+        );
+        match &v.sweep {
+            None => {
+                let _ = writeln!(out, "  max closed-loop real part: {:.4e}", v.max_real_part);
+                let _ = writeln!(
+                    out,
+                    "  optimal cost {}: {:.6e}",
+                    v.cost_bound_kind, v.cost_bound
+                );
+            }
+            Some(s) => {
+                let _ = writeln!(
+                    out,
+                    "  fault sweep: {} cases ({} points per actuator, corners included)",
+                    s.cases_checked, s.grid_points_per_actuator
+                );
+                let _ = writeln!(
+                    out,
+                    "  max closed-loop real part over the sweep: {:.4e} at eps = {}",
+                    v.max_real_part,
+                    eps_list(&s.worst_stability_eps)
+                );
+                let _ = writeln!(
+                    out,
+                    "  Lemma 2 inequality (4.13): max eigenvalue {:.3e} (roundoff allowance {:.1e}) -> {}",
+                    s.max_lemma2_eigenvalue,
+                    s.lemma2_tolerance,
+                    if s.lemma2_holds_on_box { "holds on the whole fault box" } else { "VIOLATED" }
+                );
+                let _ = writeln!(
+                    out,
+                    "  worst-case cost bound {}: {:.6e}; largest true cost over the sweep: {:.6e} at eps = {}",
+                    v.cost_bound_kind,
+                    v.cost_bound,
+                    s.max_cost,
+                    eps_list(&s.worst_cost_eps)
+                );
+            }
+        }
+        out
+    }
+}
+
+impl LmiDesignReport {
+    pub fn to_text(&self) -> String {
+        let mut out = String::new();
+        let _ = writeln!(out, "model: {}", self.model);
+        let _ = writeln!(out, "method: {}", self.method);
+        let list: Vec<String> = self
+            .faults
+            .iter()
+            .map(|f| format!("{} up to {:.0} % loss", f.actuator, 100.0 * f.eps_max))
+            .collect();
+        let _ = writeln!(out, "faults: {}", list.join(", "));
+        let _ = writeln!(
+            out,
+            "solver: Clarabel `{}` in {} iterations, {:.3} s ({} formulation, {} scaling, {} objective, t = {:.3e}{})",
+            self.status,
+            self.iterations,
+            self.solve_seconds,
+            self.formulation,
+            self.scaling,
+            self.objective,
+            self.margin_t,
+            if self.components > 1 {
+                format!(", {} independent components", self.components)
+            } else {
+                String::new()
+            }
+        );
+        if let Some(note) = &self.note {
+            let _ = writeln!(out, "note: {note}");
+        }
+        let _ = writeln!(out, "\ngain K (u = Kx):");
+        let _ = write!(out, "  {:>12}", "");
+        for s in &self.states {
+            let _ = write!(out, " {s:>11}");
+        }
+        let _ = writeln!(out);
+        for (row, name) in self.k.iter().zip(&self.inputs) {
+            let _ = write!(out, "  {name:>12}");
+            for v in row {
+                let _ = write!(out, " {v:>11.4e}");
+            }
+            let _ = writeln!(out);
+        }
+        let _ = writeln!(out, "\nclosed-loop poles at the worst fault:");
+        for p in &self.closed_loop_poles {
+            if p[1] == 0.0 {
+                let _ = writeln!(out, "  {:>12.6}", p[0]);
+            } else if p[1] > 0.0 {
+                let _ = writeln!(out, "  {:>12.6} ± {:<10.6}i", p[0], p[1]);
+            }
+        }
+        let v = &self.verification;
+        let _ = writeln!(
+            out,
+            "\nverification: {}",
+            if v.passed { "PASSED" } else { "FAILED" }
+        );
+        let _ = writeln!(out, "  proved: {}", v.proved);
+        for b in &v.lmi_blocks {
+            let _ = writeln!(
+                out,
+                "    {:<28} {:>3}x{:<3} margin {:>10.3e} (allowance {:.1e}) {}",
+                b.name,
+                b.size,
+                b.size,
+                b.margin,
+                b.tolerance,
+                if b.holds { "holds" } else { "FAILS" }
+            );
+        }
+        let _ = writeln!(out, "  sampled: {}", v.sampled);
+        let _ = writeln!(
+            out,
+            "  cost bound {}: {:.6e}",
+            v.cost_bound_kind, v.cost_bound
+        );
+        out
+    }
+}
