@@ -57,16 +57,16 @@ pub enum DesignMethod {
     Nominal,
     /// Worst-case ARE design, Theorem 2 (one actuator) or Theorem 3 (several).
     Reconfigurable,
-    /// LMI (4.20) of Corollary 1 on a polytope of A matrices (`crate::lmi_design`).
+    /// LMI (4.20) of Corollary 1 on a polytope of A matrices.
     Polytopic,
-    /// LMIs (4.23)-(4.24) of Theorem 5 (`crate::lmi_design`).
+    /// LMIs (4.23)-(4.24) of Theorem 5.
     Reliable,
-    /// Theorem 6, min λ subject to (4.36)-(4.38) (`crate::lmi_design`).
+    /// Theorem 6, min λ subject to (4.36)-(4.38).
     GuaranteedCost,
 }
 
 impl DesignMethod {
-    /// The LMI designs, whose reports come from [`crate::lmi_design::design`].
+    /// The LMI designs (Corollary 1, Theorems 5 and 6): their reports are [`LmiDesignReport`]s.
     pub fn is_lmi(self) -> bool {
         matches!(
             self,
