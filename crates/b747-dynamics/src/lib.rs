@@ -50,6 +50,7 @@ pub mod data;
 pub mod envelope;
 pub mod linearize;
 pub mod modes;
+pub mod report;
 pub mod simulate;
 pub mod trim;
 
