@@ -2,9 +2,9 @@
 //! reads the file, hands the experiment to `montecarlo`, writes `summary.json`,
 //! `trials.jsonl`, the robustness-profile heat map and the single-flight figures.
 
-use crate::campaign_plots::{render_flights, render_profile, FlightTrace};
 use crate::scenario::{FlightSpecEntry, Meta, ReportSpec};
 use crate::FtcError;
+use ftc_report::campaign::{render_flights, render_profile, FlightTrace};
 use montecarlo::campaign::{merge_shards, run_campaign, trial_rng, CampaignSummary, Cell, Shard};
 use montecarlo::flight::{SwitchingCampaignSpec, SwitchingFlight};
 use serde::Serialize;

@@ -305,7 +305,18 @@ pub fn write_summary(summary: &ScenarioSummary, out: &Path) -> Result<(), FtcErr
             .map_err(|e| FtcError::Input(format!("cannot write {}: {e}", p.display())))
     };
     write("summary.json", json)?;
-    write("index.html", crate::html::scenario_page(summary))
+    let studies: Vec<&str> = summary.studies.iter().map(|s| s.as_str()).collect();
+    let page = ftc_report::html::ScenarioPage {
+        scenario: &summary.scenario,
+        title: &summary.title,
+        thesis: &summary.thesis,
+        description: &summary.description,
+        thesis_reports: &summary.thesis_reports,
+        studies: &studies,
+        numbers: &summary.numbers(),
+        files: &summary.files,
+    };
+    write("index.html", ftc_report::html::scenario_page(&page))
 }
 
 /// `ftc run FILE --out DIR [--shard i/n]`.

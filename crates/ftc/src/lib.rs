@@ -20,18 +20,18 @@
 //!   anything is computed, then run, and one `summary.json` and `index.html` written.
 //! - [`study`]: the identification and `[[designs]]` studies (`lft-uncertainty`,
 //!   `riccati`, `lmi-synthesis`), with eigenvalue maps.
-//! - [`run`], [`plots`]: the simulation study, flown with `fdi-observer` (CSV time series,
-//!   SVG/PNG figures).
-//! - [`campaign`], [`campaign_plots`]: the campaign study (Monte Carlo on the nonlinear
-//!   B747 with `montecarlo`, optionally one `--shard`), `ftc merge`, and the
-//!   robustness-profile heat map and single-flight figures.
+//! - [`run`], [`plots`]: the simulation study, flown with `fdi-observer` (CSV time series;
+//!   its figures filled from the runs and drawn by `ftc-report`).
+//! - [`campaign`]: the campaign study (Monte Carlo on the nonlinear B747 with `montecarlo`,
+//!   optionally one `--shard`) and `ftc merge`; its figures are drawn by `ftc-report`.
 //! - [`analyze`]: `ftc analyze FILE`, the certified robust stability margin of a closed
 //!   loop (numerics in `lmi_synthesis::analyze`), and the margin the LMI designs report.
-//! - [`html`]: the `index.html` pages.
 //! - [`output`]: the output directory: created if needed, refused when it holds a symbolic
 //!   link, and cleared of exactly the files an earlier run wrote.
-//! - [`reproduce`]: `ftc reproduce`, every scenario of `configs/thesis/`, `index.html` and
-//!   `index.md`.
+//! - [`reproduce`]: `ftc reproduce`, every scenario of `configs/thesis/`, and its
+//!   `index.html` and `index.md` (written by `ftc_report::index`).
+//!
+//! Figures and HTML pages are `ftc-report`'s: this crate hands it the results.
 //!
 //! ```
 //! let model = ftc::inputs::load_model(None).unwrap(); // the embedded Appendix B model
@@ -42,10 +42,8 @@
 pub mod aircraft;
 pub mod analyze;
 pub mod campaign;
-pub mod campaign_plots;
 pub mod check;
 pub mod commands;
-pub mod html;
 pub mod identify;
 pub mod inputs;
 pub mod lmi_design;
@@ -73,4 +71,7 @@ pub enum FtcError {
     /// An LMI design failed (solver status, infeasibility, bad data), with what to change.
     #[error("{0}")]
     Lmi(String),
+    /// A figure could not be drawn or written.
+    #[error(transparent)]
+    Report(#[from] ftc_report::ReportError),
 }

@@ -56,12 +56,8 @@ pub struct SpectrumOutput {
     pub first_model_spectra: Vec<SpectrumPoint>,
 }
 
-/// The poles at one point of the fault grid.
-#[derive(Debug, Serialize)]
-pub struct SpectrumPoint {
-    pub eps: Vec<f64>,
-    pub poles: Vec<[f64; 2]>,
-}
+/// The poles at one point of the fault grid (the eigenvalue map's input).
+pub use ftc_report::SpectrumPoint;
 
 /// `verification` of an LMI design.
 #[derive(Debug, Serialize)]

@@ -275,7 +275,8 @@ fn main() -> ExitCode {
                             "Closed-loop eigenvalues over the fault grid ({} design, Δ = 0); cf. thesis Figure 4.4",
                             out.method
                         );
-                        ftc::campaign_plots::render_eigenvalue_map(&out.verification.spectrum.first_model_spectra, &title, dir, "eigenvalues")?;
+                        ftc::output::prepare(dir)?;
+                        ftc_report::eigenvalues::render_eigenvalue_map(&out.verification.spectrum.first_model_spectra, &title, dir, "eigenvalues")?;
                     }
                     Ok(out)
                 }).map(|out| (render(&out, json, |o| o.to_text()).0, out.verification.passed))

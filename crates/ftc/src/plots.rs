@@ -1,69 +1,14 @@
-//! The figures of a scenario (`[[plots]]`): stacked panels of time series, written as SVG and
-//! PNG with `plotters`. The font is DejaVu Sans, embedded (`assets/DejaVuSans.ttf`, license in
-//! `assets/DejaVuSans-LICENSE.txt`), so no system font library is needed.
+//! The figures of a simulation (`[[plots]]`): each `[[plots.panels]]` entry resolved against
+//! the model, the monitored channels and the run labels, and filled from the flown runs into
+//! an [`ftc_report::Figure`], which `ftc-report` draws as SVG and PNG.
 
 use crate::run::{Flown, RunResult};
 use crate::scenario::PanelSpec;
 use crate::FtcError;
 use ftc_core::LinearModel;
-use plotters::coord::Shift;
-use plotters::prelude::*;
-use plotters::style::FontStyle;
+use ftc_report::figure::MAX_PIXELS;
+use ftc_report::{Figure, Line, LineColor, Panel};
 use std::path::Path;
-use std::sync::Once;
-
-static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
-static REGISTER: Once = Once::new();
-
-pub(crate) fn register_font() {
-    REGISTER.call_once(|| {
-        // The embedded font is valid; a failure would only lose the text, not the plot.
-        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
-    });
-}
-
-const PALETTE: [RGBColor; 8] = [
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(255, 127, 14),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-    RGBColor(23, 190, 207),
-];
-
-/// One line of a panel: its legend, colour, dash, and segments (NaN breaks a line).
-struct Line {
-    label: String,
-    color: RGBColor,
-    dashed: bool,
-    segments: Vec<Vec<(f64, f64)>>,
-}
-
-struct Panel {
-    title: String,
-    y_label: String,
-    lines: Vec<Line>,
-    /// Horizontal guide lines `(value, label)`.
-    guides: Vec<(f64, String)>,
-}
-
-fn segments(t: &[f64], v: impl Iterator<Item = f64>) -> Vec<Vec<(f64, f64)>> {
-    let mut out = vec![];
-    let mut cur = vec![];
-    for (&t, v) in t.iter().zip(v) {
-        if v.is_finite() {
-            cur.push((t, v));
-        } else if !cur.is_empty() {
-            out.push(std::mem::take(&mut cur));
-        }
-    }
-    if !cur.is_empty() {
-        out.push(cur);
-    }
-    out
-}
 
 fn scale_unit(unit: &str, want: Option<&str>) -> Result<(f64, String), String> {
     match want {
@@ -259,9 +204,6 @@ fn resolve_panel(
     })
 }
 
-/// Plot sizes `ftc` draws (pixels): beyond them a typo would allocate gigabytes.
-const MAX_PIXELS: u32 = 20_000;
-
 /// Checks every `[[plots]]` entry against the model, the monitored inputs and the run
 /// labels, before anything is computed (part of `crate::run::check_scenario`).
 pub(crate) fn check_plots(
@@ -394,15 +336,17 @@ fn build_panel(flown: &Flown, spec: &PanelSpec, key: &str) -> Result<Panel, FtcE
             // Several runs of one signal: a colour per run. Several signals: a colour per
             // signal (runs then differ by their dash).
             let color = if multi_run && chans.len() == 1 {
-                PALETTE[r.color % PALETTE.len()]
+                LineColor::Palette(r.color)
             } else {
-                PALETTE[ci % PALETTE.len()]
+                LineColor::Palette(ci)
             };
             lines.push(Line {
                 label,
                 color,
                 dashed: r.line == "dashed",
-                segments: segments(&r.series.t, (0..r.series.t.len()).map(|s| get(r, s))),
+                points: (0..r.series.t.len())
+                    .map(|s| (r.series.t[s], get(r, s)))
+                    .collect(),
             });
         }
     }
@@ -418,9 +362,15 @@ fn build_panel(flown: &Flown, spec: &PanelSpec, key: &str) -> Result<Panel, FtcE
             if let Some(r) = runs.first() {
                 lines.push(Line {
                     label: "reference".into(),
-                    color: RGBColor(110, 110, 110),
+                    color: LineColor::Reference,
                     dashed: false,
-                    segments: segments(&r.series.t, r.series.reference.iter().map(|v| k * v)),
+                    points: r
+                        .series
+                        .t
+                        .iter()
+                        .zip(&r.series.reference)
+                        .map(|(&t, v)| (t, k * v))
+                        .collect(),
                 });
             }
         }
@@ -457,129 +407,10 @@ fn build_panel(flown: &Flown, spec: &PanelSpec, key: &str) -> Result<Panel, FtcE
     })
 }
 
-type PlotResult<T> = Result<T, String>;
-
-fn draw<DB: DrawingBackend>(
-    root: DrawingArea<DB, Shift>,
-    title: &str,
-    panels: &[Panel],
-    t_end: f64,
-) -> PlotResult<()>
-where
-    DB::ErrorType: 'static,
-{
-    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("{x:?}");
-    root.fill(&WHITE).map_err(e)?;
-    let root = if title.is_empty() {
-        root
-    } else {
-        root.titled(title, ("sans-serif", 22)).map_err(e)?
-    };
-    let areas = root.split_evenly((panels.len(), 1));
-    for (panel, area) in panels.iter().zip(areas) {
-        let mut lo = f64::INFINITY;
-        let mut hi = f64::NEG_INFINITY;
-        for l in &panel.lines {
-            for (_, v) in l.segments.iter().flatten() {
-                lo = lo.min(*v);
-                hi = hi.max(*v);
-            }
-        }
-        for (g, _) in &panel.guides {
-            lo = lo.min(*g);
-            hi = hi.max(*g);
-        }
-        if !lo.is_finite() {
-            lo = -1.0;
-            hi = 1.0;
-        }
-        let span = (hi - lo).max(1e-12 * hi.abs().max(1.0));
-        let (lo, hi) = (lo - 0.05 * span, hi + 0.08 * span);
-        let mut chart = ChartBuilder::on(&area)
-            .caption(&panel.title, ("sans-serif", 17))
-            .margin(8)
-            .margin_right(30)
-            .x_label_area_size(42)
-            .y_label_area_size(80)
-            .build_cartesian_2d(0.0..t_end, lo..hi)
-            .map_err(e)?;
-        chart
-            .configure_mesh()
-            .x_desc("time (s)")
-            .y_desc(&panel.y_label)
-            .label_style(("sans-serif", 13))
-            .axis_desc_style(("sans-serif", 14))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(e)?;
-        for (g, label) in &panel.guides {
-            let style = ShapeStyle {
-                color: RGBColor(120, 120, 120).to_rgba(),
-                filled: false,
-                stroke_width: 1,
-            };
-            let s = chart
-                .draw_series(DashedLineSeries::new(
-                    vec![(0.0, *g), (t_end, *g)],
-                    4,
-                    4,
-                    style,
-                ))
-                .map_err(e)?;
-            if !label.is_empty() {
-                s.label(format!("threshold {label}"))
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
-            }
-        }
-        for l in &panel.lines {
-            let style = ShapeStyle {
-                color: l.color.to_rgba(),
-                filled: false,
-                stroke_width: 2,
-            };
-            let mut labelled = false;
-            for seg in &l.segments {
-                let anno = if l.dashed {
-                    chart
-                        .draw_series(DashedLineSeries::new(seg.clone(), 8, 5, style))
-                        .map_err(e)?
-                } else {
-                    chart
-                        .draw_series(LineSeries::new(seg.clone(), style))
-                        .map_err(e)?
-                };
-                if !labelled {
-                    labelled = true;
-                    let dashed = l.dashed;
-                    anno.label(l.label.clone()).legend(move |(x, y)| {
-                        if dashed {
-                            PathElement::new(vec![(x, y), (x + 8, y)], style)
-                        } else {
-                            PathElement::new(vec![(x, y), (x + 20, y)], style)
-                        }
-                    });
-                }
-            }
-        }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(160, 160, 160))
-            .label_font(("sans-serif", 12))
-            .position(SeriesLabelPosition::UpperLeft)
-            .draw()
-            .map_err(e)?;
-    }
-    root.present().map_err(e)?;
-    Ok(())
-}
-
 /// Writes `DIR/<name>.svg` and `DIR/<name>.png` for every `[[plots]]` entry; returns the
 /// file names.
 pub fn render(flown: &Flown, out: &Path) -> Result<Vec<String>, FtcError> {
-    register_font();
     let mut files = vec![];
-    let t_end = flown.scenario.simulation.duration;
     for (pi, plot) in flown.scenario.plots.iter().enumerate() {
         let key = format!("plots[{pi}] (`{}`)", plot.name);
         let panels = plot
@@ -588,31 +419,16 @@ pub fn render(flown: &Flown, out: &Path) -> Result<Vec<String>, FtcError> {
             .enumerate()
             .map(|(k, p)| build_panel(flown, p, &format!("{key}.panels[{k}]")))
             .collect::<Result<Vec<_>, _>>()?;
-        if panels.is_empty() {
-            return Err(FtcError::Input(format!("{key}: no panels")));
-        }
         let size = (
             plot.width,
             plot.panel_height * panels.len() as u32 + if plot.title.is_empty() { 0 } else { 40 },
         );
-        let svg = out.join(format!("{}.svg", plot.name));
-        let png = out.join(format!("{}.png", plot.name));
-        draw(
-            SVGBackend::new(&svg, size).into_drawing_area(),
-            &plot.title,
-            &panels,
-            t_end,
-        )
-        .map_err(|m| FtcError::Input(format!("{key}: cannot draw {}: {m}", svg.display())))?;
-        draw(
-            BitMapBackend::new(&png, size).into_drawing_area(),
-            &plot.title,
-            &panels,
-            t_end,
-        )
-        .map_err(|m| FtcError::Input(format!("{key}: cannot draw {}: {m}", png.display())))?;
-        files.push(format!("{}.svg", plot.name));
-        files.push(format!("{}.png", plot.name));
+        let figure = Figure {
+            title: plot.title.clone(),
+            x_end: flown.scenario.simulation.duration,
+            panels,
+        };
+        files.extend(ftc_report::write_figure(out, &plot.name, &figure, size)?);
     }
     Ok(files)
 }

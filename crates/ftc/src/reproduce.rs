@@ -12,6 +12,7 @@ use crate::campaign::{CampaignOutput, CampaignScenario};
 use crate::check::{self, Study};
 use crate::run::Summary;
 use crate::FtcError;
+use ftc_report::index::{index_html, index_markdown, Index, IndexEntry, QuickRun};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -268,134 +269,24 @@ fn reproduce_one(path: &Path, out: &Path, quick: bool, resume: bool) -> FigureEn
     entry
 }
 
-fn studies_text(studies: &[Study]) -> String {
-    studies
+/// The index pages' view of the entries.
+fn index_entries(figures: &[FigureEntry]) -> Vec<IndexEntry<'_>> {
+    figures
         .iter()
-        .map(|s| s.as_str())
-        .collect::<Vec<_>>()
-        .join(", ")
-}
-
-fn index_html(configs: &Path, figures: &[FigureEntry], quick: bool) -> String {
-    let mut intro = format!(
-        "<p>Every scenario of <code>{}</code>, run by <code>ftc reproduce{}</code>. Each section puts what the thesis reports beside the key numbers of this run (all of them are in the scenario's <code>summary.json</code>), then its figures; click a figure for its SVG.</p>",
-        crate::html::escape(&configs.display().to_string()),
-        if quick { " --quick" } else { "" }
-    );
-    if quick {
-        let _ = write!(
-            intro,
-            "<p class=\"fail\"><b>Quick run</b>: the campaigns were shrunk to {QUICK_TRIALS_PER_CELL} flights per cell and their first and last fault levels (and controller levels, when no recorded flight needs the others), and the envelope identification to a {}x{}x{} grid; those numbers are not the thesis's. Run without <code>--quick</code> for them.</p>",
-            QUICK_ENVELOPE_GRID[0], QUICK_ENVELOPE_GRID[1], QUICK_ENVELOPE_GRID[2]
-        );
-    }
-    let _ = write!(intro, "<ul>");
-    for f in figures {
-        let name = if f.scenario.is_empty() {
-            &f.file
-        } else {
-            &f.scenario
-        };
-        let _ = write!(
-            intro,
-            "<li>{}{}</li>",
-            crate::html::escape(&crate::html::heading(&f.thesis, name)),
-            if f.error.is_some() { " (FAILED)" } else { "" }
-        );
-    }
-    let _ = write!(intro, "</ul>");
-    let sections: Vec<crate::html::Section<'_>> = figures
-        .iter()
-        .map(|f| crate::html::Section {
-            heading: crate::html::heading(
-                &f.thesis,
-                if f.scenario.is_empty() {
-                    &f.file
-                } else {
-                    &f.scenario
-                },
-            ),
+        .map(|f| IndexEntry {
+            file: &f.file,
+            scenario: &f.scenario,
+            studies: f.studies.iter().map(|s| s.as_str()).collect(),
+            thesis: &f.thesis,
             title: &f.title,
             description: &f.description,
-            scenario_file: Some(&f.file),
             thesis_reports: &f.thesis_reports,
+            dir: &f.dir,
             numbers: &f.numbers,
-            pngs: f.pngs.clone(),
-            links: if f.error.is_none() {
-                vec![
-                    format!("{}/summary.json", f.dir),
-                    format!("{}/index.html", f.dir),
-                ]
-            } else {
-                vec![]
-            },
+            pngs: &f.pngs,
             error: f.error.as_deref(),
         })
-        .collect();
-    crate::html::page("The thesis, reproduced", &intro, &sections)
-}
-
-fn index_markdown(configs: &Path, figures: &[FigureEntry], quick: bool) -> String {
-    let mut s = String::from("# The thesis, reproduced\n\n");
-    let _ = writeln!(
-        s,
-        "Every scenario of `{}`, run by `ftc reproduce{}`. Each section names the thesis \
-         figure the scenario reproduces, the key numbers of its `summary.json` and its plots.\n",
-        configs.display(),
-        if quick { " --quick" } else { "" }
-    );
-    if quick {
-        let _ = writeln!(
-            s,
-            "**Quick run**: the campaigns were shrunk to {QUICK_TRIALS_PER_CELL} flights per \
-             cell and their first and last fault levels (and controller levels, when no \
-             recorded flight needs the others), and the envelope identification to a \
-             {}x{}x{} grid; their numbers are not the thesis's. Run without `--quick` for \
-             those.\n",
-            QUICK_ENVELOPE_GRID[0], QUICK_ENVELOPE_GRID[1], QUICK_ENVELOPE_GRID[2]
-        );
-    }
-    for f in figures {
-        let thesis = if f.thesis.is_empty() {
-            "(no thesis reference)"
-        } else {
-            &f.thesis
-        };
-        let name = if f.scenario.is_empty() {
-            &f.file
-        } else {
-            &f.scenario
-        };
-        let _ = writeln!(s, "## {thesis}: `{name}`\n");
-        if !f.title.is_empty() {
-            let _ = writeln!(s, "{}\n", f.title);
-        }
-        let _ = writeln!(s, "Scenario `{}` ({}).", f.file, studies_text(&f.studies));
-        if let Some(e) = &f.error {
-            let _ = writeln!(s, "\n**Failed**: {e}\n");
-            continue;
-        }
-        let _ = writeln!(
-            s,
-            "Output [`{}/`]({}/), [`summary.json`]({}/summary.json).\n",
-            f.dir, f.dir, f.dir
-        );
-        if !f.thesis_reports.is_empty() {
-            let _ = writeln!(s, "The thesis reports:\n");
-            for n in &f.thesis_reports {
-                let _ = writeln!(s, "- {n}");
-            }
-            let _ = writeln!(s, "\nThis run:\n");
-        }
-        for n in &f.numbers {
-            let _ = writeln!(s, "- {n}");
-        }
-        s.push('\n');
-        for p in &f.pngs {
-            let _ = writeln!(s, "[![{p}]({p})]({p})\n");
-        }
-    }
-    s
+        .collect()
 }
 
 /// `ftc reproduce`: every scenario of `configs` into `out/<name>/` (emptied first unless
@@ -440,11 +331,21 @@ pub fn reproduce(
     };
     let mut figures = figures;
     figures.sort_by(|a, b| (rank(&a.thesis), &a.file).cmp(&(rank(&b.thesis), &b.file)));
+    let configs_text = configs.display().to_string();
+    let entries = index_entries(&figures);
+    let pages = Index {
+        configs: &configs_text,
+        entries: &entries,
+        quick: quick.then_some(QuickRun {
+            trials_per_cell: QUICK_TRIALS_PER_CELL,
+            envelope_grid: QUICK_ENVELOPE_GRID,
+        }),
+    };
     let index = out.join("index.md");
-    std::fs::write(&index, index_markdown(configs, &figures, quick))
+    std::fs::write(&index, index_markdown(&pages))
         .map_err(|e| FtcError::Input(format!("cannot write {}: {e}", index.display())))?;
     let index_html_path = out.join("index.html");
-    std::fs::write(&index_html_path, index_html(configs, &figures, quick))
+    std::fs::write(&index_html_path, index_html(&pages))
         .map_err(|e| FtcError::Input(format!("cannot write {}: {e}", index_html_path.display())))?;
     Ok(ReproduceReport {
         out: out.display().to_string(),

@@ -604,7 +604,8 @@ pub fn run_study(checked: &CheckedStudy, out: &Path) -> Result<StudyOutput, FtcE
                             "{}: closed-loop eigenvalues for every fault on the grid ({}, Δ = 0)",
                             d.name, o.method
                         );
-                        plot_files.extend(crate::campaign_plots::render_eigenvalue_map(
+                        crate::output::prepare(out)?;
+                        plot_files.extend(ftc_report::eigenvalues::render_eigenvalue_map(
                             &o.verification.spectrum.first_model_spectra,
                             &title,
                             out,

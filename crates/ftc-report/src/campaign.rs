@@ -1,8 +1,8 @@
-//! Figures of a campaign: the robustness profile as a heat map (Figures 5.7 and 5.8) and the
-//! states and state derivatives of single flights (Figures 5.5 and 5.6), SVG and PNG.
+//! Figures of a campaign: the robustness profile as a heat map (thesis Figures 5.7 and 5.8)
+//! and the states and state derivatives of single flights (Figures 5.5 and 5.6), SVG and PNG,
+//! drawn from `montecarlo`'s results.
 
-use crate::plots::register_font;
-use crate::FtcError;
+use crate::{draw_error, register_font, svg_and_png, DrawError, ReportError};
 use montecarlo::campaign::CampaignSummary;
 use montecarlo::flight::FlightSample;
 use montecarlo::judge::JudgeSettings;
@@ -52,41 +52,13 @@ impl FlightTrace {
     }
 }
 
-/// Draws one figure twice, as `<stem>.svg` and `<stem>.png` in `out`, and returns the two file
-/// names. (A macro because the drawing code is generic over the backend and a closure cannot
-/// be.)
-macro_rules! svg_and_png {
-    ($out:expr, $stem:expr, $size:expr, |$root:ident| $draw:expr) => {{
-        let mut files = Vec::with_capacity(2);
-        for ext in ["svg", "png"] {
-            let name = format!("{}.{ext}", $stem);
-            let path = $out.join(&name);
-            if ext == "svg" {
-                let $root = SVGBackend::new(&path, $size).into_drawing_area();
-                $draw?;
-                $root.present().map_err(plot_error)?;
-            } else {
-                let $root = BitMapBackend::new(&path, $size).into_drawing_area();
-                $draw?;
-                $root.present().map_err(plot_error)?;
-            }
-            files.push(name);
-        }
-        files
-    }};
-}
-
-fn plot_error(e: impl std::fmt::Display) -> FtcError {
-    FtcError::Input(format!("plot: {e}"))
-}
-
 /// Heat map of `P(stable and safe)` per (fault, controller) cell; cells with an unstable
 /// flight are outlined in black and carry a `U`, cells with an unsafe one an `S`.
 pub fn render_profile(
     summary: &CampaignSummary,
     title: &str,
     out: &Path,
-) -> Result<Vec<String>, FtcError> {
+) -> Result<Vec<String>, ReportError> {
     register_font();
     let mut faults: Vec<f64> = vec![];
     let mut controllers: Vec<String> = vec![];
@@ -123,11 +95,11 @@ fn draw_profile<DB: DrawingBackend>(
     faults: &[f64],
     controllers: &[String],
     title: &str,
-) -> Result<(), FtcError>
+) -> Result<(), DrawError>
 where
     DB::ErrorType: 'static,
 {
-    root.fill(&WHITE).map_err(plot_error)?;
+    root.fill(&WHITE).map_err(draw_error)?;
     let (main, legend) = root.split_horizontally(880);
     let caption = if title.is_empty() {
         "robustness profile".to_string()
@@ -146,7 +118,7 @@ where
         .x_label_area_size(60)
         .y_label_area_size(70)
         .build_cartesian_2d(0f64..controllers.len() as f64, 0f64..faults.len() as f64)
-        .map_err(plot_error)?;
+        .map_err(draw_error)?;
     // Short labels: the bank's names end in the design level ("elevator_90" -> "90 %").
     let ctrl_labels: Vec<String> = controllers
         .iter()
@@ -186,7 +158,7 @@ where
         .y_desc("actual loss of effectiveness")
         .axis_desc_style(("sans-serif", 15))
         .draw()
-        .map_err(plot_error)?;
+        .map_err(draw_error)?;
     for c in &summary.profile {
         let (Some(i), Some(j)) = (
             controllers.iter().position(|n| *n == c.controller),
@@ -201,7 +173,7 @@ where
                 [(x0, y0), (x0 + 1.0, y0 + 1.0)],
                 rate_color(rate).filled(),
             )))
-            .map_err(plot_error)?;
+            .map_err(draw_error)?;
         let border = if c.unstable > 0 {
             BLACK.stroke_width(3)
         } else {
@@ -212,7 +184,7 @@ where
                 [(x0, y0), (x0 + 1.0, y0 + 1.0)],
                 border,
             )))
-            .map_err(plot_error)?;
+            .map_err(draw_error)?;
         let mut text = format!("{rate:.2}");
         if c.unstable > 0 {
             text.push_str(" U");
@@ -225,7 +197,7 @@ where
                 (x0 + 0.18, y0 + 0.62),
                 ("sans-serif", 13).into_font(),
             )))
-            .map_err(plot_error)?;
+            .map_err(draw_error)?;
     }
     // Colour bar.
     let mut bar = ChartBuilder::on(&legend)
@@ -235,19 +207,19 @@ where
         .y_label_area_size(40)
         .caption("P", ("sans-serif", 15))
         .build_cartesian_2d(0f64..1f64, 0f64..1f64)
-        .map_err(plot_error)?;
+        .map_err(draw_error)?;
     bar.configure_mesh()
         .disable_mesh()
         .disable_x_axis()
         .y_labels(6)
         .y_label_style(("sans-serif", 12))
         .draw()
-        .map_err(plot_error)?;
+        .map_err(draw_error)?;
     bar.draw_series((0..100).map(|k| {
         let v = k as f64 / 100.0;
         Rectangle::new([(0.0, v), (1.0, v + 0.01)], rate_color(v + 0.005).filled())
     }))
-    .map_err(plot_error)?;
+    .map_err(draw_error)?;
     let _ = legend.draw(&Text::new(
         "U: a flight unstable",
         (2, 660),
@@ -274,7 +246,7 @@ pub fn render_flights(
     title: &str,
     name: &str,
     out: &Path,
-) -> Result<Vec<String>, FtcError> {
+) -> Result<Vec<String>, ReportError> {
     register_font();
     let mut files = vec![];
     for derivatives in [false, true] {
@@ -317,11 +289,11 @@ fn draw_flights<DB: DrawingBackend>(
     judge: &JudgeSettings,
     title: &str,
     derivatives: bool,
-) -> Result<(), FtcError>
+) -> Result<(), DrawError>
 where
     DB::ErrorType: 'static,
 {
-    root.fill(&WHITE).map_err(plot_error)?;
+    root.fill(&WHITE).map_err(draw_error)?;
     let what = if derivatives {
         "state derivatives (Table 5.1 bounds dashed, judged over the last 5 s)"
     } else {
@@ -329,7 +301,7 @@ where
     };
     let root = root
         .titled(&format!("{title}: {what}"), ("sans-serif", 20))
-        .map_err(plot_error)?;
+        .map_err(draw_error)?;
     let panels = root.split_evenly((5, 2));
     let t_end = traces
         .iter()
@@ -371,14 +343,14 @@ where
                 ("sans-serif", 15),
             )
             .build_cartesian_2d(0.0..t_end, (lo - pad)..(hi + pad))
-            .map_err(plot_error)?;
+            .map_err(draw_error)?;
         chart
             .configure_mesh()
             .x_desc("time (s)")
             .y_desc(unit)
             .label_style(("sans-serif", 12))
             .draw()
-            .map_err(plot_error)?;
+            .map_err(draw_error)?;
         for (n, tr) in traces.iter().enumerate() {
             let color = LINE_COLORS[n % LINE_COLORS.len()];
             chart
@@ -386,7 +358,7 @@ where
                     (0..tr.t.len()).map(|k| (tr.t[k], value(tr, k))),
                     color.stroke_width(2),
                 ))
-                .map_err(plot_error)?
+                .map_err(draw_error)?
                 .label(tr.label.clone())
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
@@ -401,7 +373,7 @@ where
                         4,
                         BLACK.stroke_width(1),
                     ))
-                    .map_err(plot_error)?;
+                    .map_err(draw_error)?;
             }
         }
         chart
@@ -411,129 +383,7 @@ where
             .border_style(BLACK)
             .label_font(("sans-serif", 12))
             .draw()
-            .map_err(plot_error)?;
-    }
-    Ok(())
-}
-
-/// Thesis Figure 4.4: the closed-loop eigenvalues at every point of the fault grid, one colour
-/// from the healthy end to the worst fault, in two panels (all poles, and a zoom on the
-/// slowest ones). Writes `eigenvalues.svg` and `eigenvalues.png` into `out`.
-pub fn render_eigenvalue_map(
-    spectra: &[crate::lmi_design::SpectrumPoint],
-    title: &str,
-    out: &Path,
-    stem: &str,
-) -> Result<Vec<String>, FtcError> {
-    register_font();
-    crate::output::prepare(out)?;
-    Ok(svg_and_png!(out, stem, (1200, 560), |root| {
-        draw_eigenvalues(&root, spectra, title)
-    }))
-}
-
-fn draw_eigenvalues<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
-    spectra: &[crate::lmi_design::SpectrumPoint],
-    title: &str,
-) -> Result<(), FtcError>
-where
-    DB::ErrorType: 'static,
-{
-    root.fill(&WHITE).map_err(plot_error)?;
-    let root = root.titled(title, ("sans-serif", 19)).map_err(plot_error)?;
-    let (left, right) = root.split_horizontally(600);
-    let all: Vec<(f64, f64)> = spectra
-        .iter()
-        .flat_map(|p| p.poles.iter().map(|z| (z[0], z[1])))
-        .collect();
-    let extent = |pts: &[(f64, f64)]| {
-        let (mut x0, mut x1, mut y0, mut y1) = (
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-        );
-        for &(x, y) in pts {
-            x0 = x0.min(x);
-            x1 = x1.max(x);
-            y0 = y0.min(y);
-            y1 = y1.max(y);
-        }
-        let px = ((x1 - x0) * 0.08).max(1e-4);
-        let py = ((y1 - y0) * 0.08).max(1e-2);
-        (x0 - px, (x1 + px).max(px), y0 - py, y1 + py)
-    };
-    // The zoom: poles with real part above a tenth of the slowest-but-fastest spread.
-    let slow: Vec<(f64, f64)> = all.iter().copied().filter(|p| p.0 > -0.1).collect();
-    let n = spectra.len().max(2) as f64;
-    for (area, pts, caption) in [
-        (&left, &all[..], "all closed-loop poles"),
-        (
-            &right,
-            &slow[..],
-            "zoom: poles with Re > -0.1 (the slow modes)",
-        ),
-    ] {
-        if pts.is_empty() {
-            continue;
-        }
-        let (x0, x1, y0, y1) = extent(pts);
-        let mut chart = ChartBuilder::on(area)
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
-            .caption(caption, ("sans-serif", 15))
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(plot_error)?;
-        chart
-            .configure_mesh()
-            .x_desc("real part (1/s)")
-            .y_desc("imaginary part (rad/s)")
-            .label_style(("sans-serif", 12))
-            .draw()
-            .map_err(plot_error)?;
-        for (k, point) in spectra.iter().enumerate() {
-            // Blue for the healthy aircraft through red for the worst fault of the grid.
-            let f = k as f64 / (n - 1.0);
-            let color = RGBColor((30.0 + 200.0 * f) as u8, 60, (220.0 - 190.0 * f) as u8);
-            let label = point
-                .eps
-                .iter()
-                .map(|e| format!("{:.0} %", e * 100.0))
-                .collect::<Vec<_>>()
-                .join(", ");
-            let series = chart
-                .draw_series(
-                    point
-                        .poles
-                        .iter()
-                        .filter(|z| z[0] >= x0 && z[0] <= x1 && z[1] >= y0 && z[1] <= y1)
-                        .map(|z| Cross::new((z[0], z[1]), 4, color.stroke_width(1))),
-                )
-                .map_err(plot_error)?;
-            if k == 0 || k + 1 == spectra.len() {
-                series
-                    .label(format!("loss {label}"))
-                    .legend(move |(x, y)| Cross::new((x + 8, y), 4, color.stroke_width(2)));
-            }
-        }
-        chart
-            .draw_series(DashedLineSeries::new(
-                vec![(0.0, y0), (0.0, y1)],
-                5,
-                4,
-                BLACK.stroke_width(1),
-            ))
-            .map_err(plot_error)?;
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 12))
-            .draw()
-            .map_err(plot_error)?;
+            .map_err(draw_error)?;
     }
     Ok(())
 }

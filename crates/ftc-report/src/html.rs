@@ -1,10 +1,10 @@
-//! The HTML reports: `index.html` of one scenario run (`ftc run`) and of `ftc reproduce`.
+//! The HTML pages: `index.html` of one scenario run ([`scenario_page`]) and the parts the
+//! index over many scenarios is built of ([`page`], [`Section`]).
 //! Each scenario is a section with what the thesis reports on the left, this run's numbers
 //! on the right, and its figures below (PNG, linked to the SVG). Self-contained pages: no
 //! scripts, no external style sheets, relative links only, so the directory can be copied
 //! or served as it is.
 
-use crate::check::ScenarioSummary;
 use std::fmt::Write as _;
 
 /// `&`, `<`, `>` and quotes escaped for HTML text and attributes.
@@ -143,38 +143,56 @@ pub fn heading(thesis: &str, name: &str) -> String {
     }
 }
 
-/// `index.html` of one `ftc run`.
-pub fn scenario_page(summary: &ScenarioSummary) -> String {
-    let numbers = summary.numbers();
-    let pngs: Vec<String> = summary
+/// What the page of one scenario run shows.
+#[derive(Debug, Clone, Copy)]
+pub struct ScenarioPage<'a> {
+    /// The scenario's name.
+    pub scenario: &'a str,
+    pub title: &'a str,
+    /// Its thesis reference (`Figure 4.4`), or empty.
+    pub thesis: &'a str,
+    pub description: &'a str,
+    /// What the thesis reports, shown beside this run's numbers.
+    pub thesis_reports: &'a [String],
+    /// The studies run, in order.
+    pub studies: &'a [&'a str],
+    /// This run's key numbers, one line each.
+    pub numbers: &'a [String],
+    /// Every file written, relative to the page: PNGs are shown (linked to their SVG), the
+    /// others but `index.html` linked.
+    pub files: &'a [String],
+}
+
+/// `index.html` of one scenario run (`ftc run`).
+pub fn scenario_page(p: &ScenarioPage<'_>) -> String {
+    let pngs: Vec<String> = p
         .files
         .iter()
         .filter(|f| f.ends_with(".png"))
         .cloned()
         .collect();
-    let links: Vec<String> = summary
+    let links: Vec<String> = p
         .files
         .iter()
         .filter(|f| !f.ends_with(".png") && !f.ends_with(".svg") && *f != "index.html")
         .cloned()
         .collect();
     let s = Section {
-        heading: heading(&summary.thesis, &summary.scenario),
-        title: &summary.title,
-        description: &summary.description,
+        heading: heading(p.thesis, p.scenario),
+        title: p.title,
+        description: p.description,
         scenario_file: None,
-        thesis_reports: &summary.thesis_reports,
-        numbers: &numbers,
+        thesis_reports: p.thesis_reports,
+        numbers: p.numbers,
         pngs,
         links,
         error: None,
     };
-    let studies: Vec<&str> = summary.studies.iter().map(|s| s.as_str()).collect();
     page(
-        &format!("ftc run: {}", summary.scenario),
+        &format!("ftc run: {}", p.scenario),
         &format!(
             "<p class=\"small\">Studies: {}. Every number below is in <a href=\"summary.json\">summary.json</a>.</p>",
-            escape(&studies.join(", "))
+            escape(&p.studies.join(", "))
         ),
         &[s],
     )
@@ -229,5 +247,56 @@ mod tests {
             html.contains("<h3>This run</h3><ul><li>t* = 0.01</li></ul>"),
             "{html}"
         );
+    }
+
+    #[test]
+    fn escape_escapes_markup_and_both_quotes_and_nothing_else() {
+        assert_eq!(
+            escape(r#"a & b < c > d "e" 'f' ε ±"#),
+            "a &amp; b &lt; c &gt; d &quot;e&quot; &#39;f&#39; ε ±"
+        );
+        // Already-escaped text is escaped again (the input is text, not HTML).
+        assert_eq!(escape("&amp;"), "&amp;amp;");
+        assert_eq!(escape(""), "");
+    }
+
+    #[test]
+    fn the_scenario_page_shows_pngs_links_the_other_files_and_lists_the_studies() {
+        let files: Vec<String> = [
+            "run.csv",
+            "fig.svg",
+            "fig.png",
+            "summary.json",
+            "index.html",
+        ]
+        .map(String::from)
+        .to_vec();
+        let reports = vec!["detection at 12.3 s".to_owned()];
+        let numbers = vec!["detections: 1, switches: 1".to_owned()];
+        let html = scenario_page(&ScenarioPage {
+            scenario: "fig3_4",
+            title: "Rudder fault",
+            thesis: "Figure 3.4",
+            description: "a <fault>",
+            thesis_reports: &reports,
+            studies: &["designs", "simulation"],
+            numbers: &numbers,
+            files: &files,
+        });
+        assert!(html.starts_with("<!DOCTYPE html>"));
+        assert!(html.contains("<title>ftc run: fig3_4</title>"), "{html}");
+        assert!(html.contains("<h2>Figure 3.4: fig3_4</h2>"), "{html}");
+        assert!(html.contains("Studies: designs, simulation."), "{html}");
+        assert!(html.contains("<p>a &lt;fault&gt;</p>"), "{html}");
+        assert!(
+            html.contains("<a href=\"fig.svg\"><img src=\"fig.png\" alt=\"fig.png\"></a>"),
+            "{html}"
+        );
+        assert!(
+            html.contains("Files: <a href=\"run.csv\">run.csv</a>, <a href=\"summary.json\">summary.json</a></p>"),
+            "{html}"
+        );
+        assert!(html.contains("<li>detection at 12.3 s</li>"));
+        assert!(html.ends_with("</body></html>\n"));
     }
 }
