@@ -133,7 +133,8 @@ fn figures_that_cannot_be_drawn_are_refused_with_why() {
 
 #[test]
 fn a_missing_directory_is_an_error_naming_the_file_with_its_cause() {
-    let dir = temp_dir("missing").join("not-there");
+    let parent = temp_dir("missing");
+    let dir = parent.join("not-there");
     let e = write_figure(&dir, "x", &two_line_figure(), (300, 300)).unwrap_err();
     match &e {
         ReportError::Plot { path, .. } => assert_eq!(path, &dir.join("x.svg")),
@@ -141,6 +142,7 @@ fn a_missing_directory_is_an_error_naming_the_file_with_its_cause() {
     }
     assert!(std::error::Error::source(&e).is_some());
     assert!(e.to_string().contains("x.svg"), "{e}");
+    std::fs::remove_dir_all(&parent).unwrap();
 }
 
 #[test]
@@ -167,5 +169,69 @@ fn the_eigenvalue_map_labels_the_ends_of_the_fault_grid() {
     }
     // Only the ends of the grid get a legend entry.
     assert!(!svg.contains("loss 50 %"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+fn cell(fault: f64, controller: &str, counts: [u64; 3]) -> montecarlo::campaign::CellSummary {
+    let n = counts.iter().sum::<u64>();
+    let interval = montecarlo::stats::Interval {
+        lower: 0.0,
+        upper: 1.0,
+        confidence: 0.95,
+    };
+    montecarlo::campaign::CellSummary {
+        fault,
+        controller: controller.into(),
+        n,
+        stable_safe: counts[0],
+        stable_unsafe: counts[1],
+        unstable: counts[2],
+        stable_safe_rate: counts[0] as f64 / n as f64,
+        interval,
+        stable_rate: (counts[0] + counts[1]) as f64 / n as f64,
+        stable_interval: interval,
+    }
+}
+
+#[test]
+fn the_profile_marks_unstable_and_unsafe_cells_and_shortens_the_controller_names() {
+    let dir = temp_dir("profile");
+    let summary = montecarlo::campaign::CampaignSummary {
+        name: "t".into(),
+        seed: 1,
+        fingerprint: "f".into(),
+        trials: 16,
+        planned_trials: 16,
+        confidence: 0.95,
+        chernoff_accuracy: 0.5,
+        chernoff_trials_for_5_percent: 738,
+        profile: vec![
+            cell(0.5, "nominal", [4, 0, 0]),
+            cell(0.5, "elevator_90", [3, 1, 0]),
+            cell(0.9, "nominal", [2, 0, 2]),
+            cell(0.9, "elevator_90", [4, 0, 0]),
+        ],
+        seconds: 0.0,
+    };
+    let files = ftc_report::campaign::render_profile(&summary, "Figure 5.7", &dir).unwrap();
+    assert_eq!(files, ["profile.svg", "profile.png"]);
+    let svg = std::fs::read_to_string(dir.join("profile.svg")).unwrap();
+    for text in [
+        "Figure 5.7: P(stable and safe) per cell, N = 4 each",
+        "\n1.00\n",
+        "\n0.75 S\n",
+        "\n0.50 U\n",
+        "\nnominal\n",
+        "\n50 %\n",
+    ] {
+        assert!(svg.contains(text), "no {text:?} in the SVG");
+    }
+    // `elevator_90` is labelled by its level, like the 90 % fault row.
+    assert_eq!(svg.matches("\n90 %\n").count(), 2);
+    assert!(!svg.contains("elevator_90"));
+    // The unstable cell alone has the black border (the SVG writer drops the rectangle's
+    // stroke width); the other three are outlined in white.
+    assert_eq!(svg.matches("fill=\"none\" stroke=\"#000000\"/>").count(), 1);
+    assert_eq!(svg.matches("fill=\"none\" stroke=\"#FFFFFF\"/>").count(), 3);
     std::fs::remove_dir_all(&dir).unwrap();
 }
