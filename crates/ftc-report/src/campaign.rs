@@ -20,14 +20,20 @@ const LINE_COLORS: [RGBColor; 4] = [
 
 /// What a figure keeps of a flight: every 10th sample of the thesis states and derivatives.
 pub struct FlightTrace {
+    /// The legend entry.
     pub label: String,
+    /// Time of each kept sample (s).
     pub t: Vec<f64>,
+    /// The ten thesis states at each kept sample (SI units, radians).
     pub x: Vec<[f64; 10]>,
+    /// Their derivatives.
     pub xdot: Vec<[f64; 10]>,
+    /// Samples seen, kept or not.
     count: usize,
 }
 
 impl FlightTrace {
+    /// An empty trace with this legend entry.
     pub fn new(label: &str) -> Self {
         Self {
             label: label.to_string(),
@@ -38,6 +44,7 @@ impl FlightTrace {
         }
     }
 
+    /// Offers one sample of the flight (a `montecarlo` recorder's); every 10th is kept.
     pub fn push(&mut self, s: &FlightSample<'_>) {
         if self.count.is_multiple_of(10) {
             let mut x = [0.0; 10];

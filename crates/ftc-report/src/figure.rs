@@ -46,7 +46,9 @@ impl LineColor {
 pub struct Line {
     /// The legend entry.
     pub label: String,
+    /// Its colour.
     pub color: LineColor,
+    /// Dashed (8 px on, 5 off) instead of solid.
     pub dashed: bool,
     /// `(x, y)` in drawing order; a non-finite `y` breaks the line there.
     pub points: Vec<(f64, f64)>,
@@ -55,8 +57,11 @@ pub struct Line {
 /// One panel of a figure.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Panel {
+    /// Drawn above the panel.
     pub title: String,
+    /// The y axis' description (the x axis is `time (s)`).
     pub y_label: String,
+    /// Drawn in order, after the guides; the y range covers them and the guides.
     pub lines: Vec<Line>,
     /// Horizontal guide lines `(value, label)`, dashed grey; a non-empty label gets a legend
     /// entry `threshold <label>`.
@@ -68,7 +73,9 @@ pub struct Panel {
 pub struct Figure {
     /// Drawn above the panels unless empty.
     pub title: String,
+    /// The end of the x range (s), positive.
     pub x_end: f64,
+    /// Top to bottom, of equal height.
     pub panels: Vec<Panel>,
 }
 

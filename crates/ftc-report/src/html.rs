@@ -34,16 +34,23 @@ li{margin:.2em 0}.small{color:#666;font-size:.9em}";
 
 /// One section of a report page.
 pub struct Section<'a> {
+    /// The section's `<h2>` (see [`heading`]).
     pub heading: String,
+    /// In bold under the heading, unless empty.
     pub title: &'a str,
+    /// A paragraph under the title, unless empty.
     pub description: &'a str,
+    /// The scenario file, named under the description.
     pub scenario_file: Option<&'a str>,
+    /// What the thesis reports, in a column beside `numbers` (left out when empty).
     pub thesis_reports: &'a [String],
+    /// This run's numbers, one list item each.
     pub numbers: &'a [String],
     /// Figure files (PNG), relative to the page.
     pub pngs: Vec<String>,
     /// Other files to link (summary.json, CSVs), relative to the page.
     pub links: Vec<String>,
+    /// Why the scenario failed: then only this is shown, in place of numbers and figures.
     pub error: Option<&'a str>,
 }
 
@@ -148,9 +155,11 @@ pub fn heading(thesis: &str, name: &str) -> String {
 pub struct ScenarioPage<'a> {
     /// The scenario's name.
     pub scenario: &'a str,
+    /// Its title, in bold under the heading (unless empty).
     pub title: &'a str,
     /// Its thesis reference (`Figure 4.4`), or empty.
     pub thesis: &'a str,
+    /// A paragraph under the title (unless empty).
     pub description: &'a str,
     /// What the thesis reports, shown beside this run's numbers.
     pub thesis_reports: &'a [String],

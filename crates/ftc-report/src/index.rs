@@ -16,8 +16,11 @@ pub struct IndexEntry<'a> {
     pub studies: Vec<&'a str>,
     /// Its thesis reference (`Figure 4.4`), or empty.
     pub thesis: &'a str,
+    /// Its title (unless empty).
     pub title: &'a str,
+    /// A paragraph under the title (unless empty; HTML only).
     pub description: &'a str,
+    /// What the thesis reports, listed before the run's numbers.
     pub thesis_reports: &'a [String],
     /// Its output directory, relative to the index.
     pub dir: &'a str,
@@ -55,6 +58,7 @@ pub struct QuickRun {
 pub struct Index<'a> {
     /// The directory the scenarios were read from.
     pub configs: &'a str,
+    /// One section each, in this order.
     pub entries: &'a [IndexEntry<'a>],
     /// `Some` for a quick run.
     pub quick: Option<QuickRun>,

@@ -43,6 +43,8 @@
 //! # std::fs::remove_dir_all(&dir).unwrap();
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod campaign;
 pub mod eigenvalues;
 pub mod figure;
@@ -63,13 +65,20 @@ pub enum ReportError {
     /// Drawing or encoding `path` failed (in `plotters` or its image encoder).
     #[error("cannot draw {}: {source}", path.display())]
     Plot {
+        /// The file being written.
         path: PathBuf,
+        /// The backend's error.
         #[source]
         source: Box<dyn std::error::Error + Send + Sync>,
     },
-    /// A figure that cannot be drawn as asked (`what` says why).
+    /// A figure that cannot be drawn as asked (`what` says why); nothing was written.
     #[error("figure `{stem}`: {what}")]
-    Figure { stem: String, what: String },
+    Figure {
+        /// The file stem asked for.
+        stem: String,
+        /// What is wrong with the figure.
+        what: String,
+    },
 }
 
 /// The error type the drawing functions return before the file is known.
