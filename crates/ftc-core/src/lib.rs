@@ -50,6 +50,7 @@ pub mod matrix;
 pub mod model;
 pub mod names;
 pub mod plant;
+pub mod spectrum;
 pub mod values;
 pub mod weights;
 

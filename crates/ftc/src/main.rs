@@ -274,7 +274,8 @@ fn main() -> ExitCode {
                             "Closed-loop eigenvalues over the fault grid ({} design, Δ = 0); cf. thesis Figure 4.4",
                             o.method
                         );
-                        ftc::campaign_plots::render_eigenvalue_map(
+                        ftc::output::prepare(dir)?;
+                        ftc_report::eigenvalues::render_eigenvalue_map(
                             &o.verification.spectrum.first_model_spectra,
                             &title,
                             dir,

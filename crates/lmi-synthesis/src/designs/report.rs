@@ -204,12 +204,7 @@ pub struct SpectrumReport {
     pub first_model_spectra: Vec<SpectrumPoint>,
 }
 
-/// The poles at one point of the fault grid.
-#[derive(Debug, Serialize)]
-pub struct SpectrumPoint {
-    pub eps: Vec<f64>,
-    pub poles: Vec<[f64; 2]>,
-}
+pub use ftc_core::spectrum::SpectrumPoint;
 
 /// `verification` of an LMI design.
 #[derive(Debug, Serialize)]
