@@ -15,6 +15,8 @@
 //!   results.
 //! - [`eigenvalues`]: the closed-loop eigenvalues over a fault grid (Figure 4.4).
 //! - [`html`]: self-contained `index.html` pages ([`html::page`], [`html::scenario_page`]).
+//! - [`simulation`]: the `[[plots]]` of a simulation (its spec, checked against the model
+//!   before the flight, and drawn from `fdi_observer`'s result).
 //! - [`index`]: the `index.html` and `index.md` over many scenarios (`ftc reproduce`).
 //!
 //! ```
@@ -50,6 +52,7 @@ pub mod eigenvalues;
 pub mod figure;
 pub mod html;
 pub mod index;
+pub mod simulation;
 
 pub use eigenvalues::SpectrumPoint;
 pub use figure::{write_figure, Figure, Line, LineColor, Panel};
@@ -71,6 +74,10 @@ pub enum ReportError {
         #[source]
         source: Box<dyn std::error::Error + Send + Sync>,
     },
+    /// A `[[plots]]` entry that does not fit the simulation (the message starts with its
+    /// key path).
+    #[error("{0}")]
+    Plots(String),
     /// A figure that cannot be drawn as asked (`what` says why); nothing was written.
     #[error("figure `{stem}`: {what}")]
     Figure {

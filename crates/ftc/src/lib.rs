@@ -47,7 +47,6 @@ pub mod commands;
 pub mod identify;
 pub mod inputs;
 pub mod output;
-pub mod plots;
 pub mod reproduce;
 pub mod run;
 pub mod scenario;

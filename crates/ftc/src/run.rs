@@ -73,7 +73,7 @@ pub fn check_scenario(scenario: FlightScenario) -> Result<CheckedScenario, FtcEr
         }
     };
     let simulation = check_simulation(scenario.spec.clone(), model)?;
-    crate::plots::check_plots(
+    ftc_report::simulation::check_plots(
         &scenario.plots,
         simulation.model(),
         simulation.channels(),
@@ -145,10 +145,12 @@ pub fn fly_checked(checked: CheckedScenario) -> Result<SimulationResult, FtcErro
 pub(crate) fn in_file(path: &Path, e: FtcError) -> FtcError {
     match e {
         FtcError::Input(msg) => FtcError::Input(format!("{}: {msg}", path.display())),
-        e @ (FtcError::Simulation(_) | FtcError::Value(_)) => FtcError::InFile {
-            path: path.to_owned(),
-            source: Box::new(e),
-        },
+        e @ (FtcError::Simulation(_) | FtcError::Value(_) | FtcError::Report(_)) => {
+            FtcError::InFile {
+                path: path.to_owned(),
+                source: Box::new(e),
+            }
+        }
         other => other,
     }
 }
@@ -170,7 +172,7 @@ pub fn run_checked(checked: CheckedScenario, path: &Path, out: &Path) -> Result<
         files.push(csv);
     }
     let report = result.report(&files);
-    files.extend(crate::plots::render(&plots, &result, out)?);
+    files.extend(ftc_report::simulation::render(&plots, &result, out)?);
     Ok(Summary {
         scenario: meta.name,
         title: meta.title,

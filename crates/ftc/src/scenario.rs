@@ -25,6 +25,7 @@ use fdi_observer::simulation::spec::{
     SupervisorSection,
 };
 use fdi_observer::simulation::SimulationSpec;
+pub use ftc_report::simulation::{PanelSpec, PlotSpec};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -165,51 +166,6 @@ pub struct DesignSpec {
 
 fn default_design_grid() -> usize {
     11
-}
-
-/// `[[plots]]`: one figure (SVG and PNG) of stacked panels.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PlotSpec {
-    /// File stem: `DIR/<name>.svg`, `DIR/<name>.png`.
-    pub name: String,
-    #[serde(default)]
-    pub title: String,
-    pub panels: Vec<PanelSpec>,
-    #[serde(default = "default_width")]
-    pub width: u32,
-    #[serde(default = "default_panel_height")]
-    pub panel_height: u32,
-}
-
-fn default_width() -> u32 {
-    1000
-}
-fn default_panel_height() -> u32 {
-    300
-}
-
-/// `[[plots.panels]]`: one signal family against time.
-///
-/// `signal = "state" | "input" | "input_applied" | "residual" | "residual_filtered" |
-/// "eps_estimate" | "controller"`; `channels` are state or input names (for residuals: the
-/// monitored actuators); `unit = "deg"` converts radians to degrees.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PanelSpec {
-    pub signal: String,
-    #[serde(default)]
-    pub channels: Vec<String>,
-    /// Run labels to draw (default: all).
-    pub runs: Option<Vec<String>>,
-    pub unit: Option<String>,
-    pub title: Option<String>,
-    /// Draw the `[fdi]` threshold levels (residual panels).
-    #[serde(default)]
-    pub thresholds: bool,
-    /// Draw the reference of the tracked state (state panels).
-    #[serde(default)]
-    pub reference: bool,
 }
 
 /// `[report]` of a campaign.

@@ -1,14 +1,66 @@
 //! The figures of a simulation (`[[plots]]`): each `[[plots.panels]]` entry resolved against
-//! the model, the monitored channels and the run labels, and filled from the flown runs into
-//! an [`ftc_report::Figure`], which `ftc-report` draws as SVG and PNG.
+//! the model, the monitored channels and the run labels before anything is flown
+//! ([`check_plots`]), then filled from the flown runs and drawn ([`render`]).
 
-use crate::scenario::PanelSpec;
-use crate::FtcError;
+use crate::figure::MAX_PIXELS;
+use crate::{Figure, Line, LineColor, Panel, ReportError};
 use fdi_observer::simulation::{RunResult, SimulationResult as Flown};
 use ftc_core::LinearModel;
-use ftc_report::figure::MAX_PIXELS;
-use ftc_report::{Figure, Line, LineColor, Panel};
+use serde::Deserialize;
 use std::path::Path;
+
+/// `[[plots]]`: one figure (SVG and PNG) of stacked panels.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlotSpec {
+    /// File stem: `DIR/<name>.svg`, `DIR/<name>.png`.
+    pub name: String,
+    /// The figure's title (default: none).
+    #[serde(default)]
+    pub title: String,
+    /// The panels, top to bottom.
+    pub panels: Vec<PanelSpec>,
+    /// Width in pixels (default 1000).
+    #[serde(default = "default_width")]
+    pub width: u32,
+    /// Height of each panel in pixels (default 300).
+    #[serde(default = "default_panel_height")]
+    pub panel_height: u32,
+}
+
+fn default_width() -> u32 {
+    1000
+}
+fn default_panel_height() -> u32 {
+    300
+}
+
+/// `[[plots.panels]]`: one signal family against time.
+///
+/// `signal = "state" | "input" | "input_applied" | "residual" | "residual_filtered" |
+/// "eps_estimate" | "controller"`; `channels` are state or input names (for residuals: the
+/// monitored actuators); `unit = "deg"` converts radians to degrees.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PanelSpec {
+    /// Which family of series the panel draws.
+    pub signal: String,
+    /// State or input names (default: every channel of the family).
+    #[serde(default)]
+    pub channels: Vec<String>,
+    /// Run labels to draw (default: all).
+    pub runs: Option<Vec<String>>,
+    /// `"deg"`: radians shown in degrees.
+    pub unit: Option<String>,
+    /// The panel's title (default: from the signal and channels).
+    pub title: Option<String>,
+    /// Draw the `[fdi]` threshold levels (residual panels).
+    #[serde(default)]
+    pub thresholds: bool,
+    /// Draw the reference of the tracked state (state panels).
+    #[serde(default)]
+    pub reference: bool,
+}
 
 fn scale_unit(unit: &str, want: Option<&str>) -> Result<(f64, String), String> {
     match want {
@@ -78,8 +130,8 @@ fn resolve_panel(
     run_labels: &[&str],
     spec: &PanelSpec,
     key: &str,
-) -> Result<ResolvedPanel, FtcError> {
-    let err = |m: String| FtcError::Input(format!("{key}: {m}"));
+) -> Result<ResolvedPanel, ReportError> {
+    let err = |m: String| ReportError::Plots(format!("{key}: {m}"));
     let runs: Vec<usize> = match &spec.runs {
         None => (0..run_labels.len()).collect(),
         Some(labels) => labels
@@ -112,7 +164,7 @@ fn resolve_panel(
             ))
         })
     };
-    let monitored = |name: &str| -> Result<usize, FtcError> {
+    let monitored = |name: &str| -> Result<usize, ReportError> {
         let i = input(name)?;
         monitored_inputs
             .iter()
@@ -206,22 +258,22 @@ fn resolve_panel(
 
 /// Checks every `[[plots]]` entry against the model, the monitored inputs and the run
 /// labels, before anything is computed (part of `crate::run::check_scenario`).
-pub(crate) fn check_plots(
-    plots: &[crate::scenario::PlotSpec],
+pub fn check_plots(
+    plots: &[PlotSpec],
     model: &LinearModel,
     monitored_inputs: &[usize],
     tracked_state: Option<usize>,
     run_labels: &[&str],
-) -> Result<(), FtcError> {
+) -> Result<(), ReportError> {
     for (pi, plot) in plots.iter().enumerate() {
         let key = format!("plots[{pi}] (`{}`)", plot.name);
         if plot.panels.is_empty() {
-            return Err(FtcError::Input(format!("{key}: no panels")));
+            return Err(ReportError::Plots(format!("{key}: no panels")));
         }
         let height = u64::from(plot.panel_height) * plot.panels.len() as u64 + 40;
         for (what, v) in [("width", u64::from(plot.width)), ("panel_height", height)] {
             if !(100..=u64::from(MAX_PIXELS)).contains(&v) {
-                return Err(FtcError::Input(format!(
+                return Err(ReportError::Plots(format!(
                     "{key}.{what}: the figure would be {} x {height} pixels; each side must be in [100, {MAX_PIXELS}]",
                     plot.width
                 )));
@@ -241,7 +293,7 @@ pub(crate) fn check_plots(
     Ok(())
 }
 
-fn build_panel(flown: &Flown, spec: &PanelSpec, key: &str) -> Result<Panel, FtcError> {
+fn build_panel(flown: &Flown, spec: &PanelSpec, key: &str) -> Result<Panel, ReportError> {
     let model = &flown.model;
     let labels: Vec<&str> = flown.runs.iter().map(|r| r.label.as_str()).collect();
     let resolved = resolve_panel(
@@ -409,11 +461,7 @@ fn build_panel(flown: &Flown, spec: &PanelSpec, key: &str) -> Result<Panel, FtcE
 
 /// Writes `DIR/<name>.svg` and `DIR/<name>.png` for every `[[plots]]` entry; returns the
 /// file names.
-pub fn render(
-    plots: &[crate::scenario::PlotSpec],
-    flown: &Flown,
-    out: &Path,
-) -> Result<Vec<String>, FtcError> {
+pub fn render(plots: &[PlotSpec], flown: &Flown, out: &Path) -> Result<Vec<String>, ReportError> {
     let mut files = vec![];
     for (pi, plot) in plots.iter().enumerate() {
         let key = format!("plots[{pi}] (`{}`)", plot.name);
@@ -432,7 +480,7 @@ pub fn render(
             x_end: flown.duration,
             panels,
         };
-        files.extend(ftc_report::write_figure(out, &plot.name, &figure, size)?);
+        files.extend(crate::write_figure(out, &plot.name, &figure, size)?);
     }
     Ok(files)
 }
