@@ -147,7 +147,7 @@ pub struct EnvelopeOutput {
     #[serde(rename = "F2")]
     pub f2: Vec<Vec<f64>>,
     /// The δ parameters: which entries each moves and with which slope.
-    pub parameters: Vec<crate::identify::ParameterOutput>,
+    pub parameters: Vec<lft_uncertainty::report::ParameterReport>,
     /// Entries whose half-range over the grid is at most this count as certain (no δ).
     pub certainty_absolute: f64,
     /// Largest error reproducing a grid model from its fitted δ (A, B).
@@ -242,7 +242,7 @@ pub fn envelope_study(
     };
     let id = lft_uncertainty::identify(&pairs, &options)
         .map_err(|e| FtcError::Aircraft(format!("identification of the envelope models: {e}")))?;
-    let parameters = crate::identify::parameter_outputs(&id.parameters);
+    let parameters = lft_uncertainty::report::parameter_reports(&id.parameters);
     // The identification's slopes are the entrywise half-ranges (max - min)/2 over the grid,
     // taken before the certainty tolerance.
     let a_half_range = to_rows(id.a_slope.as_ref());

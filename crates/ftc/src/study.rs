@@ -8,15 +8,14 @@
 //! numerics are `lft-uncertainty`, `riccati` and `lmi-synthesis`'; this module only routes
 //! the sections to them and shapes their reports.
 
-use crate::identify::{
-    identify_models, models_from_tables, parse_grouping, IdentifyOutput, Models,
-};
+use crate::identify::{identify_models, models_from_tables, parse_grouping, Models};
 use crate::scenario::{DesignSpec, StudyScenario};
 use crate::FtcError;
 use faer::Mat;
 use ftc_core::matrix::{from_rows, to_rows, to_rows as rows};
 use ftc_core::values::in_range;
 use ftc_core::{LinearModel, NormBoundedData, Signal};
+use lft_uncertainty::report::IdentificationReport;
 use lft_uncertainty::{IdentifyOptions, NormBoundedModel};
 use lmi_synthesis::designs::{
     DesignMethod, DesignReport as MethodReport, DesignRequest, LmiBlockReport,
@@ -33,7 +32,7 @@ pub const MAX_ENVELOPE_POINTS: usize = 2000;
 #[serde(tag = "source", rename_all = "snake_case")]
 pub enum IdentificationOutput {
     /// Listed linearizations (`models` or `file`).
-    Models(Box<IdentifyOutput>),
+    Models(Box<IdentificationReport>),
     /// The nonlinear B747's envelope, trimmed and linearized on a grid.
     Envelope(Box<crate::aircraft::EnvelopeOutput>),
 }

@@ -152,6 +152,7 @@ mod lft;
 mod linalg;
 mod norm_bounded;
 mod polytope;
+pub mod report;
 pub mod robust;
 mod structure;
 

@@ -344,3 +344,25 @@ fn identical_models_give_a_certain_model() {
     let one = identify(&models[..1], &IdentifyOptions::default()).unwrap();
     assert!(one.parameters.is_empty());
 }
+
+#[test]
+fn the_report_numbers_the_deltas_as_example_2_and_names_the_matrices() {
+    let options = IdentifyOptions::default();
+    let id = identify(&example2(), &options).unwrap();
+    let report = lft_uncertainty::report::IdentificationReport::new(&id, Grouping::PerEntry);
+    // Example 2: three δ, all in A, on entries (0,0), (1,0), (1,1) with slopes 0.6, 0.4, 1.6.
+    assert_eq!(report.models, 3);
+    assert_eq!(report.grouping, "entry");
+    let deltas: Vec<(usize, &str, usize, usize)> = report
+        .parameters
+        .iter()
+        .map(|p| (p.delta, p.matrix, p.entries[0].row, p.entries[0].col))
+        .collect();
+    assert_eq!(deltas, [(1, "A", 0, 0), (2, "A", 1, 0), (3, "A", 1, 1)]);
+    assert!((report.parameters[2].entries[0].slope - 1.6).abs() < 1e-12);
+    assert_eq!(report.a0, [[0.5, 2.0], [0.5, 1.4]]);
+    let json = serde_json::to_value(&report).unwrap();
+    assert_eq!(json["E1"].as_array().unwrap().len(), 2);
+    assert!(json["verification"]["max_error_a"].as_f64().unwrap() < 1e-12);
+    assert!(report.to_text().contains("3 parameters in A, 0 in B"));
+}
