@@ -42,6 +42,12 @@
 //!   Theorems 5/6 here): a [`designs::DesignRequest`] with actuators by name gives a
 //!   [`designs::DesignReport`] that names every signal and serializes to the documented JSON.
 //!
+//! ## Examples
+//! - `cargo run -p lmi-synthesis --example theorem5_rudder`: a Theorem 5 gain for the
+//!   Appendix B model and an 80 % rudder loss, checked outside the crate on 201 models
+//!   (Δ = 0 and seeded draws of Δ) at 21 fault levels, and its certificate bound recomputed
+//!   (run by `cargo test`).
+//!
 //! ## Well-posed forms
 //! A strict LMI solved as a feasibility problem with a tiny margin is ill posed on the B747
 //! data. The designs therefore default to: the state congruence `T = X_w^{-1/2}`

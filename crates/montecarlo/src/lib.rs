@@ -17,6 +17,12 @@
 //!   run resumes; [`merge_shards`](campaign::merge_shards) joins the shards of a cluster run.
 //! - [`stats`]: Clopper-Pearson intervals and the Chernoff sample size.
 //!
+//! ## Examples
+//! - `cargo run --release -p montecarlo --example rudder_campaign`: a 2 x 2-cell switching
+//!   campaign on the nonlinear B747 (rudder losses 0 and 90 %, the nominal LQR and the
+//!   Theorem 2 gain for 90 %), its profile with Clopper-Pearson intervals (run by
+//!   `cargo test`).
+//!
 //! The trial itself (which aircraft, which faults, which delays) is a closure the caller
 //! passes in; the library never prints, and reports progress through a callback.
 //!
