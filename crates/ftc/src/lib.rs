@@ -26,6 +26,7 @@
 //!   optionally one `--shard`) and `ftc merge`; its figures are drawn by `ftc-report`.
 //! - [`analyze`]: `ftc analyze FILE`, the certified robust stability margin of a closed
 //!   loop (numerics in `lmi_synthesis::analyze`), and the margin the LMI designs report.
+//! - [`render`]: the one renderer of every command's result (text or `--json`).
 //! - [`output`]: the output directory: created if needed, refused when it holds a symbolic
 //!   link, and cleared of exactly the files an earlier run wrote.
 //! - [`reproduce`]: `ftc reproduce`, every scenario of `configs/thesis/`, and its
@@ -47,6 +48,7 @@ pub mod commands;
 pub mod identify;
 pub mod inputs;
 pub mod output;
+pub mod render;
 pub mod reproduce;
 pub mod run;
 pub mod scenario;

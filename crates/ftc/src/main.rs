@@ -2,6 +2,7 @@
 
 use clap::{Parser, Subcommand, ValueEnum};
 use ftc::commands;
+use ftc::render::render;
 use lmi_synthesis::designs::{DesignMethod, DesignReport, DesignRequest};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -197,15 +198,6 @@ impl ConditionArgs {
     }
 }
 
-fn render<T: serde::Serialize>(out: &T, json: bool, text: impl Fn(&T) -> String) -> (String, bool) {
-    let s = if json {
-        serde_json::to_string_pretty(out).unwrap_or_default()
-    } else {
-        text(out)
-    };
-    (s, true)
-}
-
 #[derive(Clone, Copy, ValueEnum)]
 enum Method {
     Nominal,
@@ -221,14 +213,7 @@ enum Method {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Care { file, json } => commands::care(&file).map(|out| {
-            let text = if json {
-                serde_json::to_string_pretty(&out).unwrap_or_default()
-            } else {
-                out.to_text()
-            };
-            (text, true)
-        }),
+        Command::Care { file, json } => commands::care(&file).map(|o| render(&o, json)),
         Command::Design {
             model,
             method,
@@ -284,7 +269,7 @@ fn main() -> ExitCode {
                     }
                     Ok(out)
                 })
-                .map(|out| (render(&out, json, |o| o.to_text()).0, out.passed()))
+                .map(|out| render(&out, json))
         }
         Command::Identify {
             file,
@@ -300,27 +285,15 @@ fn main() -> ExitCode {
                 grouping,
                 group_tolerance,
             };
-            ftc::identify::identify(&file, &options).map(|out| {
-                let text = if json {
-                    serde_json::to_string_pretty(&out).unwrap_or_default()
-                } else {
-                    out.to_text()
-                };
-                (text, true)
-            })
+            ftc::identify::identify(&file, &options).map(|o| render(&o, json))
         }),
         Command::Run {
             file,
             out,
             json,
             shard,
-        } => ftc::check::run_file(&file, &out, shard.as_deref()).map(|o| {
-            let (text, _) = render(&o, json, |o| o.to_text());
-            (text, o.all_verified())
-        }),
-        Command::Check { file, json } => {
-            ftc::check::check_file(&file).map(|o| render(&o, json, |o| o.to_text()))
-        }
+        } => ftc::check::run_file(&file, &out, shard.as_deref()).map(|o| render(&o, json)),
+        Command::Check { file, json } => ftc::check::check_file(&file).map(|o| render(&o, json)),
         Command::Reproduce {
             out,
             quick,
@@ -329,7 +302,7 @@ fn main() -> ExitCode {
             json,
         } => ftc::reproduce::reproduce(&configs, &out, quick, resume).and_then(|r| {
             let failures = r.failures();
-            let (text, _) = render(&r, json, |r| r.to_text());
+            let (text, _) = render(&r, json);
             if failures == 0 {
                 Ok((text, true))
             } else {
@@ -346,18 +319,19 @@ fn main() -> ExitCode {
             out,
             shards,
             json,
-        } => {
-            ftc::check::merge_file(&file, &out, &shards).map(|o| render(&o, json, |o| o.to_text()))
+        } => ftc::check::merge_file(&file, &out, &shards).map(|o| render(&o, json)),
+        Command::Trim(args) => {
+            ftc::aircraft::trim_command(&args.condition()).map(|o| render(&o, args.json))
         }
-        Command::Trim(args) => ftc::aircraft::trim_command(&args.condition())
-            .map(|out| render(&out, args.json, |o| o.to_text())),
-        Command::Linearize(args) => ftc::aircraft::linearize_command(&args.condition())
-            .map(|out| render(&out, args.json, |o| o.to_text())),
-        Command::Analyze { file, json } => ftc::analyze::analyze_file(&file)
-            .map(|out| (render(&out, json, |o| o.to_text()).0, true)),
+        Command::Linearize(args) => {
+            ftc::aircraft::linearize_command(&args.condition()).map(|o| render(&o, args.json))
+        }
+        Command::Analyze { file, json } => {
+            ftc::analyze::analyze_file(&file).map(|o| render(&o, json))
+        }
         Command::Envelope { grid, json } => ftc::aircraft::parse_grid(&grid)
             .and_then(ftc::aircraft::envelope_command)
-            .map(|out| render(&out, json, |o| o.to_text())),
+            .map(|o| render(&o, json)),
     };
     match result {
         Ok((text, passed)) => {
