@@ -4,7 +4,7 @@
 //! `riccati`'s; this module only attaches the metadata the supervisor selects on.
 
 use crate::supervisor::{BankedGain, DesignedFor};
-use crate::FdiError;
+use crate::{DesignFailure, FdiError};
 use faer::{Mat, MatRef};
 use ftc_core::fault::faulty_input_matrix;
 use ftc_core::ActuatorFault;
@@ -20,7 +20,7 @@ pub fn nominal_gain(
 ) -> Result<BankedGain, FdiError> {
     let sol = riccati::lqr(a, b, q, r).map_err(|e| FdiError::Design {
         name: name.into(),
-        message: e.to_string(),
+        source: Box::new(e.into()),
     })?;
     let mut g = BankedGain::new(name, sol.k.as_ref(), vec![], "riccati::lqr (thesis (4.4))");
     g.verified_max_real_part = Some(sol.report.max_closed_loop_real_part);
@@ -41,16 +41,16 @@ pub fn reconfigurable_gain(
     let d = riccati::reconfigurable_design(a, b, q, r, faults, sweep).map_err(|e| {
         FdiError::Design {
             name: name.into(),
-            message: e.to_string(),
+            source: Box::new(e.into()),
         }
     })?;
     if !d.verification.passed {
         return Err(FdiError::Design {
             name: name.into(),
-            message: format!(
-                "the fault sweep did not verify the design (max real part {:e}, Lemma 2 eigenvalue {:e})",
-                d.verification.max_real_part, d.verification.max_lemma2_eigenvalue
-            ),
+            source: Box::new(DesignFailure::NotVerified {
+                max_real_part: d.verification.max_real_part,
+                max_lemma2_eigenvalue: d.verification.max_lemma2_eigenvalue,
+            }),
         });
     }
     let theorem = if faults.len() == 1 {

@@ -149,12 +149,34 @@ pub enum FdiError {
     Fault { index: usize, message: String },
     #[error("{0}")]
     Bank(String),
-    #[error("design of `{name}` failed: {message}")]
-    Design { name: String, message: String },
+    #[error("design of `{name}` failed: {source}")]
+    Design {
+        name: String,
+        #[source]
+        source: Box<DesignFailure>,
+    },
     #[error("{what}: {found} but the loop needs {expected}")]
     Dimension {
         what: &'static str,
         found: usize,
         expected: usize,
     },
+}
+
+/// Why a gain of the bank could not be designed.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum DesignFailure {
+    /// The Riccati solver refused (no stabilizing solution, uncontrollable mode, ...).
+    #[error(transparent)]
+    Riccati(#[from] riccati::RiccatiError),
+    /// Theorem 2/3's sweep over the fault box did not verify the gain.
+    #[error("the fault sweep did not verify the design (max real part {max_real_part:e}, Lemma 2 eigenvalue {max_lemma2_eigenvalue:e})")]
+    NotVerified {
+        max_real_part: f64,
+        max_lemma2_eigenvalue: f64,
+    },
+    /// The fault the gain is designed for is not a loss in `[0, 1]`.
+    #[error(transparent)]
+    Fault(#[from] ftc_core::FaultError),
 }

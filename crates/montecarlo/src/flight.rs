@@ -123,14 +123,22 @@ pub enum FlightError {
         "q_diag has {q} values and r_diag {r}: they need 10 (one per state) and 8 (one per input)"
     )]
     WeightLengths { q: usize, r: usize },
-    #[error("no trim at V = {speed} m/s, h = {altitude} m: {message}")]
+    #[error("no trim at V = {speed} m/s, h = {altitude} m: {source}")]
     Trim {
         speed: f64,
         altitude: f64,
-        message: String,
+        #[source]
+        source: b747_dynamics::trim::TrimError,
     },
-    #[error("the {name} controller could not be designed: {message}")]
-    Design { name: String, message: String },
+    #[error("the {name} controller could not be designed: {source}")]
+    Design {
+        name: String,
+        #[source]
+        source: fdi_observer::DesignFailure,
+    },
+    /// A cell names a controller the bank does not have.
+    #[error("the {name} controller is not in the bank")]
+    NotInBank { name: String },
     #[error(transparent)]
     Judge(#[from] JudgeError),
     #[error(transparent)]
@@ -188,10 +196,10 @@ impl SwitchingFlight {
             spec.flight.altitude,
             spec.flight.gamma_deg * DEG,
         );
-        let point = trim(&ac, &request).map_err(|e| FlightError::Trim {
+        let point = trim(&ac, &request).map_err(|source| FlightError::Trim {
             speed: spec.flight.speed,
             altitude: spec.flight.altitude,
-            message: e.to_string(),
+            source,
         })?;
         let actuated = ActuatedB747::new(ac);
         let full_trim = actuated.steady_state(&point.x, &point.u);
@@ -200,9 +208,10 @@ impl SwitchingFlight {
         let q = Mat::from_fn(10, 10, |i, j| if i == j { spec.q_diag[i] } else { 0.0 });
         let r = Mat::from_fn(8, 8, |i, j| if i == j { spec.r_diag[i] } else { 0.0 });
         let design_error = |e: fdi_observer::FdiError| match e {
-            fdi_observer::FdiError::Design { name, message } => {
-                FlightError::Design { name, message }
-            }
+            fdi_observer::FdiError::Design { name, source } => FlightError::Design {
+                name,
+                source: *source,
+            },
             other => FlightError::Model(other.to_string()),
         };
         let (a0, b0) = (model.a.as_ref(), model.b.as_ref());
@@ -213,7 +222,7 @@ impl SwitchingFlight {
             let fault =
                 ActuatorFault::new(actuator_index, level).map_err(|e| FlightError::Design {
                     name: name.clone(),
-                    message: e.to_string(),
+                    source: e.into(),
                 })?;
             // Refused when Theorem 2's sweep does not verify it.
             let gain = reconfigurable_gain(
@@ -337,9 +346,8 @@ impl SwitchingFlight {
             .bank
             .iter()
             .position(|g| g.name == cell.controller)
-            .ok_or_else(|| FlightError::Design {
+            .ok_or_else(|| FlightError::NotInBank {
                 name: cell.controller.clone(),
-                message: "not in the bank".into(),
             })?;
         // Draws, always in the same order so that a trial is a function of its stream.
         let mut drawn = BTreeMap::new();
