@@ -448,116 +448,13 @@ pub fn read_text(path: &Path) -> Result<String, FtcError> {
     ftc_core::files::read_input(path).map_err(|e| FtcError::Input(e.to_string()))
 }
 
-/// Parses a TOML document into `T`, the one parser of scenario files. Errors:
-/// - syntax: `FILE:LINE:COLUMN: TOML syntax error: reason` (`line L, column C: ...` without
-///   a file);
-/// - a missing, unknown or mistyped key: `FILE: key.path: reason (line L, column C)`.
+/// Parses a TOML document into `T` ([`ftc_core::files::parse_toml`], the one parser of
+/// scenario files).
 pub fn parse_toml<T: serde::de::DeserializeOwned>(
     text: &str,
     path: Option<&Path>,
 ) -> Result<T, String> {
-    let file = path.map(|p| p.display().to_string());
-    if let Err(e) = text.parse::<toml::Table>() {
-        let msg = e.message().trim().replace('\n', " ");
-        let (line, column) = e
-            .span()
-            .map(|s| line_column(text, s.start))
-            .unwrap_or((1, 1));
-        return Err(match file {
-            Some(f) => format!("{f}:{line}:{column}: TOML syntax error: {msg}"),
-            None => format!("line {line}, column {column}: TOML syntax error: {msg}"),
-        });
-    }
-    toml::from_str::<T>(text).map_err(|e| {
-        let msg = e.message().trim().replace('\n', " ");
-        let described = match e.span() {
-            Some(s) => {
-                let (line, column) = line_column(text, s.start);
-                let (_, key) = key_path_at(text, s.start);
-                if key.is_empty() {
-                    format!("{msg} (line {line}, column {column})")
-                } else {
-                    format!("{key}: {msg} (line {line}, column {column})")
-                }
-            }
-            None => msg,
-        };
-        match file {
-            Some(f) => format!("{f}: {described}"),
-            None => described,
-        }
-    })
-}
-
-/// The 1-based line and column (in characters) of byte `offset` of `text`.
-fn line_column(text: &str, offset: usize) -> (usize, usize) {
-    let mut offset = offset.min(text.len());
-    while !text.is_char_boundary(offset) {
-        offset -= 1;
-    }
-    let before = &text[..offset];
-    let line = before.matches('\n').count() + 1;
-    let column = before
-        .rfind('\n')
-        .map_or(before, |i| &before[i + 1..])
-        .chars()
-        .count()
-        + 1;
-    (line, column)
-}
-
-/// The 1-based line of byte `offset` and the dotted key path there: the nearest table
-/// header above it (`[a.b]` or `[[a]]`, with the index of that array-of-tables entry) and
-/// the key on the line.
-fn key_path_at(text: &str, offset: usize) -> (usize, String) {
-    let mut offset = offset.min(text.len());
-    while !text.is_char_boundary(offset) {
-        offset -= 1;
-    }
-    let before = &text[..offset];
-    let line_no = before.matches('\n').count() + 1;
-    let lines: Vec<&str> = text.lines().collect();
-    let mut header = String::new();
-    let mut header_line = 0;
-    for (i, l) in lines.iter().enumerate().take(line_no) {
-        let t = l.trim();
-        if t.starts_with('[') {
-            header = t.trim_matches(|c| c == '[' || c == ']').trim().to_owned();
-            header_line = i;
-            if t.starts_with("[[") {
-                let count = lines[..=i]
-                    .iter()
-                    .filter(|x| {
-                        x.trim()
-                            .trim_end_matches(']')
-                            .trim_start_matches('[')
-                            .trim()
-                            == header
-                            && x.trim().starts_with("[[")
-                    })
-                    .count();
-                header = format!("{header}[{}]", count.saturating_sub(1));
-            }
-        }
-    }
-    let key = lines
-        .get(line_no.saturating_sub(1))
-        .and_then(|l| {
-            let t = l.trim();
-            if t.starts_with('[') || t.starts_with('#') {
-                None
-            } else {
-                t.split('=').next().map(|k| k.trim().to_owned())
-            }
-        })
-        .filter(|k| !k.is_empty() && line_no - 1 != header_line);
-    let path = match (header.is_empty(), key) {
-        (true, Some(k)) => k,
-        (false, Some(k)) => format!("{header}.{k}"),
-        (false, None) => header,
-        (true, None) => String::new(),
-    };
-    (line_no, path)
+    ftc_core::files::parse_toml(text, path)
 }
 
 #[cfg(test)]
