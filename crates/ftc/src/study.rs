@@ -12,13 +12,13 @@ use crate::identify::{identify_models, models_from_tables, parse_grouping, Model
 use crate::scenario::{DesignSpec, StudyScenario};
 use crate::FtcError;
 use faer::Mat;
-use ftc_core::matrix::{from_rows, to_rows, to_rows as rows};
+use ftc_core::matrix::from_rows;
 use ftc_core::values::in_range;
 use ftc_core::{LinearModel, NormBoundedData, Signal};
 use lft_uncertainty::report::IdentificationReport;
 use lft_uncertainty::{IdentifyOptions, NormBoundedModel};
 use lmi_synthesis::designs::{
-    DesignMethod, DesignReport as MethodReport, DesignRequest, LmiBlockReport,
+    DesignMethod, DesignReport as MethodReport, DesignRequest, LyapunovReport,
 };
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -37,45 +37,13 @@ pub enum IdentificationOutput {
     Envelope(Box<crate::aircraft::EnvelopeOutput>),
 }
 
-/// Example 3: the polytopic Lyapunov inequality and its check.
-#[derive(Debug, Serialize)]
-pub struct LyapunovInequalityOutput {
-    pub vertices: usize,
-    pub bound: f64,
-    #[serde(rename = "P")]
-    pub p: Vec<Vec<f64>>,
-    pub status: String,
-    pub iterations: u32,
-    /// The solver's margin `t*` (every vertex block `⪯ -t*I`, `P ⪰ t*I`, `t* ≤ 1`).
-    pub margin_t: f64,
-    /// Every block checked with dense eigenvalues at the returned `P`.
-    pub verification: LyapunovCheckOutput,
-    /// The same check at the `check_P` the scenario gives (e.g. the thesis's printed P).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub given_p: Option<GivenPOutput>,
-}
-
-#[derive(Debug, Serialize)]
-pub struct LyapunovCheckOutput {
-    pub passed: bool,
-    pub min_margin: f64,
-    pub blocks: Vec<LmiBlockReport>,
-}
-
-#[derive(Debug, Serialize)]
-pub struct GivenPOutput {
-    #[serde(rename = "P")]
-    pub p: Vec<Vec<f64>>,
-    pub check: LyapunovCheckOutput,
-}
-
 /// One design's report, by kind.
 #[derive(Debug, Serialize)]
 #[serde(untagged)]
 pub enum DesignReport {
     /// A controller design (`lmi_synthesis::designs`).
     Design(MethodReport),
-    LyapunovInequality(Box<LyapunovInequalityOutput>),
+    LyapunovInequality(Box<LyapunovReport>),
 }
 
 /// A `[[designs]]` entry's result.
@@ -520,14 +488,6 @@ fn design_model(
     }
 }
 
-fn lyapunov_check(c: &lmi_synthesis::LyapunovInequalityCheck) -> LyapunovCheckOutput {
-    LyapunovCheckOutput {
-        passed: c.holds,
-        min_margin: c.min_margin,
-        blocks: c.blocks.iter().map(LmiBlockReport::from).collect(),
-    }
-}
-
 /// Identifies and designs: every result verified; plots into `out`.
 pub fn run_study(checked: &CheckedStudy, out: &Path) -> Result<StudyOutput, FtcError> {
     let mut files = vec![];
@@ -665,34 +625,27 @@ fn lyapunov_design(
         &lmi_synthesis::SolverOptions::default(),
     )
     .map_err(lmi)?;
-    let given_p = match &d.check_p {
+    let given = match &d.check_p {
         None => None,
         Some(p) => {
             let p = from_rows("check_P", p).map_err(|e| FtcError::Input(format!("{key}.{e}")))?;
             let check =
                 lmi_synthesis::check_lyapunov_inequality(vertices, bound, &p).map_err(lmi)?;
-            Some(GivenPOutput {
-                p: to_rows(p.as_ref()),
-                check: lyapunov_check(&check),
-            })
+            Some((p, check))
         }
     };
-    let verification = lyapunov_check(&solved.verification);
+    let report = LyapunovReport::new(
+        &solved,
+        vertices.len(),
+        bound,
+        given.as_ref().map(|(p, c)| (p, c)),
+    );
     Ok(DesignResult {
         name: d.name.clone(),
         method: d.method.clone(),
         model: format!("polytope of {} vertices", vertices.len()),
-        passed: verification.passed,
-        report: DesignReport::LyapunovInequality(Box::new(LyapunovInequalityOutput {
-            vertices: vertices.len(),
-            bound,
-            p: rows(solved.p.as_ref()),
-            status: solved.solve.status.as_str().to_owned(),
-            iterations: solved.solve.iterations,
-            margin_t: solved.solve.margin,
-            verification,
-            given_p,
-        })),
+        passed: report.verification.passed,
+        report: DesignReport::LyapunovInequality(Box::new(report)),
         files: vec![],
     })
 }

@@ -7,8 +7,9 @@
 mod report;
 
 pub use report::{
-    DesignReport, FaultReport, LmiBlockReport, LmiDesignReport, LmiVerification, LqrReport,
-    RiccatiDesignReport, RiccatiVerification, SpectrumPoint, SpectrumReport, SweepReport,
+    DesignReport, FaultReport, GivenPReport, LmiBlockReport, LmiDesignReport, LmiVerification,
+    LqrReport, LyapunovCheckReport, LyapunovReport, RiccatiDesignReport, RiccatiVerification,
+    SpectrumPoint, SpectrumReport, SweepReport,
 };
 
 use crate::{

@@ -259,6 +259,75 @@ pub struct LmiDesignReport {
     pub verification: LmiVerification,
 }
 
+/// Example 3: the polytopic Lyapunov inequality and its check.
+#[derive(Debug, Serialize)]
+pub struct LyapunovReport {
+    pub vertices: usize,
+    pub bound: f64,
+    #[serde(rename = "P")]
+    pub p: Vec<Vec<f64>>,
+    pub status: String,
+    pub iterations: u32,
+    /// The solver's margin `t*` (every vertex block `⪯ -t*I`, `P ⪰ t*I`, `t* ≤ 1`).
+    pub margin_t: f64,
+    /// Every block checked with dense eigenvalues at the returned `P`.
+    pub verification: LyapunovCheckReport,
+    /// The same check at the `check_P` the scenario gives (e.g. the thesis's printed P).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub given_p: Option<GivenPReport>,
+}
+
+/// The dense-eigenvalue check of every block of Example 3's inequality.
+#[derive(Debug, Serialize)]
+pub struct LyapunovCheckReport {
+    pub passed: bool,
+    pub min_margin: f64,
+    pub blocks: Vec<LmiBlockReport>,
+}
+
+/// The same check at a given `P`.
+#[derive(Debug, Serialize)]
+pub struct GivenPReport {
+    #[serde(rename = "P")]
+    pub p: Vec<Vec<f64>>,
+    pub check: LyapunovCheckReport,
+}
+
+impl From<&crate::LyapunovInequalityCheck> for LyapunovCheckReport {
+    fn from(c: &crate::LyapunovInequalityCheck) -> Self {
+        Self {
+            passed: c.holds,
+            min_margin: c.min_margin,
+            blocks: c.blocks.iter().map(LmiBlockReport::from).collect(),
+        }
+    }
+}
+
+impl LyapunovReport {
+    /// The report of `solved` on `vertices` polytope vertices with `bound`, and of the check
+    /// at a given `P`.
+    pub fn new(
+        solved: &crate::LyapunovInequality,
+        vertices: usize,
+        bound: f64,
+        given_p: Option<(&faer::Mat<f64>, &crate::LyapunovInequalityCheck)>,
+    ) -> Self {
+        Self {
+            vertices,
+            bound,
+            p: ftc_core::matrix::to_rows(solved.p.as_ref()),
+            status: solved.solve.status.as_str().to_owned(),
+            iterations: solved.solve.iterations,
+            margin_t: solved.solve.margin,
+            verification: LyapunovCheckReport::from(&solved.verification),
+            given_p: given_p.map(|(p, check)| GivenPReport {
+                p: ftc_core::matrix::to_rows(p.as_ref()),
+                check: LyapunovCheckReport::from(check),
+            }),
+        }
+    }
+}
+
 /// A design's report, by family.
 #[derive(Debug, Serialize)]
 #[serde(untagged)]
