@@ -14,7 +14,7 @@ use crate::FtcError;
 use faer::Mat;
 use ftc_core::matrix::from_rows;
 use ftc_core::values::in_range;
-use ftc_core::{LinearModel, NormBoundedData, Signal};
+use ftc_core::LinearModel;
 use lft_uncertainty::report::IdentificationReport;
 use lft_uncertainty::{IdentifyOptions, NormBoundedModel};
 use lmi_synthesis::designs::{
@@ -440,46 +440,18 @@ fn design_model(
             Ok(m)
         }
         (NormBoundedSource::Identification, Some(id)) => {
-            let (n, m) = (id.a0().nrows(), id.b0().ncols());
-            let named = |signals: &[Signal], count: usize, prefix: &str| -> Vec<Signal> {
-                if signals.len() == count {
-                    signals.to_vec()
-                } else {
-                    (1..=count)
-                        .map(|k| Signal {
-                            name: format!("{prefix}{k}"),
-                            unit: String::new(),
-                            description: String::new(),
-                        })
-                        .collect()
-                }
+            let mut model = id.to_linear_model(&base.states, &base.inputs)?;
+            // Named after [model] only when it has the identified model's shape (the
+            // envelope of that aircraft); a model of listed matrices is its own.
+            let same_shape = base.n_states() == id.n_states() && base.n_inputs() == id.n_inputs();
+            model.name = if same_shape {
+                format!("{}_identified", base.name)
+            } else {
+                "identified".into()
             };
-            let factor =
-                |f: faer::MatRef<'_, f64>| (f.ncols() > 0 && f.nrows() > 0).then(|| f.to_owned());
-            let uncertainty = NormBoundedData {
-                e1: factor(id.e1()),
-                f1: factor(id.f1()),
-                e2: factor(id.e2()),
-                f2: factor(id.f2()),
-            };
-            let same_shape = base.n_states() == n && base.n_inputs() == m;
-            Ok(LinearModel {
-                // Named after [model] only when it has the identified model's shape (the
-                // envelope of that aircraft); a model of listed matrices is its own.
-                name: if same_shape {
-                    format!("{}_identified", base.name)
-                } else {
-                    "identified".into()
-                },
-                description: "the norm-bounded model of [identification] (Section 2.3.1)".into(),
-                source: "ftc identification".into(),
-                states: named(&base.states, n, "x"),
-                inputs: named(&base.inputs, m, "u"),
-                a: id.a0().to_owned(),
-                b: id.b0().to_owned(),
-                uncertainty: (uncertainty.e1.is_some() || uncertainty.e2.is_some())
-                    .then_some(uncertainty),
-            })
+            model.description = "the norm-bounded model of [identification] (Section 2.3.1)".into();
+            model.source = "ftc identification".into();
+            Ok(model)
         }
         (NormBoundedSource::Identification, None) => Err(FtcError::Input(
             "uncertainty.norm_bounded = \"identification\": the identification produced no model"

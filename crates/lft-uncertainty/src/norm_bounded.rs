@@ -214,6 +214,34 @@ impl NormBoundedModel {
         ftc_core::NormBoundedData { e1, f1, e2, f2 }
     }
 
+    /// The model as a `LinearModel`: `A = A0`, `B = B0` and the factors (without the block
+    /// structures, which a model file reads as one scalar per column of E), with the given
+    /// signals, or `x1..`, `u1..` where a list does not have the model's size.
+    pub fn to_linear_model(
+        &self,
+        states: &[ftc_core::Signal],
+        inputs: &[ftc_core::Signal],
+    ) -> Result<LinearModel, ftc_core::ModelError> {
+        let named = |signals: &[ftc_core::Signal], count: usize, prefix: &str| {
+            if signals.len() == count {
+                signals.to_vec()
+            } else {
+                (1..=count)
+                    .map(|k| ftc_core::Signal::new(format!("{prefix}{k}"), ""))
+                    .collect()
+            }
+        };
+        let mut model = LinearModel::new(
+            named(states, self.n_states(), "x"),
+            named(inputs, self.n_inputs(), "u"),
+            self.a0.clone(),
+            self.b0.clone(),
+        )?;
+        let u = self.uncertainty_data();
+        model.uncertainty = (u.e1.is_some() || u.e2.is_some()).then_some(u);
+        Ok(model)
+    }
+
     /// Number of scalar parameters in `Δ1` and `Δ2` together (the `k` of `2^k` vertices).
     pub fn n_scalar_parameters(&self) -> usize {
         self.delta1.n_scalar_parameters() + self.delta2.n_scalar_parameters()

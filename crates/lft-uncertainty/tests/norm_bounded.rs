@@ -431,3 +431,34 @@ fn delta1_vertices_are_the_a_matrices_at_the_corners_of_the_delta1_box() {
         })
     ));
 }
+
+#[test]
+fn to_linear_model_keeps_the_factors_and_names_the_signals() {
+    let m = appendix_b();
+    let named = m.to_linear_model(&[], &[]).unwrap();
+    assert_eq!(named.states[0].name, "x1");
+    assert_eq!(named.inputs[7].name, "u8");
+    assert_eq!(named.a, m.a0().to_owned());
+    // Read back as a model file reads it: the same model, one scalar per column of E.
+    let back = NormBoundedModel::from_linear_model(&named).unwrap();
+    assert_eq!(back.e1(), m.e1());
+    assert_eq!(back.f2(), m.f2());
+    assert_eq!(back.n_scalar_parameters(), m.n_scalar_parameters());
+    // Without factors the model carries no uncertainty.
+    let certain = NormBoundedModel::new(
+        mat![[-1.0]],
+        mat![[1.0]],
+        Mat::zeros(1, 0),
+        Mat::zeros(0, 1),
+        DeltaStructure::scalars(0),
+        Mat::zeros(1, 0),
+        Mat::zeros(0, 1),
+        DeltaStructure::scalars(0),
+    )
+    .unwrap();
+    assert!(certain
+        .to_linear_model(&[], &[])
+        .unwrap()
+        .uncertainty
+        .is_none());
+}
