@@ -1,0 +1,265 @@
+//! The commands the documentation shows are run as a new user would run them, so that the
+//! docs cannot go stale.
+//!
+//! Every `ftc ...` and `cargo run --release -- ...` line of a ```` ```sh ```` or
+//! ```` ```console ```` block in README.md and docs/*.md is run with the `ftc` binary (paths
+//! under `out/` and `results/` go to a temporary directory) and must succeed. In a
+//! ```` ```console ```` block the lines after `$ ftc ...` are its output: each must appear, in
+//! order, in what the command prints (a `...` line stands for any lines), with every number
+//! compared at the precision the doc prints it. Lines that need a shell (`$VAR`, globs, pipes,
+//! continuations), files the doc only describes (`bad.toml`), and `--example` runs (the test
+//! suite runs the examples) are not run.
+//!
+//! The long commands (the full Chapter 5 campaigns, the envelope identification, the 38-parameter
+//! robust margin, Theorem 6) run in `doc_commands_that_take_minutes`, an ignored test that
+//! `./run test` runs in release.
+
+mod common;
+
+use common::root;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// A command of the docs and what they say it prints.
+struct DocCommand {
+    origin: String,
+    args: Vec<String>,
+    expected: Vec<String>,
+}
+
+/// Substrings of the commands that take minutes in the dev profile.
+const HEAVY: &[&str] = &[
+    "fig5_7",
+    "fig5_8",
+    "appendix_b_identification",
+    "b747_theorem5_rudder",
+    "guaranteed-cost",
+    "identified",
+];
+
+fn doc_files() -> Vec<PathBuf> {
+    let mut files = vec![root().join("README.md")];
+    let mut docs: Vec<PathBuf> = std::fs::read_dir(root().join("docs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "md"))
+        .collect();
+    docs.sort();
+    files.extend(docs);
+    files
+}
+
+/// The ftc arguments of a documented command line, or None when it is not one to run here.
+fn ftc_args(line: &str) -> Option<Vec<String>> {
+    let line = line.split("  #").next().unwrap_or(line).trim();
+    let rest = line
+        .strip_prefix("cargo run --release -- ")
+        .or_else(|| line.strip_prefix("ftc "))?;
+    if rest.ends_with('\\')
+        || ["$", "*", "|", ">", "--example"]
+            .iter()
+            .any(|c| rest.contains(c))
+    {
+        return None;
+    }
+    Some(rest.split_whitespace().map(String::from).collect())
+}
+
+fn doc_commands() -> Vec<DocCommand> {
+    let mut out = vec![];
+    for file in doc_files() {
+        let text = std::fs::read_to_string(&file).unwrap();
+        let name = file.strip_prefix(root()).unwrap().display().to_string();
+        let mut block: Option<&str> = None;
+        for (i, line) in text.lines().enumerate() {
+            let origin = format!("{name}:{}", i + 1);
+            if let Some(lang) = line.strip_prefix("```") {
+                block = match block {
+                    Some(_) => None,
+                    None => Some(if lang == "sh" || lang == "console" {
+                        lang
+                    } else {
+                        ""
+                    }),
+                };
+                continue;
+            }
+            match block {
+                Some("sh") => {
+                    if let Some(args) = ftc_args(line) {
+                        out.push(DocCommand {
+                            origin,
+                            args,
+                            expected: vec![],
+                        });
+                    }
+                }
+                Some("console") => {
+                    if let Some(cmd) = line.strip_prefix("$ ") {
+                        match ftc_args(cmd) {
+                            Some(args) => out.push(DocCommand {
+                                origin,
+                                args,
+                                expected: vec![],
+                            }),
+                            // Output of a command not run here belongs to nobody.
+                            None => out.push(DocCommand {
+                                origin,
+                                args: vec![],
+                                expected: vec![],
+                            }),
+                        }
+                    } else if let Some(last) = out.last_mut() {
+                        last.expected.push(line.to_owned());
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    out.retain(|c| !c.args.is_empty());
+    out
+}
+
+/// The argument with `out/...` and `results/...` moved under `tmp`.
+fn relocate(arg: &str, tmp: &Path) -> String {
+    if arg.starts_with("out/") || arg.starts_with("results/") {
+        tmp.join(arg).display().to_string()
+    } else {
+        arg.to_owned()
+    }
+}
+
+/// Words of a line, numbers as numbers with the count of decimals the doc printed.
+#[derive(Debug)]
+enum Token {
+    Number(f64, f64),
+    Word(String),
+}
+
+fn tokens(line: &str) -> Vec<Token> {
+    line.split(|c: char| c.is_whitespace() || ",()[]=:".contains(c))
+        .filter(|w| !w.is_empty())
+        .map(|w| match w.parse::<f64>() {
+            Ok(v) if w.chars().any(|c| c.is_ascii_digit()) => {
+                // Half a unit of the last printed digit (of the mantissa when in e-form).
+                let mantissa = w.split(['e', 'E']).next().unwrap_or(w);
+                let decimals = mantissa.split('.').nth(1).map_or(0, str::len) as i32;
+                let exponent = w
+                    .split(['e', 'E'])
+                    .nth(1)
+                    .and_then(|e| e.parse::<i32>().ok())
+                    .unwrap_or(0);
+                Token::Number(v, 0.5 * 10f64.powi(exponent - decimals))
+            }
+            _ => Token::Word(w.to_owned()),
+        })
+        .collect()
+}
+
+fn line_matches(expected: &str, actual: &str) -> bool {
+    let (e, a) = (tokens(expected), tokens(actual));
+    e.len() == a.len()
+        && e.iter().zip(&a).all(|(e, a)| match (e, a) {
+            (Token::Number(x, half_unit), Token::Number(y, _)) => {
+                (x - y).abs() <= half_unit * (1.0 + 1e-9)
+            }
+            (Token::Word(x), Token::Word(y)) => x == y,
+            _ => false,
+        })
+}
+
+/// Runs every command of `commands`; returns the failures, each with where the doc has it.
+fn run_all(commands: &[DocCommand], tmp: &Path) -> Vec<String> {
+    let mut failures = vec![];
+    for c in commands {
+        let args: Vec<String> = c.args.iter().map(|a| relocate(a, tmp)).collect();
+        // A file the doc only describes (or that an earlier command of the doc makes with a
+        // tool outside this repository) is not there to run on.
+        if args
+            .iter()
+            .any(|a| a.ends_with(".toml") && !root().join(a).exists() && !Path::new(a).exists())
+        {
+            continue;
+        }
+        let output = Command::new(env!("CARGO_BIN_EXE_ftc"))
+            .args(&args)
+            .current_dir(root())
+            .output()
+            .expect("run ftc");
+        let printed = format!(
+            "{}{}",
+            String::from_utf8_lossy(&output.stdout),
+            String::from_utf8_lossy(&output.stderr)
+        )
+        .replace(&format!("{}/", tmp.display()), "");
+        let expects_error = c.expected.iter().any(|l| l.starts_with("error:"));
+        if output.status.success() == expects_error {
+            failures.push(format!(
+                "{}: `ftc {}` exited with {}: {}",
+                c.origin,
+                c.args.join(" "),
+                output.status,
+                printed.lines().last().unwrap_or_default()
+            ));
+            continue;
+        }
+        let mut lines = printed.lines();
+        for expected in c.expected.iter().filter(|l| l.trim() != "...") {
+            if !lines.any(|a| line_matches(expected, a)) {
+                failures.push(format!(
+                    "{}: `ftc {}` did not print `{expected}` (in order)",
+                    c.origin,
+                    c.args.join(" ")
+                ));
+                break;
+            }
+        }
+    }
+    failures
+}
+
+fn check(heavy: bool) {
+    let commands: Vec<DocCommand> = doc_commands()
+        .into_iter()
+        .filter(|c| HEAVY.iter().any(|h| c.args.iter().any(|a| a.contains(h))) == heavy)
+        .collect();
+    assert!(!commands.is_empty());
+    let tmp = common::fresh_dir("doc-commands", if heavy { "heavy" } else { "light" });
+    std::fs::create_dir_all(&tmp).unwrap();
+    let failures = run_all(&commands, &tmp);
+    let _ = std::fs::remove_dir_all(&tmp);
+    assert!(
+        failures.is_empty(),
+        "{} of {} documented commands do not do what the docs say:\n{}",
+        failures.len(),
+        commands.len(),
+        failures.join("\n")
+    );
+}
+
+#[test]
+fn documented_commands_run_and_print_what_the_docs_quote() {
+    check(false);
+}
+
+#[test]
+#[ignore = "heavy: the full campaigns and the long designs; ./run test runs it in release"]
+fn doc_commands_that_take_minutes() {
+    check(true);
+}
+
+#[test]
+fn numbers_are_compared_at_the_printed_precision() {
+    assert!(line_matches(
+        "cost bound: 4.944e3",
+        "cost bound: 4.9443514e3"
+    ));
+    assert!(!line_matches("cost bound: 4.944e3", "cost bound: 4.9456e3"));
+    assert!(line_matches("t = 0.05 s", "t = 0.0549 s"));
+    assert!(!line_matches("t = 0.05 s", "t = 0.056 s"));
+    assert!(!line_matches(
+        "ok: fig3_4 (simulation)",
+        "ok: fig3_4 (campaign)"
+    ));
+}
