@@ -3,7 +3,7 @@
 use crate::FtcError;
 use faer::Mat;
 use ftc_core::matrix::from_rows;
-use ftc_core::{ActuatorFault, LinearModel};
+use ftc_core::LinearModel;
 use serde::Deserialize;
 use std::path::Path;
 
@@ -54,51 +54,6 @@ pub fn load_model(path: Option<&Path>) -> Result<LinearModel, FtcError> {
     }
 }
 
-/// `--actuator rudder,aileron` with `--fault 0.8,0.5` (or one value for all).
-pub fn fault_set(
-    model: &LinearModel,
-    actuators: &[String],
-    faults: &[f64],
-) -> Result<Vec<ActuatorFault>, FtcError> {
-    if actuators.is_empty() {
-        return Err(FtcError::Input(format!(
-            "--method reconfigurable needs --actuator NAME[,NAME..]; the model's inputs are {}",
-            model.input_names().join(", ")
-        )));
-    }
-    if faults.is_empty() {
-        return Err(FtcError::Input(
-            "--method reconfigurable needs --fault EPS[,EPS..], the worst loss of effectiveness in [0, 1]".into(),
-        ));
-    }
-    if faults.len() != 1 && faults.len() != actuators.len() {
-        return Err(FtcError::Input(format!(
-            "{} actuators but {} --fault values; give one value for all or one per actuator",
-            actuators.len(),
-            faults.len()
-        )));
-    }
-    actuators
-        .iter()
-        .enumerate()
-        .map(|(k, name)| {
-            let input = model.input_index(name).ok_or_else(|| {
-                FtcError::Input(format!(
-                    "actuator `{name}` is not an input of model `{}`; its inputs are {}",
-                    model.name,
-                    model.input_names().join(", ")
-                ))
-            })?;
-            let eps = if faults.len() == 1 { faults[0] } else { faults[k] };
-            ActuatorFault::new(input, eps).map_err(|_| {
-                FtcError::Input(format!(
-                    "--fault {eps} for `{name}` is outside [0, 1] (it is the loss of effectiveness: 0 healthy, 1 dead)"
-                ))
-            })
-        })
-        .collect()
-}
-
 pub use ftc_core::weights::Weight;
 
 /// A diagonal weight from `--q-diag`/`--r-diag` or a scenario key ([`ftc_core::diagonal_weight`]).
@@ -109,23 +64,6 @@ pub fn diagonal_weight(
     weight: Weight,
 ) -> Result<Mat<f64>, FtcError> {
     ftc_core::diagonal_weight(flag, values, n, weight).map_err(|e| FtcError::Input(e.to_string()))
-}
-
-/// An initial state `x0` of `n` finite values (`flag` names it in errors).
-pub fn check_x0(flag: &str, x0: Option<&[f64]>, n: usize) -> Result<(), FtcError> {
-    let Some(x0) = x0 else { return Ok(()) };
-    if x0.len() != n {
-        return Err(FtcError::Input(format!(
-            "{flag} has {} values but the model has {n} states",
-            x0.len()
-        )));
-    }
-    match x0.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-        Some((i, v)) => Err(FtcError::Input(format!(
-            "{flag}[{i}] = {v} is not a finite number"
-        ))),
-        None => Ok(()),
-    }
 }
 
 /// The linear model a scenario's `[model]` names: the embedded Appendix B model (default,

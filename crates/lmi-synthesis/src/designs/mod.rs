@@ -252,14 +252,7 @@ fn riccati_design(
                 } else {
                     "reconfigurable (Theorem 3)".into()
                 },
-                faults: faults
-                    .iter()
-                    .map(|f| FaultReport {
-                        actuator: inputs[f.input].clone(),
-                        input: f.input,
-                        eps_max: f.eps_max,
-                    })
-                    .collect(),
+                faults: fault_reports(&inputs, &faults),
                 states,
                 inputs,
                 k: rows(d.k.as_ref()),
@@ -287,6 +280,18 @@ fn riccati_design(
             })
         }
     }
+}
+
+/// The faulty actuators by name.
+fn fault_reports(inputs: &[String], faults: &[ActuatorFault]) -> Vec<FaultReport> {
+    faults
+        .iter()
+        .map(|f| FaultReport {
+            actuator: inputs[f.input].clone(),
+            input: f.input,
+            eps_max: f.eps_max,
+        })
+        .collect()
 }
 
 /// A solver error with the name of the dominant state where the model gives it.
@@ -382,14 +387,7 @@ fn output(
         model: model.name.clone(),
         method,
         states: model.states.iter().map(|s| s.name.clone()).collect(),
-        faults: faults
-            .iter()
-            .map(|f| FaultReport {
-                actuator: inputs[f.input].clone(),
-                input: f.input,
-                eps_max: f.eps_max,
-            })
-            .collect(),
+        faults: fault_reports(&inputs, faults),
         inputs,
         k: rows(k.as_ref()),
         y: rows(y.as_ref()),

@@ -468,18 +468,7 @@ impl LmiDesignReport {
             let _ = writeln!(out, "note: {note}");
         }
         let _ = writeln!(out, "\ngain K (u = Kx):");
-        let _ = write!(out, "  {:>12}", "");
-        for s in &self.states {
-            let _ = write!(out, " {s:>11}");
-        }
-        let _ = writeln!(out);
-        for (row, name) in self.k.iter().zip(&self.inputs) {
-            let _ = write!(out, "  {name:>12}");
-            for v in row {
-                let _ = write!(out, " {v:>11.4e}");
-            }
-            let _ = writeln!(out);
-        }
+        write_matrix(&mut out, &self.k, &self.inputs, &self.states);
         let _ = writeln!(out, "\nclosed-loop poles at the worst fault:");
         for p in &self.closed_loop_poles {
             if p[1] == 0.0 {
