@@ -1,27 +1,27 @@
 //! # ftc
 //!
-//! The thin orchestrating crate: it reads the user's files and flags, calls the numerical
-//! crates, and turns their typed results into reports (human-readable text or one JSON
-//! document). It holds no numerics of its own; every number it prints was computed and
-//! verified by `riccati` (and, as they are built, `lft-uncertainty`, `lmi-synthesis`,
-//! `fdi-observer`, `b747-dynamics` and `montecarlo`).
+//! The orchestrating crate: it reads the user's files and flags, hands each scenario
+//! section to the crate that checks and computes it, and writes what comes back (text or one
+//! JSON document, files under `--out`). It holds no numerics of its own; every number it
+//! prints was computed and verified by `riccati`, `lft-uncertainty`, `lmi-synthesis`,
+//! `fdi-observer`, `b747-dynamics` or `montecarlo`, whose result types are the reports.
 //!
 //! ## Brief overview
-//! - [`inputs`]: CARE problem files (`A`, `B`, `Q`, `R` as arrays of rows), model files
-//!   (with the thesis's Appendix B model embedded as the default), and the parsing of
-//!   flag values such as `--actuator rudder,aileron --fault 0.8,0.5`.
+//! - [`inputs`]: CARE problem files (`A`, `B`, `Q`, `R` as arrays of rows) and model files
+//!   (with the thesis's Appendix B model embedded as the default).
 //! - [`commands`]: `ftc care` and `ftc design` (the designs and their reports are
 //!   `lmi_synthesis::designs`).
 //! - [`identify`]: `ftc identify`, the black-box identification of Section 2.3.1 on a
 //!   file of `[[model]]` tables (numerics in `lft_uncertainty::identify`).
-//! - [`scenario`]: the one scenario format (every section's serde struct) and
+//! - [`scenario`]: the one scenario format (the sections as written, most of them the
+//!   serde types of the crate that computes them) and
 //!   `Scenario::into_parts`, which splits a file into its studies.
 //! - [`check`]: `ftc check FILE` and `ftc run FILE --out DIR`: every study checked before
 //!   anything is computed, then run, and one `summary.json` and `index.html` written.
 //! - [`study`]: the identification and `[[designs]]` studies (`lft-uncertainty`,
 //!   `riccati`, `lmi-synthesis`), with eigenvalue maps.
-//! - [`run`], [`plots`]: the simulation study, flown with `fdi-observer` (CSV time series;
-//!   its figures filled from the runs and drawn by `ftc-report`).
+//! - [`run`]: the simulation study's wiring: the plant, `fdi_observer::simulation` (check
+//!   and flight), the CSV time series and `ftc_report::simulation`'s figures.
 //! - [`campaign`]: the campaign study (Monte Carlo on the nonlinear B747 with `montecarlo`,
 //!   optionally one `--shard`) and `ftc merge`; its figures are drawn by `ftc-report`.
 //! - [`analyze`]: `ftc analyze FILE`, the certified robust stability margin of a closed
