@@ -5,12 +5,10 @@
 use crate::FtcError;
 use faer::Mat;
 use ftc_core::matrix::from_rows;
-use ftc_core::matrix::to_rows as rows;
 use ftc_core::LinearModel;
 use lft_uncertainty::{FaultParameter, RobustProblem};
-use lmi_synthesis::{analyze, AnalyzeOptions, CertificateChoice, RobustAnalysis};
+use lmi_synthesis::{analyze, AnalyzeOptions, CertificateChoice, MarginReport, RobustAnalysis};
 use serde::{Deserialize, Serialize};
-use std::fmt::Write;
 use std::path::Path;
 
 /// One uncertain actuator loss `ε ∈ [eps_min, eps_max]`.
@@ -52,81 +50,6 @@ pub struct AnalysisSpec {
     /// `"auto"` (default), `"parameter_dependent"` or `"quadratic"`.
     #[serde(default)]
     pub certificate: Option<String>,
-}
-
-/// `margin` of the report.
-#[derive(Debug, Serialize, Clone, PartialEq)]
-pub struct MarginOutput {
-    pub lower: f64,
-    /// `null`: no destabilizing Δ on any ray tried.
-    pub upper: Option<f64>,
-}
-
-#[derive(Debug, Serialize, Clone, PartialEq)]
-pub struct CertificateOutput {
-    pub kind: &'static str,
-    /// The box size it proves (= margin.lower).
-    pub k: f64,
-    /// Smallest margin of the rechecked LMI blocks relative to their norm.
-    pub checked_margin: f64,
-    pub safety: f64,
-    pub blocks_checked: usize,
-    pub tightest_block: String,
-    pub solves: usize,
-    pub solver_iterations: u32,
-}
-
-#[derive(Debug, Serialize, Clone, PartialEq)]
-pub struct ParameterValue {
-    pub name: String,
-    pub value: f64,
-}
-
-#[derive(Debug, Serialize, Clone, PartialEq)]
-pub struct ComplexOutput {
-    pub hinf_lower: f64,
-    pub hinf_upper: f64,
-    pub peak_frequency: f64,
-    pub certified: bool,
-    /// `1 / hinf_upper`: the margin for a full complex Δ.
-    pub margin: f64,
-}
-
-#[derive(Debug, Serialize, Clone, PartialEq)]
-pub struct DeltaCheckOutput {
-    /// `|Re λ|` of the eigenvalue of `A + E diag(worst_delta) F` on the axis.
-    pub axis_residual: f64,
-    /// Largest real part at `(1 - 1e-6)` times the worst Δ (< 0).
-    pub abscissa_inside: f64,
-    pub holds: bool,
-}
-
-/// `ftc analyze --json` (and the `robust_margin` of the design reports).
-#[derive(Debug, Serialize, Clone, PartialEq)]
-pub struct AnalyzeOutput {
-    pub name: String,
-    pub states: usize,
-    pub parameters: usize,
-    pub margin: MarginOutput,
-    /// One value per column of E: `A + E diag(worst_delta) F` has an eigenvalue on the axis.
-    pub worst_delta: Option<Vec<f64>>,
-    /// The same Δ by parameter name.
-    pub worst_parameters: Option<Vec<ParameterValue>>,
-    /// `|Im λ|` of that eigenvalue (rad/s).
-    pub critical_frequency: Option<f64>,
-    pub worst_delta_check: Option<DeltaCheckOutput>,
-    pub certificate: CertificateOutput,
-    pub complex: ComplexOutput,
-    /// `margin.lower >= 1`: stable for every Δ (and fault) of the model's box, certified.
-    pub robust_over_box: bool,
-    /// The closed loop analysed (`A`, `E`, `F`, with the fault-box centre inside `A`).
-    #[serde(rename = "A")]
-    pub a: Vec<Vec<f64>>,
-    #[serde(rename = "E")]
-    pub e: Vec<Vec<f64>>,
-    #[serde(rename = "F")]
-    pub f: Vec<Vec<f64>>,
-    pub seconds: f64,
 }
 
 fn input(msg: impl Into<String>) -> FtcError {
@@ -217,67 +140,23 @@ pub fn analyze_problem(
     name: &str,
     problem: &RobustProblem,
     choice: CertificateChoice,
-) -> Result<AnalyzeOutput, FtcError> {
+) -> Result<MarginReport, FtcError> {
     let started = std::time::Instant::now();
     let options = AnalyzeOptions {
         certificate: choice,
         ..AnalyzeOptions::default()
     };
     let r: RobustAnalysis = analyze(problem, &options).map_err(|e| FtcError::Lmi(e.to_string()))?;
-    let seconds = started.elapsed().as_secs_f64();
-    let labels = problem.labels();
-    Ok(AnalyzeOutput {
-        name: name.to_owned(),
-        states: r.states,
-        parameters: r.parameters,
-        margin: MarginOutput {
-            lower: r.margin.lower,
-            upper: r.margin.upper,
-        },
-        worst_delta: r.destabilizing.as_ref().map(|d| problem.expand(&d.delta)),
-        worst_parameters: r.destabilizing.as_ref().map(|d| {
-            labels
-                .iter()
-                .zip(&d.delta)
-                .map(|(n, v)| ParameterValue {
-                    name: n.clone(),
-                    value: *v,
-                })
-                .collect()
-        }),
-        critical_frequency: r.critical_frequency(),
-        worst_delta_check: r.destabilizing.as_ref().map(|d| DeltaCheckOutput {
-            axis_residual: d.verification.axis_residual,
-            abscissa_inside: d.verification.abscissa_inside,
-            holds: d.verification.holds,
-        }),
-        certificate: CertificateOutput {
-            kind: r.certificate.kind.as_str(),
-            k: r.certificate.k,
-            checked_margin: r.certificate.checked_margin,
-            safety: r.certificate.safety,
-            blocks_checked: r.certificate.blocks_checked,
-            tightest_block: r.certificate.tightest_block.clone(),
-            solves: r.certificate.solves,
-            solver_iterations: r.certificate.solver_iterations,
-        },
-        complex: ComplexOutput {
-            hinf_lower: r.complex.lower,
-            hinf_upper: r.complex.upper,
-            peak_frequency: r.complex.peak_frequency,
-            certified: r.complex.certified,
-            margin: r.complex_margin,
-        },
-        robust_over_box: r.margin.lower >= 1.0,
-        a: rows(problem.a()),
-        e: rows(problem.e()),
-        f: rows(problem.f()),
-        seconds,
-    })
+    Ok(MarginReport::new(
+        name,
+        problem,
+        &r,
+        started.elapsed().as_secs_f64(),
+    ))
 }
 
 /// `ftc analyze FILE`.
-pub fn analyze_file(path: &Path) -> Result<AnalyzeOutput, FtcError> {
+pub fn analyze_file(path: &Path) -> Result<MarginReport, FtcError> {
     let text = crate::scenario::read_text(path)?;
     let spec: AnalysisSpec =
         toml::from_str(&text).map_err(|e| input(format!("{}: {}", path.display(), e.message())))?;
@@ -285,7 +164,7 @@ pub fn analyze_file(path: &Path) -> Result<AnalyzeOutput, FtcError> {
 }
 
 /// One spec (a file or an `[[analyses]]` entry).
-pub fn analyze_spec(spec: &AnalysisSpec, base: &Path) -> Result<AnalyzeOutput, FtcError> {
+pub fn analyze_spec(spec: &AnalysisSpec, base: &Path) -> Result<MarginReport, FtcError> {
     let choice = certificate_choice(spec)?;
     let problem = spec_problem(spec, base)?;
     let name = spec.name.clone().unwrap_or_else(|| "analysis".into());
@@ -298,7 +177,7 @@ pub fn design_margin(
     model: &LinearModel,
     gain: &Mat<f64>,
     faults: &[(usize, f64)],
-) -> Result<AnalyzeOutput, FtcError> {
+) -> Result<MarginReport, FtcError> {
     let boxes: Vec<FaultBox> = faults
         .iter()
         .filter_map(|&(i, eps)| {
@@ -311,61 +190,4 @@ pub fn design_margin(
         .collect();
     let problem = model_problem(model, gain, &boxes)?;
     analyze_problem("design gain", &problem, CertificateChoice::Auto)
-}
-
-impl AnalyzeOutput {
-    pub fn to_text(&self) -> String {
-        let mut out = String::new();
-        let _ = writeln!(
-            out,
-            "Robust stability margin of {} ({} states, {} parameters, |δ_i| <= k)",
-            self.name, self.states, self.parameters
-        );
-        let upper = self
-            .margin
-            .upper
-            .map(|u| format!("{u:.6}"))
-            .unwrap_or_else(|| "none found".into());
-        let _ = writeln!(
-            out,
-            "  margin: {:.6} <= k* <= {upper}   ({})",
-            self.margin.lower,
-            if self.robust_over_box {
-                "certified stable over the whole box"
-            } else {
-                "NOT certified over the whole box (k = 1)"
-            }
-        );
-        let _ = writeln!(
-            out,
-            "  certificate: {} at k = {:.6}, rechecked: relative margin {:.3e} > safety {:.1e} over {} blocks (tightest: {})",
-            self.certificate.kind,
-            self.certificate.k,
-            self.certificate.checked_margin,
-            self.certificate.safety,
-            self.certificate.blocks_checked,
-            self.certificate.tightest_block
-        );
-        if let (Some(w), Some(p)) = (self.critical_frequency, &self.worst_parameters) {
-            let _ = writeln!(
-                out,
-                "  destabilizing Δ: eigenvalue on the axis at ω = {w:.6} rad/s"
-            );
-            let mut sorted: Vec<&ParameterValue> = p.iter().collect();
-            sorted.sort_by(|a, b| b.value.abs().total_cmp(&a.value.abs()));
-            for v in sorted.iter().take(8) {
-                let _ = writeln!(out, "    {:<28} {:>+12.6}", v.name, v.value);
-            }
-            if p.len() > 8 {
-                let _ = writeln!(out, "    ... ({} more in --json)", p.len() - 8);
-            }
-        }
-        let _ = writeln!(
-            out,
-            "  complex full block: ‖F(sI-A)⁻¹E‖∞ = {:.6} at ω = {:.4} rad/s, margin {:.6}",
-            self.complex.hinf_lower, self.complex.peak_frequency, self.complex.margin
-        );
-        let _ = writeln!(out, "  {:.2} s", self.seconds);
-        out
-    }
 }

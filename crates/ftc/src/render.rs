@@ -42,7 +42,7 @@ report!(
     b747_dynamics::report::TrimReport,
     b747_dynamics::report::LinearizationReport,
     crate::aircraft::EnvelopeOutput,
-    crate::analyze::AnalyzeOutput,
+    lmi_synthesis::MarginReport,
     crate::check::CheckOutcome,
     crate::campaign::CampaignOutput,
     crate::reproduce::ReproduceReport,

@@ -103,6 +103,7 @@ mod decouple;
 pub mod designs;
 mod linalg;
 pub mod lyapunov;
+pub mod margin_report;
 pub mod polytopic;
 pub mod reliable;
 pub mod robust_margin;
@@ -114,6 +115,7 @@ pub use clarabel;
 pub use lyapunov::{
     check_lyapunov_inequality, lyapunov_inequality, LyapunovInequality, LyapunovInequalityCheck,
 };
+pub use margin_report::MarginReport;
 pub use polytopic::{polytopic_design, PolytopicDesign, PolytopicOptions};
 pub use reliable::{
     guaranteed_cost_design, reliable_design, DesignVerification, Formulation, GuaranteedCostDesign,

@@ -118,3 +118,30 @@ fn a_real_crossing_at_zero_is_found_exactly() {
     assert!(out.margin.lower <= 1.0 && out.margin.lower > 0.99);
     assert_eq!(out.critical_frequency(), Some(0.0));
 }
+
+#[test]
+fn the_report_names_the_parameters_and_says_whether_the_box_is_covered() {
+    // ẋ = (A + E δ F) x with a11 = -1 + 2δ: the first eigenvalue reaches 0 at δ = 0.5, so
+    // k* = 0.5 and the unit box is not covered.
+    let p = RobustProblem::scalars(
+        mat![[-1.0, 0.0], [0.0, -2.0]],
+        mat![[1.0], [0.0]],
+        mat![[2.0, 0.0]],
+    )
+    .unwrap()
+    .with_labels(vec!["roll damping".into()])
+    .unwrap();
+    let r = analyze(&p, &AnalyzeOptions::default()).unwrap();
+    let report = lmi_synthesis::MarginReport::new("toy", &p, &r, 0.0);
+    assert!(report.margin.lower <= 0.5 && 0.5 <= report.margin.upper.unwrap());
+    assert!(0.5 - report.margin.lower < 0.01, "{:?}", report.margin);
+    assert!(!report.robust_over_box);
+    let worst = report.worst_parameters.as_ref().unwrap();
+    assert_eq!(worst[0].name, "roll damping");
+    assert!((worst[0].value.abs() - 0.5).abs() < 1e-6, "{worst:?}");
+    let json = serde_json::to_value(&report).unwrap();
+    assert_eq!(json["A"][1][1], -2.0);
+    assert!(report
+        .to_text()
+        .contains("NOT certified over the whole box"));
+}

@@ -1,0 +1,197 @@
+//! The report of a robust margin analysis ([`crate::analyze`]): what `ftc analyze --json`
+//! prints, with the parameters by name, and its text.
+
+use crate::RobustAnalysis;
+use ftc_core::matrix::to_rows;
+use lft_uncertainty::RobustProblem;
+use serde::Serialize;
+use std::fmt::Write;
+
+/// `margin` of the report.
+#[derive(Debug, Serialize, Clone, PartialEq)]
+pub struct MarginBoundsReport {
+    pub lower: f64,
+    /// `null`: no destabilizing Δ on any ray tried.
+    pub upper: Option<f64>,
+}
+
+#[derive(Debug, Serialize, Clone, PartialEq)]
+pub struct CertificateReport {
+    pub kind: &'static str,
+    /// The box size it proves (= margin.lower).
+    pub k: f64,
+    /// Smallest margin of the rechecked LMI blocks relative to their norm.
+    pub checked_margin: f64,
+    pub safety: f64,
+    pub blocks_checked: usize,
+    pub tightest_block: String,
+    pub solves: usize,
+    pub solver_iterations: u32,
+}
+
+#[derive(Debug, Serialize, Clone, PartialEq)]
+pub struct ParameterValue {
+    pub name: String,
+    pub value: f64,
+}
+
+#[derive(Debug, Serialize, Clone, PartialEq)]
+pub struct ComplexReport {
+    pub hinf_lower: f64,
+    pub hinf_upper: f64,
+    pub peak_frequency: f64,
+    pub certified: bool,
+    /// `1 / hinf_upper`: the margin for a full complex Δ.
+    pub margin: f64,
+}
+
+#[derive(Debug, Serialize, Clone, PartialEq)]
+pub struct DeltaCheckReport {
+    /// `|Re λ|` of the eigenvalue of `A + E diag(worst_delta) F` on the axis.
+    pub axis_residual: f64,
+    /// Largest real part at `(1 - 1e-6)` times the worst Δ (< 0).
+    pub abscissa_inside: f64,
+    pub holds: bool,
+}
+
+/// A robust margin as `ftc analyze --json` shows it: bounds, the destabilizing Δ by
+/// parameter name with its check, the certificate, the complex-block bound, and the closed
+/// loop analysed.
+#[derive(Debug, Serialize, Clone, PartialEq)]
+pub struct MarginReport {
+    pub name: String,
+    pub states: usize,
+    pub parameters: usize,
+    pub margin: MarginBoundsReport,
+    /// One value per column of E: `A + E diag(worst_delta) F` has an eigenvalue on the axis.
+    pub worst_delta: Option<Vec<f64>>,
+    /// The same Δ by parameter name.
+    pub worst_parameters: Option<Vec<ParameterValue>>,
+    /// `|Im λ|` of that eigenvalue (rad/s).
+    pub critical_frequency: Option<f64>,
+    pub worst_delta_check: Option<DeltaCheckReport>,
+    pub certificate: CertificateReport,
+    pub complex: ComplexReport,
+    /// `margin.lower >= 1`: stable for every Δ (and fault) of the model's box, certified.
+    pub robust_over_box: bool,
+    /// The closed loop analysed (`A`, `E`, `F`, with the fault-box centre inside `A`).
+    #[serde(rename = "A")]
+    pub a: Vec<Vec<f64>>,
+    #[serde(rename = "E")]
+    pub e: Vec<Vec<f64>>,
+    #[serde(rename = "F")]
+    pub f: Vec<Vec<f64>>,
+    pub seconds: f64,
+}
+
+impl MarginReport {
+    /// The report of `r`, the analysis of `problem` called `name`, which took `seconds`.
+    pub fn new(name: &str, problem: &RobustProblem, r: &RobustAnalysis, seconds: f64) -> Self {
+        let labels = problem.labels();
+        MarginReport {
+            name: name.to_owned(),
+            states: r.states,
+            parameters: r.parameters,
+            margin: MarginBoundsReport {
+                lower: r.margin.lower,
+                upper: r.margin.upper,
+            },
+            worst_delta: r.destabilizing.as_ref().map(|d| problem.expand(&d.delta)),
+            worst_parameters: r.destabilizing.as_ref().map(|d| {
+                labels
+                    .iter()
+                    .zip(&d.delta)
+                    .map(|(n, v)| ParameterValue {
+                        name: n.clone(),
+                        value: *v,
+                    })
+                    .collect()
+            }),
+            critical_frequency: r.critical_frequency(),
+            worst_delta_check: r.destabilizing.as_ref().map(|d| DeltaCheckReport {
+                axis_residual: d.verification.axis_residual,
+                abscissa_inside: d.verification.abscissa_inside,
+                holds: d.verification.holds,
+            }),
+            certificate: CertificateReport {
+                kind: r.certificate.kind.as_str(),
+                k: r.certificate.k,
+                checked_margin: r.certificate.checked_margin,
+                safety: r.certificate.safety,
+                blocks_checked: r.certificate.blocks_checked,
+                tightest_block: r.certificate.tightest_block.clone(),
+                solves: r.certificate.solves,
+                solver_iterations: r.certificate.solver_iterations,
+            },
+            complex: ComplexReport {
+                hinf_lower: r.complex.lower,
+                hinf_upper: r.complex.upper,
+                peak_frequency: r.complex.peak_frequency,
+                certified: r.complex.certified,
+                margin: r.complex_margin,
+            },
+            robust_over_box: r.margin.lower >= 1.0,
+            a: to_rows(problem.a()),
+            e: to_rows(problem.e()),
+            f: to_rows(problem.f()),
+            seconds,
+        }
+    }
+}
+
+impl MarginReport {
+    pub fn to_text(&self) -> String {
+        let mut out = String::new();
+        let _ = writeln!(
+            out,
+            "Robust stability margin of {} ({} states, {} parameters, |δ_i| <= k)",
+            self.name, self.states, self.parameters
+        );
+        let upper = self
+            .margin
+            .upper
+            .map(|u| format!("{u:.6}"))
+            .unwrap_or_else(|| "none found".into());
+        let _ = writeln!(
+            out,
+            "  margin: {:.6} <= k* <= {upper}   ({})",
+            self.margin.lower,
+            if self.robust_over_box {
+                "certified stable over the whole box"
+            } else {
+                "NOT certified over the whole box (k = 1)"
+            }
+        );
+        let _ = writeln!(
+            out,
+            "  certificate: {} at k = {:.6}, rechecked: relative margin {:.3e} > safety {:.1e} over {} blocks (tightest: {})",
+            self.certificate.kind,
+            self.certificate.k,
+            self.certificate.checked_margin,
+            self.certificate.safety,
+            self.certificate.blocks_checked,
+            self.certificate.tightest_block
+        );
+        if let (Some(w), Some(p)) = (self.critical_frequency, &self.worst_parameters) {
+            let _ = writeln!(
+                out,
+                "  destabilizing Δ: eigenvalue on the axis at ω = {w:.6} rad/s"
+            );
+            let mut sorted: Vec<&ParameterValue> = p.iter().collect();
+            sorted.sort_by(|a, b| b.value.abs().total_cmp(&a.value.abs()));
+            for v in sorted.iter().take(8) {
+                let _ = writeln!(out, "    {:<28} {:>+12.6}", v.name, v.value);
+            }
+            if p.len() > 8 {
+                let _ = writeln!(out, "    ... ({} more in --json)", p.len() - 8);
+            }
+        }
+        let _ = writeln!(
+            out,
+            "  complex full block: ‖F(sI-A)⁻¹E‖∞ = {:.6} at ω = {:.4} rad/s, margin {:.6}",
+            self.complex.hinf_lower, self.complex.peak_frequency, self.complex.margin
+        );
+        let _ = writeln!(out, "  {:.2} s", self.seconds);
+        out
+    }
+}
