@@ -308,88 +308,10 @@ impl Scenario {
         Ok(())
     }
 
-    pub fn into_parts(self) -> Result<ScenarioParts, FtcError> {
+    pub fn into_parts(mut self) -> Result<ScenarioParts, FtcError> {
         self.check_output_names()?;
-        let orphan = |section: &str, study: &str, needs: &str| {
-            FtcError::Input(format!(
-                "{section} belongs to {study}: add {needs} or remove {section}"
-            ))
-        };
-        let flight_sections = [
-            ("[sensors]", self.sensors.is_some()),
-            ("[controllers]", self.controllers.is_some()),
-            ("[fdi]", self.fdi.is_some()),
-            ("[supervisor]", self.supervisor.is_some()),
-            ("[[faults]]", !self.faults.is_empty()),
-            ("[[runs]]", !self.runs.is_empty()),
-            ("[[plots]]", !self.plots.is_empty()),
-        ];
-        let flight = match self.simulation {
-            None => {
-                if let Some((name, _)) = flight_sections.iter().find(|(_, present)| *present) {
-                    return Err(orphan(
-                        name,
-                        "a flight simulation",
-                        "[simulation] (dt, duration)",
-                    ));
-                }
-                None
-            }
-            Some(simulation) => {
-                let missing = |what: &str| {
-                    FtcError::Input(format!(
-                        "[simulation] flies a bank of controllers with fault detection: it needs {what} too"
-                    ))
-                };
-                Some(FlightScenario {
-                    scenario: self.scenario.clone(),
-                    model: self.model.clone(),
-                    spec: SimulationSpec {
-                        sensors: self.sensors.unwrap_or_default(),
-                        controllers: self
-                            .controllers
-                            .ok_or_else(|| missing("[controllers] (the bank)"))?,
-                        fdi: self
-                            .fdi
-                            .ok_or_else(|| missing("[fdi] (alpha, channels, thresholds)"))?,
-                        supervisor: self.supervisor.unwrap_or_default(),
-                        faults: self.faults,
-                        simulation,
-                        runs: self.runs,
-                    },
-                    plots: self.plots,
-                    path: self.path.clone(),
-                })
-            }
-        };
-        let campaign = match self.campaign {
-            None => {
-                if self.report.is_some() {
-                    return Err(orphan("[report]", "a campaign", "[campaign]"));
-                }
-                if !self.flights.is_empty() {
-                    return Err(orphan("[[flights]]", "a campaign", "[campaign]"));
-                }
-                None
-            }
-            Some(campaign) => {
-                let m = &self.model;
-                if m.file.is_some()
-                    || m.aircraft.is_some()
-                    || m.builtin.as_deref().is_some_and(|b| b != "appendix_b")
-                {
-                    return Err(FtcError::Input(
-                        "[campaign] flies the nonlinear B747 (its trim in [campaign.flight]) with a bank designed on the Appendix B model; [model] must be left out or be builtin = \"appendix_b\"".into(),
-                    ));
-                }
-                Some(crate::campaign::CampaignScenario {
-                    scenario: self.scenario.clone(),
-                    campaign,
-                    report: self.report.unwrap_or_default(),
-                    flights: self.flights,
-                })
-            }
-        };
+        let flight = self.flight_part()?;
+        let campaign = self.campaign_part()?;
         if self.uncertainty.is_some() && self.designs.is_empty() {
             return Err(orphan("[uncertainty]", "the designs", "[[designs]]"));
         }
@@ -416,6 +338,91 @@ impl Scenario {
             campaign,
         })
     }
+
+    /// `[simulation]` and the sections it reads (taken out of `self`), or an error naming a
+    /// section that has no simulation to belong to.
+    fn flight_part(&mut self) -> Result<Option<FlightScenario>, FtcError> {
+        let flight_sections = [
+            ("[sensors]", self.sensors.is_some()),
+            ("[controllers]", self.controllers.is_some()),
+            ("[fdi]", self.fdi.is_some()),
+            ("[supervisor]", self.supervisor.is_some()),
+            ("[[faults]]", !self.faults.is_empty()),
+            ("[[runs]]", !self.runs.is_empty()),
+            ("[[plots]]", !self.plots.is_empty()),
+        ];
+        let Some(simulation) = self.simulation.take() else {
+            if let Some((name, _)) = flight_sections.iter().find(|(_, present)| *present) {
+                return Err(orphan(
+                    name,
+                    "a flight simulation",
+                    "[simulation] (dt, duration)",
+                ));
+            }
+            return Ok(None);
+        };
+        let missing = |what: &str| {
+            FtcError::Input(format!(
+                "[simulation] flies a bank of controllers with fault detection: it needs {what} too"
+            ))
+        };
+        Ok(Some(FlightScenario {
+            scenario: self.scenario.clone(),
+            model: self.model.clone(),
+            spec: SimulationSpec {
+                sensors: self.sensors.take().unwrap_or_default(),
+                controllers: self
+                    .controllers
+                    .take()
+                    .ok_or_else(|| missing("[controllers] (the bank)"))?,
+                fdi: self
+                    .fdi
+                    .take()
+                    .ok_or_else(|| missing("[fdi] (alpha, channels, thresholds)"))?,
+                supervisor: self.supervisor.take().unwrap_or_default(),
+                faults: std::mem::take(&mut self.faults),
+                simulation,
+                runs: std::mem::take(&mut self.runs),
+            },
+            plots: std::mem::take(&mut self.plots),
+            path: self.path.clone(),
+        }))
+    }
+
+    /// `[campaign]` with `[report]` and `[[flights]]` (taken out of `self`).
+    fn campaign_part(&mut self) -> Result<Option<crate::campaign::CampaignScenario>, FtcError> {
+        let Some(campaign) = self.campaign.take() else {
+            if self.report.is_some() {
+                return Err(orphan("[report]", "a campaign", "[campaign]"));
+            }
+            if !self.flights.is_empty() {
+                return Err(orphan("[[flights]]", "a campaign", "[campaign]"));
+            }
+            return Ok(None);
+        };
+        let m = &self.model;
+        if m.file.is_some()
+            || m.aircraft.is_some()
+            || m.builtin.as_deref().is_some_and(|b| b != "appendix_b")
+        {
+            return Err(FtcError::Input(
+                "[campaign] flies the nonlinear B747 (its trim in [campaign.flight]) with a bank designed on the Appendix B model; [model] must be left out or be builtin = \"appendix_b\"".into(),
+            ));
+        }
+        Ok(Some(crate::campaign::CampaignScenario {
+            scenario: self.scenario.clone(),
+            campaign,
+            report: self.report.take().unwrap_or_default(),
+            flights: std::mem::take(&mut self.flights),
+        }))
+    }
+}
+
+/// A section whose study is missing, with what to add.
+fn orphan(section: &str, study: &str, needs: &str) -> FtcError {
+    FtcError::Input(format!(
+        "{section} belongs to {study}: add {needs} or remove {section}"
+    ))
 }
 
 fn base_dir_of(path: &Path) -> PathBuf {
