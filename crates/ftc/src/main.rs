@@ -29,44 +29,7 @@ enum Command {
         json: bool,
     },
     /// Design a state-feedback controller on a linear model and verify it.
-    Design {
-        /// Model file (default: the thesis's Appendix B B747 model, embedded).
-        #[arg(long)]
-        model: Option<PathBuf>,
-        #[arg(long, value_enum, default_value = "nominal")]
-        method: Method,
-        /// Faulty actuators by input name (reconfigurable), e.g. rudder or aileron,rudder.
-        #[arg(long, value_delimiter = ',')]
-        actuator: Vec<String>,
-        /// Worst loss of effectiveness in [0, 1], one for all actuators or one each.
-        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
-        fault: Vec<f64>,
-        /// Diagonal of Q, one value per state or one for all (default: Q = I).
-        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
-        q_diag: Vec<f64>,
-        /// Diagonal of R, one value per input or one for all (default: R = I).
-        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
-        r_diag: Vec<f64>,
-        /// Initial state for the cost bound x0'Xx0 (default: worst unit-norm x0).
-        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
-        x0: Option<Vec<f64>>,
-        /// Points per faulty actuator in the verification sweep over [0, eps_max].
-        #[arg(long, default_value_t = 11)]
-        grid: usize,
-        /// Polytopic: TOML file `vertices = [A_1, A_2, ..]` (default: the model's Δ1 box).
-        #[arg(long)]
-        vertices: Option<PathBuf>,
-        /// Reliable / guaranteed-cost: decoupled (default), condensed or as-written.
-        #[arg(long)]
-        formulation: Option<String>,
-        /// LMI methods: write the closed-loop eigenvalues over the fault grid (thesis
-        /// Figure 4.4) as DIR/eigenvalues.svg and .png.
-        #[arg(long)]
-        plot: Option<PathBuf>,
-        /// Print one JSON document instead of text.
-        #[arg(long)]
-        json: bool,
-    },
+    Design(DesignArgs),
     /// Identify a norm-bounded model A0 + E1 Δ1 F1, B0 + E2 Δ2 F2 from linearized models
     /// (thesis Section 2.3.1).
     Identify {
@@ -167,6 +130,92 @@ enum Command {
     },
 }
 
+/// The flags of `ftc design`.
+#[derive(clap::Args)]
+struct DesignArgs {
+    /// Model file (default: the thesis's Appendix B B747 model, embedded).
+    #[arg(long)]
+    model: Option<PathBuf>,
+    #[arg(long, value_enum, default_value = "nominal")]
+    method: Method,
+    /// Faulty actuators by input name (reconfigurable), e.g. rudder or aileron,rudder.
+    #[arg(long, value_delimiter = ',')]
+    actuator: Vec<String>,
+    /// Worst loss of effectiveness in [0, 1], one for all actuators or one each.
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    fault: Vec<f64>,
+    /// Diagonal of Q, one value per state or one for all (default: Q = I).
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    q_diag: Vec<f64>,
+    /// Diagonal of R, one value per input or one for all (default: R = I).
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    r_diag: Vec<f64>,
+    /// Initial state for the cost bound x0'Xx0 (default: worst unit-norm x0).
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    x0: Option<Vec<f64>>,
+    /// Points per faulty actuator in the verification sweep over [0, eps_max].
+    #[arg(long, default_value_t = 11)]
+    grid: usize,
+    /// Polytopic: TOML file `vertices = [A_1, A_2, ..]` (default: the model's Δ1 box).
+    #[arg(long)]
+    vertices: Option<PathBuf>,
+    /// Reliable / guaranteed-cost: decoupled (default), condensed or as-written.
+    #[arg(long)]
+    formulation: Option<String>,
+    /// LMI methods: write the closed-loop eigenvalues over the fault grid (thesis
+    /// Figure 4.4) as DIR/eigenvalues.svg and .png.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Print one JSON document instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+/// `ftc design`: the request from the flags, the design, and the eigenvalue map if asked.
+fn design(args: DesignArgs) -> Result<(String, bool), ftc::FtcError> {
+    if args.grid < 2 {
+        return Err(ftc::FtcError::Input(
+            "--grid must be at least 2 (both ends of [0, eps_max])".into(),
+        ));
+    }
+    let request = DesignRequest {
+        method: match args.method {
+            Method::Nominal => DesignMethod::Nominal,
+            Method::Reconfigurable => DesignMethod::Reconfigurable,
+            Method::Polytopic => DesignMethod::Polytopic,
+            Method::Reliable => DesignMethod::Reliable,
+            Method::GuaranteedCost => DesignMethod::GuaranteedCost,
+        },
+        actuators: args.actuator,
+        faults: args.fault,
+        q_diag: args.q_diag,
+        r_diag: args.r_diag,
+        x0: args.x0,
+        grid_points: args.grid,
+        formulation: args.formulation,
+    };
+    if args.plot.is_some() && !request.method.is_lmi() {
+        return Err(ftc::FtcError::Input(
+            "--plot draws the fault-grid spectrum of the LMI methods (polytopic, reliable, guaranteed-cost)".into(),
+        ));
+    }
+    let out = commands::design(args.model.as_deref(), args.vertices.as_deref(), &request)?;
+    if let (Some(dir), DesignReport::Lmi(o)) = (&args.plot, &out) {
+        let title = format!(
+            "Closed-loop eigenvalues over the fault grid ({} design, Δ = 0); cf. thesis Figure 4.4",
+            o.method
+        );
+        ftc::output::prepare(dir)?;
+        ftc_report::eigenvalues::render_eigenvalue_map(
+            &o.verification.spectrum.first_model_spectra,
+            &title,
+            dir,
+            "eigenvalues",
+        )?;
+    }
+    Ok(render(&out, args.json))
+}
+
 /// The flight condition of `ftc trim` and `ftc linearize`.
 #[derive(clap::Args)]
 struct ConditionArgs {
@@ -214,63 +263,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Care { file, json } => commands::care(&file).map(|o| render(&o, json)),
-        Command::Design {
-            model,
-            method,
-            actuator,
-            fault,
-            q_diag,
-            r_diag,
-            x0,
-            grid,
-            vertices,
-            formulation,
-            plot,
-            json,
-        } => {
-            if grid < 2 {
-                print_stderr("error: --grid must be at least 2 (both ends of [0, eps_max])");
-                return ExitCode::from(1);
-            }
-            let request = DesignRequest {
-                method: match method {
-                    Method::Nominal => DesignMethod::Nominal,
-                    Method::Reconfigurable => DesignMethod::Reconfigurable,
-                    Method::Polytopic => DesignMethod::Polytopic,
-                    Method::Reliable => DesignMethod::Reliable,
-                    Method::GuaranteedCost => DesignMethod::GuaranteedCost,
-                },
-                actuators: actuator,
-                faults: fault,
-                q_diag,
-                r_diag,
-                x0,
-                grid_points: grid,
-                formulation,
-            };
-            if plot.is_some() && !request.method.is_lmi() {
-                print_stderr("error: --plot draws the fault-grid spectrum of the LMI methods (polytopic, reliable, guaranteed-cost)");
-                return ExitCode::from(1);
-            }
-            commands::design(model.as_deref(), vertices.as_deref(), &request)
-                .and_then(|out| {
-                    if let (Some(dir), DesignReport::Lmi(o)) = (&plot, &out) {
-                        let title = format!(
-                            "Closed-loop eigenvalues over the fault grid ({} design, Δ = 0); cf. thesis Figure 4.4",
-                            o.method
-                        );
-                        ftc::output::prepare(dir)?;
-                        ftc_report::eigenvalues::render_eigenvalue_map(
-                            &o.verification.spectrum.first_model_spectra,
-                            &title,
-                            dir,
-                            "eigenvalues",
-                        )?;
-                    }
-                    Ok(out)
-                })
-                .map(|out| render(&out, json))
-        }
+        Command::Design(args) => design(args),
         Command::Identify {
             file,
             grouping,
