@@ -64,6 +64,7 @@ pub const TARGETS: [(&str, Target); 30] = [
 
 /// Why the calibration failed.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum CalibrationError {
     #[error("trim at the reference condition failed during calibration: {0}")]
     Trim(#[from] TrimError),

@@ -12,6 +12,7 @@ pub const B747_TOML: &str = include_str!("../data/b747.toml");
 
 /// Why an aircraft data file cannot be used.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum DataError {
     #[error("cannot read {path}: {source}")]
     Io {

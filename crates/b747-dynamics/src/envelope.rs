@@ -61,6 +61,7 @@ pub struct EnvelopePoint {
 
 /// Why the sweep stopped.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum EnvelopeError {
     #[error("no trim at V = {speed} m/s, gamma = {gamma_deg:.2} deg, h = {altitude} m: {source}")]
     Trim {

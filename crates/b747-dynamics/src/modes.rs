@@ -29,6 +29,7 @@ impl Mode {
 
 /// Why the modes cannot be told apart.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum ModeError {
     #[error("the {block} block has {complex} complex pairs, expected {expected}: eigenvalues {eigenvalues:?}")]
     Shape {

@@ -6,6 +6,7 @@ use thiserror::Error;
 
 /// Why a simulation cannot run.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum SimError {
     #[error("{what}: expected {expected}, found {found}")]
     Dimension {

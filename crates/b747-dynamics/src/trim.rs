@@ -61,6 +61,7 @@ impl TrimPoint {
 
 /// Why there is no trim.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum TrimError {
     #[error("{what} = {value} is outside the range [{min}, {max}] where the model is defined")]
     OutOfRange {

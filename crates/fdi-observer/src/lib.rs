@@ -99,6 +99,7 @@ use thiserror::Error;
 
 /// Everything that can go wrong, with the numbers that explain it.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum FdiError {
     #[error("matrix `{what}` is {rows}x{cols} but must be {expected_rows}x{expected_cols}")]
     Shape {

@@ -18,6 +18,7 @@ pub struct ActuatorFault {
 
 /// Why a fault description cannot be used.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum FaultError {
     #[error("fault on input {input}: loss of effectiveness {eps} is outside [0, 1]")]
     EpsOutOfRange { input: usize, eps: f64 },

@@ -14,6 +14,7 @@ pub const MAX_INPUT_BYTES: u64 = 16 << 20;
 
 /// Why an input file could not be read.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum InputFileError {
     #[error("cannot read {path}: {source}")]
     Io {

@@ -46,6 +46,7 @@ pub struct ScheduledFault {
 
 /// Why a fault schedule cannot be used.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum ScheduleError {
     #[error("fault {index}: input {input} does not exist, the plant has {inputs} inputs (0-based index)")]
     NoSuchInput {

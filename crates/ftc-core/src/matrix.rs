@@ -5,6 +5,7 @@ use thiserror::Error;
 
 /// Why a matrix given by the user cannot be used.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum MatrixError {
     /// The rows of a matrix do not all have the same length.
     #[error("matrix `{name}`: row {row} has {found} entries but row 1 has {expected}")]

@@ -65,6 +65,7 @@ pub struct LinearModel {
 
 /// Why a model file cannot be used.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum ModelError {
     #[error("cannot read model file {path}: {source}")]
     Io {

@@ -5,6 +5,7 @@ use thiserror::Error;
 
 /// Everything that can go wrong, with the numbers that explain it.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum LftError {
     /// Shape or finiteness of an input matrix (the message names both shapes).
     #[error(transparent)]

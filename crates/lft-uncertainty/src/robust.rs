@@ -26,6 +26,7 @@ use thiserror::Error;
 
 /// Why a robust-stability analysis cannot be done, with the numbers that explain it.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum RobustError {
     #[error("{what} is {rows}x{cols} but must be {expected_rows}x{expected_cols} ({why})")]
     Shape {

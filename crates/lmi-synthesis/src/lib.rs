@@ -140,6 +140,7 @@ use thiserror::Error;
 
 /// Everything that can go wrong, with the numbers that explain it.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum LmiError {
     #[error(transparent)]
     Matrix(#[from] MatrixError),

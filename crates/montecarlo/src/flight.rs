@@ -110,6 +110,7 @@ pub struct FlightSpec {
 
 /// Why a campaign cannot be set up.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum FlightError {
     #[error("`{0}` is not an input of the Appendix B model (elevator, aileron, rudder, stabilizer, engine1..4)")]
     UnknownActuator(String),

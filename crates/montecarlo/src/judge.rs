@@ -134,6 +134,7 @@ impl Indicator {
 
 /// Why settings or a sample cannot be judged.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum JudgeError {
     #[error(
         "the flight lasts {final_time} s, shorter than the {window} s averaging window of (5.4)"

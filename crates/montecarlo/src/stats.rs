@@ -10,6 +10,7 @@ use thiserror::Error;
 
 /// Why a statistic cannot be computed.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum StatsError {
     #[error(
         "{successes} successes out of {trials} trials: need successes <= trials and trials >= 1"

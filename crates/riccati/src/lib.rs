@@ -97,6 +97,7 @@ use thiserror::Error;
 
 /// Everything that can go wrong, with the numbers that explain it.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum RiccatiError {
     /// Shapes, NaN/inf, symmetry of the input.
     #[error(transparent)]
