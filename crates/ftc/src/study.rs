@@ -151,9 +151,11 @@ fn matrices(key: &str, list: &[Vec<Vec<f64>>]) -> Result<Vec<Mat<f64>>, FtcError
 
 /// Checks `[identification]`, `[uncertainty]` and every `[[designs]]` entry against the
 /// model. Loads (or trims and linearizes) the model; identifies and designs nothing.
-pub fn check_study(s: &StudyScenario) -> Result<CheckedStudy, FtcError> {
-    let base_model = crate::inputs::scenario_model(&s.model, &s.base_dir)?;
-    let identification = match &s.identification {
+/// `[identification]`: where the models come from and the identification options.
+fn identification_plan(
+    s: &StudyScenario,
+) -> Result<Option<(IdentificationPlan, IdentifyOptions)>, FtcError> {
+    Ok(match &s.identification {
         None => None,
         Some(id) => {
             let sources = [
@@ -214,8 +216,13 @@ pub fn check_study(s: &StudyScenario) -> Result<CheckedStudy, FtcError> {
             };
             Some((plan, options))
         }
-    };
-    let u = &s.uncertainty;
+    })
+}
+
+/// `[uncertainty]`: which norm-bounded model and which polytope the designs see.
+fn uncertainty_sources(
+    u: &crate::scenario::UncertaintySection,
+) -> Result<(NormBoundedSource, PolytopeSource), FtcError> {
     let norm_bounded = match u.norm_bounded.as_str() {
         "model" => NormBoundedSource::Model,
         "identification" => NormBoundedSource::Identification,
@@ -250,6 +257,13 @@ pub fn check_study(s: &StudyScenario) -> Result<CheckedStudy, FtcError> {
                 }
             }
         };
+    Ok((norm_bounded, polytope))
+}
+
+pub fn check_study(s: &StudyScenario) -> Result<CheckedStudy, FtcError> {
+    let base_model = crate::inputs::scenario_model(&s.model, &s.base_dir)?;
+    let identification = identification_plan(s)?;
+    let (norm_bounded, polytope) = uncertainty_sources(&s.uncertainty)?;
     let needs_identification = norm_bounded == NormBoundedSource::Identification
         || matches!(polytope, PolytopeSource::Identification);
     if needs_identification && identification.is_none() {
