@@ -174,12 +174,15 @@ fn run_all(commands: &[DocCommand], tmp: &Path) -> Vec<String> {
     let mut failures = vec![];
     for c in commands {
         let args: Vec<String> = c.args.iter().map(|a| relocate(a, tmp)).collect();
-        // A file the doc only describes (or that an earlier command of the doc makes with a
-        // tool outside this repository) is not there to run on.
-        if args
-            .iter()
-            .any(|a| a.ends_with(".toml") && !root().join(a).exists() && !Path::new(a).exists())
-        {
+        // A file the doc only describes (`bad.toml`, no directory) or that an earlier
+        // command of the doc makes with a tool outside this repository (under `out/`) is not
+        // there to run on. Any other missing file is a stale path and fails below.
+        let described_only = |a: &str| {
+            a.ends_with(".toml")
+                && !Path::new(a).exists()
+                && (!a.contains('/') || Path::new(a).starts_with(tmp))
+        };
+        if args.iter().any(|a| described_only(a)) {
             continue;
         }
         let output = Command::new(env!("CARGO_BIN_EXE_ftc"))

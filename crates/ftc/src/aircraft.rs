@@ -134,18 +134,9 @@ pub struct EnvelopeModelOutput {
 pub struct EnvelopeOutput {
     /// Grid: points per axis and the ranges.
     pub grid: EnvelopeParameters,
-    #[serde(rename = "A0")]
-    pub a0: Vec<Vec<f64>>,
-    #[serde(rename = "B0")]
-    pub b0: Vec<Vec<f64>>,
-    #[serde(rename = "E1")]
-    pub e1: Vec<Vec<f64>>,
-    #[serde(rename = "F1")]
-    pub f1: Vec<Vec<f64>>,
-    #[serde(rename = "E2")]
-    pub e2: Vec<Vec<f64>>,
-    #[serde(rename = "F2")]
-    pub f2: Vec<Vec<f64>>,
+    /// The identified model's matrices.
+    #[serde(flatten)]
+    pub factors: lft_uncertainty::report::FactorsReport,
     /// The δ parameters: which entries each moves and with which slope.
     pub parameters: Vec<lft_uncertainty::report::ParameterReport>,
     /// Entries whose half-range over the grid is at most this count as certain (no δ).
@@ -181,11 +172,11 @@ impl EnvelopeOutput {
             out,
             "identified (Section 2.3.1): {} parameters in A (E1 {}x{}), {} in B (E2 {}x{}); reproduction error {:.1e} (A), {:.1e} (B)",
             n_a,
-            self.e1.len(),
-            self.e1.first().map_or(0, Vec::len),
+            self.factors.e1.len(),
+            self.factors.e1.first().map_or(0, Vec::len),
             self.parameters.len() - n_a,
-            self.e2.len(),
-            self.e2.first().map_or(0, Vec::len),
+            self.factors.e2.len(),
+            self.factors.e2.first().map_or(0, Vec::len),
             self.max_reproduction_error[0],
             self.max_reproduction_error[1]
         );
@@ -256,12 +247,7 @@ pub fn envelope_study(
             altitude_range: [g.altitude.0, g.altitude.1],
             thrust_limit_enforced: false,
         },
-        a0: to_rows(m.a0()),
-        b0: to_rows(m.b0()),
-        e1: to_rows(m.e1()),
-        f1: to_rows(m.f1()),
-        e2: to_rows(m.e2()),
-        f2: to_rows(m.f2()),
+        factors: lft_uncertainty::report::FactorsReport::of(m),
         parameters,
         certainty_absolute,
         max_reproduction_error: [id.verification.max_error_a, id.verification.max_error_b],

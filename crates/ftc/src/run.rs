@@ -141,16 +141,17 @@ pub fn fly_checked(checked: CheckedScenario) -> Result<SimulationResult, FtcErro
     Ok(checked.simulation.fly(&ReliableDesigner, plant)?)
 }
 
-/// Prefixes an input error with the file it is about.
+/// An error about the contents of the scenario file `path`, named after it; errors of a
+/// computation (Riccati, LMI, aircraft) and of the model file stay as they are.
 pub(crate) fn in_file(path: &Path, e: FtcError) -> FtcError {
     match e {
-        FtcError::Input(msg) => FtcError::Input(format!("{}: {msg}", path.display())),
-        e @ (FtcError::Simulation(_) | FtcError::Value(_) | FtcError::Report(_)) => {
-            FtcError::InFile {
-                path: path.to_owned(),
-                source: Box::new(e),
-            }
-        }
+        e @ (FtcError::Input(_)
+        | FtcError::Simulation(_)
+        | FtcError::Value(_)
+        | FtcError::Report(_)) => FtcError::InFile {
+            path: path.to_owned(),
+            source: Box::new(e),
+        },
         other => other,
     }
 }

@@ -650,15 +650,15 @@ pub fn numbers(
                 "identification of {} models: {} uncertain parameters in A (E1 {}x{}), {} in B; largest reproduction error {} (A), {} (B)",
                 id.models,
                 n_a,
-                id.e1.len(),
-                id.e1.first().map_or(0, Vec::len),
+                id.factors.e1.len(),
+                id.factors.e1.first().map_or(0, Vec::len),
                 id.parameters.len() - n_a,
                 short(id.verification.max_error_a),
                 short(id.verification.max_error_b)
             ));
-            v.push(format!("A0 = {}", matrix_text(&id.a0)));
-            v.push(format!("E1 = {}", matrix_text(&id.e1)));
-            v.push(format!("F1 = {}", matrix_text(&id.f1)));
+            v.push(format!("A0 = {}", matrix_text(&id.factors.a0)));
+            v.push(format!("E1 = {}", matrix_text(&id.factors.e1)));
+            v.push(format!("F1 = {}", matrix_text(&id.factors.f1)));
         }
         Some(IdentificationOutput::Envelope(e)) => {
             let n_a = e.parameters.iter().filter(|p| p.matrix == "A").count();
@@ -667,11 +667,11 @@ pub fn numbers(
                 e.models.len(),
                 e.grid.grid,
                 n_a,
-                e.e1.len(),
-                e.e1.first().map_or(0, Vec::len),
+                e.factors.e1.len(),
+                e.factors.e1.first().map_or(0, Vec::len),
                 e.parameters.len() - n_a,
-                e.e2.len(),
-                e.e2.first().map_or(0, Vec::len),
+                e.factors.e2.len(),
+                e.factors.e2.first().map_or(0, Vec::len),
                 short(e.max_reproduction_error[0]),
                 short(e.max_reproduction_error[1])
             ));

@@ -42,18 +42,9 @@ pub struct IdentificationCheck {
 pub struct IdentificationReport {
     pub models: usize,
     pub grouping: &'static str,
-    #[serde(rename = "A0")]
-    pub a0: Vec<Vec<f64>>,
-    #[serde(rename = "B0")]
-    pub b0: Vec<Vec<f64>>,
-    #[serde(rename = "E1")]
-    pub e1: Vec<Vec<f64>>,
-    #[serde(rename = "F1")]
-    pub f1: Vec<Vec<f64>>,
-    #[serde(rename = "E2")]
-    pub e2: Vec<Vec<f64>>,
-    #[serde(rename = "F2")]
-    pub f2: Vec<Vec<f64>>,
+    /// The identified model's matrices.
+    #[serde(flatten)]
+    pub factors: FactorsReport,
     pub delta1_structure: String,
     pub delta2_structure: String,
     pub parameters: Vec<ParameterReport>,
@@ -68,6 +59,37 @@ pub struct IdentificationReport {
     /// Per input model, the δ of Δ1 then of Δ2 that reproduce it.
     pub input_deltas: Vec<Vec<f64>>,
     pub verification: IdentificationCheck,
+}
+
+/// The matrices of a norm-bounded model `A0 + E1 Δ1 F1`, `B0 + E2 Δ2 F2`, as arrays of rows.
+#[derive(Debug, Clone, Serialize)]
+pub struct FactorsReport {
+    #[serde(rename = "A0")]
+    pub a0: Vec<Vec<f64>>,
+    #[serde(rename = "B0")]
+    pub b0: Vec<Vec<f64>>,
+    #[serde(rename = "E1")]
+    pub e1: Vec<Vec<f64>>,
+    #[serde(rename = "F1")]
+    pub f1: Vec<Vec<f64>>,
+    #[serde(rename = "E2")]
+    pub e2: Vec<Vec<f64>>,
+    #[serde(rename = "F2")]
+    pub f2: Vec<Vec<f64>>,
+}
+
+impl FactorsReport {
+    /// The matrices of `model`.
+    pub fn of(model: &crate::NormBoundedModel) -> Self {
+        Self {
+            a0: to_rows(model.a0()),
+            b0: to_rows(model.b0()),
+            e1: to_rows(model.e1()),
+            f1: to_rows(model.f1()),
+            e2: to_rows(model.e2()),
+            f2: to_rows(model.f2()),
+        }
+    }
 }
 
 /// The name `--grouping` and the scenario key use.
@@ -113,12 +135,7 @@ impl IdentificationReport {
         IdentificationReport {
             models: id.input_deltas.len(),
             grouping: grouping_name(grouping),
-            a0: to_rows(model.a0()),
-            b0: to_rows(model.b0()),
-            e1: to_rows(model.e1()),
-            f1: to_rows(model.f1()),
-            e2: to_rows(model.e2()),
-            f2: to_rows(model.f2()),
+            factors: FactorsReport::of(model),
             delta1_structure: model.delta1().to_string(),
             delta2_structure: model.delta2().to_string(),
             parameters,
@@ -177,8 +194,8 @@ impl IdentificationReport {
         );
         let _ = writeln!(out, "A = A0 + E1 Δ1 F1, Δ1 = {}", self.delta1_structure);
         let _ = writeln!(out, "B = B0 + E2 Δ2 F2, Δ2 = {}", self.delta2_structure);
-        write_rows(&mut out, "A0", &self.a0);
-        write_rows(&mut out, "B0", &self.b0);
+        write_rows(&mut out, "A0", &self.factors.a0);
+        write_rows(&mut out, "B0", &self.factors.b0);
         let _ = writeln!(out, "parameters (0-based row, col):");
         for p in &self.parameters {
             let entries: Vec<String> = p
@@ -193,10 +210,10 @@ impl IdentificationReport {
             };
             let _ = writeln!(out, "  δ{}{}: {}", p.delta, block, entries.join(", "));
         }
-        write_rows(&mut out, "E1", &self.e1);
-        write_rows(&mut out, "F1", &self.f1);
-        write_rows(&mut out, "E2", &self.e2);
-        write_rows(&mut out, "F2", &self.f2);
+        write_rows(&mut out, "E1", &self.factors.e1);
+        write_rows(&mut out, "F1", &self.factors.f1);
+        write_rows(&mut out, "E2", &self.factors.e2);
+        write_rows(&mut out, "F2", &self.factors.f2);
         let v = &self.verification;
         let _ = writeln!(
             out,

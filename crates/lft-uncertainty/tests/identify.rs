@@ -360,7 +360,7 @@ fn the_report_numbers_the_deltas_as_example_2_and_names_the_matrices() {
         .collect();
     assert_eq!(deltas, [(1, "A", 0, 0), (2, "A", 1, 0), (3, "A", 1, 1)]);
     assert!((report.parameters[2].entries[0].slope - 1.6).abs() < 1e-12);
-    assert_eq!(report.a0, [[0.5, 2.0], [0.5, 1.4]]);
+    assert_eq!(report.factors.a0, [[0.5, 2.0], [0.5, 1.4]]);
     let json = serde_json::to_value(&report).unwrap();
     assert_eq!(json["E1"].as_array().unwrap().len(), 2);
     assert!(json["verification"]["max_error_a"].as_f64().unwrap() < 1e-12);
