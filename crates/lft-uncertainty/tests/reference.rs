@@ -2,6 +2,8 @@
 //! `tests/data/make_lft_reference.py` (python-control's `evalfr` for Example 1; numpy for
 //! the LFT formulas, the star product, and the Appendix B model read with `tomllib`).
 
+mod common;
+
 use faer::{c64, Mat};
 use ftc_core::LinearModel;
 use lft_uncertainty::{
@@ -10,28 +12,11 @@ use lft_uncertainty::{
 use serde_json::Value;
 
 fn reference() -> Value {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/lft_reference.json"
-    ))
-    .unwrap();
-    serde_json::from_str(&text).unwrap()
+    common::reference("lft_reference.json")
 }
 
 fn mat(v: &Value) -> Mat<f64> {
-    let rows: Vec<Vec<f64>> = v
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|r| {
-            r.as_array()
-                .unwrap()
-                .iter()
-                .map(|x| x.as_f64().unwrap())
-                .collect()
-        })
-        .collect();
-    ftc_core::matrix::from_rows("reference", &rows).unwrap()
+    common::mat_of(v)
 }
 
 fn max_abs_diff(a: &Mat<f64>, b: &Mat<f64>) -> f64 {

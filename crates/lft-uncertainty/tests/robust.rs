@@ -4,6 +4,8 @@
 //! one-parameter k*, a dense grid of ray directions for two and three parameters, a dense
 //! frequency grid plus bounded minimization for the H∞ norm).
 
+mod common;
+
 use faer::{mat, Mat};
 use lft_uncertainty::robust::{bialternate_sum, spectral_abscissa};
 use lft_uncertainty::{
@@ -13,28 +15,11 @@ use lft_uncertainty::{
 use serde_json::Value;
 
 fn reference() -> Value {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/robust_reference.json"
-    ))
-    .unwrap();
-    serde_json::from_str(&text).unwrap()
+    common::reference("robust_reference.json")
 }
 
 fn mat_of(v: &Value) -> Mat<f64> {
-    let rows: Vec<Vec<f64>> = v
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|r| {
-            r.as_array()
-                .unwrap()
-                .iter()
-                .map(|x| x.as_f64().unwrap())
-                .collect()
-        })
-        .collect();
-    ftc_core::matrix::from_rows("reference", &rows).unwrap()
+    common::mat_of(v)
 }
 
 fn problem_of(case: &Value) -> RobustProblem {

@@ -19,18 +19,7 @@ fn reference() -> Value {
 }
 
 fn mat_of(v: &Value) -> Mat<f64> {
-    let rows: Vec<Vec<f64>> = v
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|r| {
-            r.as_array()
-                .unwrap()
-                .iter()
-                .map(|x| x.as_f64().unwrap())
-                .collect()
-        })
-        .collect();
+    let rows: Vec<Vec<f64>> = serde_json::from_value(v.clone()).unwrap();
     ftc_core::matrix::from_rows("reference", &rows).unwrap()
 }
 
