@@ -334,3 +334,102 @@ proptest! {
         prop_assert!(outcome.is_ok(), "panic: {:?}\n--- document ---\n{}", outcome, text);
     }
 }
+
+// How a scenario's sections are split into studies, and what a misplaced or misspelled
+// section is told.
+mod sections {
+    use ftc::scenario::Scenario;
+
+    const MINIMAL: &str = r#"
+[scenario]
+name = "t"
+[controllers]
+bank = [{ name = "nominal", method = "lqr" }]
+[fdi]
+alpha = 10.0
+channels = ["rudder"]
+thresholds = [0.003]
+[simulation]
+dt = 0.01
+duration = 1.0
+"#;
+
+    #[test]
+    fn a_minimal_scenario_parses_with_defaults() {
+        let s = Scenario::from_toml_str(MINIMAL).unwrap();
+        let flight = s.into_parts().unwrap().flight.unwrap();
+        assert_eq!(flight.spec.controllers.bank.len(), 1);
+        assert_eq!(flight.spec.simulation.record_every, 1);
+        assert!(flight.spec.runs.is_empty());
+    }
+
+    #[test]
+    fn sections_without_their_study_are_named_with_what_to_add() {
+        let no_sim = MINIMAL.replace("[simulation]\ndt = 0.01\nduration = 1.0\n", "");
+        let e = Scenario::from_toml_str(&no_sim)
+            .unwrap()
+            .into_parts()
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+                e,
+                "[controllers] belongs to a flight simulation: add [simulation] (dt, duration) or remove [controllers]"
+            );
+        let e = Scenario::from_toml_str("[scenario]\nname = \"t\"\n[report]\nconfidence = 0.9\n")
+            .unwrap()
+            .into_parts()
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "[report] belongs to a campaign: add [campaign] or remove [report]"
+        );
+        let e = Scenario::from_toml_str(
+                "[scenario]\nname = \"t\"\n[identification]\nmodels = [{ A = [[1.0]] }]\n[uncertainty]\npolytope = \"identification\"\n",
+            )
+            .unwrap()
+            .into_parts()
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "[uncertainty] belongs to the designs: add [[designs]] or remove [uncertainty]"
+        );
+        let e = Scenario::from_toml_str("[scenario]\nname = \"t\"\n")
+            .unwrap()
+            .into_parts()
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("nothing to run"), "{e}");
+        let no_fdi = MINIMAL.replace(
+            "[fdi]\nalpha = 10.0\nchannels = [\"rudder\"]\nthresholds = [0.003]\n",
+            "",
+        );
+        let e = Scenario::from_toml_str(&no_fdi)
+            .unwrap()
+            .into_parts()
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+                e,
+                "[simulation] flies a bank of controllers with fault detection: it needs [fdi] (alpha, channels, thresholds) too"
+            );
+    }
+
+    #[test]
+    fn unknown_keys_are_named_with_their_path_and_line() {
+        let text = MINIMAL.replace("duration = 1.0", "duration = 1.0\ndurration = 2.0");
+        let e = Scenario::from_toml_str(&text).unwrap_err();
+        assert!(
+            e.starts_with("simulation.durration: unknown field `durration`"),
+            "{e}"
+        );
+        assert!(e.contains("line 13"), "{e}");
+        let text = format!("{MINIMAL}[[faults]]\nactuator = \"rudder\"\nstart_time = 1.0\nkind = \"stuck\"\n[[faults]]\nactuator = \"rudder\"\nstart = 2.0\n");
+        let e = Scenario::from_toml_str(&text).unwrap_err();
+        assert!(
+            e.starts_with("faults[1].start: unknown field `start`"),
+            "{e}"
+        );
+    }
+}

@@ -1,8 +1,15 @@
 //! Linearizations over the thesis's flight envelope (Section 2.3): V_TAS in [230, 245] m/s,
-//! gamma in [-10, +10] deg, h in [6000, 10000] m, on a configurable grid.
+//! gamma in [-10, +10] deg, h in [6000, 10000] m, on a configurable grid, and the
+//! norm-bounded model identified from them ([`identify_envelope`], Section 2.3.1).
 
 use crate::aircraft::Aircraft;
 use crate::trim::{trim_and_linearize, Linearization, TrimError, TrimRequest};
+use crate::{input, state};
+use ftc_core::matrix::to_rows;
+use lft_uncertainty::report::{parameter_reports, FactorsReport, ParameterReport};
+use lft_uncertainty::{IdentifyOptions, LftError, NormBoundedModel};
+use serde::Serialize;
+use std::fmt::Write;
 use thiserror::Error;
 
 /// The envelope box and the grid over it.
@@ -72,6 +79,9 @@ pub enum EnvelopeError {
     },
     #[error("the grid needs at least one point per axis, it has {0:?}")]
     EmptyGrid((usize, usize, usize)),
+    /// Section 2.3.1 refused the grid's linearizations.
+    #[error("identification of the envelope models: {0}")]
+    Identification(#[source] LftError),
 }
 
 /// Trims and linearizes at every grid point. The thrust limits are NOT enforced: the thesis's
@@ -108,4 +118,179 @@ pub fn sweep(ac: &Aircraft, grid: &EnvelopeGrid) -> Result<Vec<EnvelopePoint>, E
                 })
         })
         .collect()
+}
+
+/// One grid model of the envelope report.
+#[derive(Debug, Serialize)]
+pub struct EnvelopeModelReport {
+    pub speed: f64,
+    pub gamma_deg: f64,
+    pub altitude: f64,
+    #[serde(rename = "A")]
+    pub a: Vec<Vec<f64>>,
+    #[serde(rename = "B")]
+    pub b: Vec<Vec<f64>>,
+    pub alpha_deg: f64,
+    pub thrust_per_engine_n: f64,
+}
+
+/// The grid: points per axis and the ranges.
+#[derive(Debug, Serialize)]
+pub struct EnvelopeParameters {
+    pub grid: [usize; 3],
+    pub speed_range: [f64; 2],
+    pub gamma_deg_range: [f64; 2],
+    pub altitude_range: [f64; 2],
+    pub thrust_limit_enforced: bool,
+}
+
+/// The linearized grid and its Section 2.3.1 identification (one δ per uncertain entry):
+/// the JSON of `ftc envelope --json`.
+#[derive(Debug, Serialize)]
+pub struct EnvelopeReport {
+    pub grid: EnvelopeParameters,
+    /// The identified model's matrices.
+    #[serde(flatten)]
+    pub factors: FactorsReport,
+    /// The δ parameters: which entries each moves and with which slope.
+    pub parameters: Vec<ParameterReport>,
+    /// Entries whose half-range over the grid is at most this count as certain (no δ).
+    pub certainty_absolute: f64,
+    /// Largest error reproducing a grid model from its fitted δ (A, B).
+    pub max_reproduction_error: [f64; 2],
+    pub models: Vec<EnvelopeModelReport>,
+    /// Element-wise spread over the grid: (max - min) / 2 of every entry of A and B.
+    pub a_half_range: Vec<Vec<f64>>,
+    pub b_half_range: Vec<Vec<f64>>,
+}
+
+/// The envelope's identification: the report, the norm-bounded model and the
+/// linearizations `(A_i, B_i)` it was identified from.
+#[derive(Debug)]
+pub struct EnvelopeIdentification {
+    pub report: EnvelopeReport,
+    pub model: NormBoundedModel,
+    pub linearizations: Vec<(faer::Mat<f64>, faer::Mat<f64>)>,
+}
+
+/// Sweeps the thesis's envelope on a `(speeds, flight-path angles, altitudes)` grid and
+/// identifies the norm-bounded model of its linearizations (Section 2.3.1).
+pub fn identify_envelope(
+    ac: &Aircraft,
+    grid: (usize, usize, usize),
+) -> Result<EnvelopeIdentification, EnvelopeError> {
+    let g = EnvelopeGrid::thesis(grid.0, grid.1, grid.2);
+    let points = sweep(ac, &g)?;
+    let pairs: Vec<(faer::Mat<f64>, faer::Mat<f64>)> = points
+        .iter()
+        .map(|p| (p.model.a.clone(), p.model.b.clone()))
+        .collect();
+    // Differences leave ~1e-13 of noise in entries that are zero by symmetry; 1e-10 keeps
+    // every physical variation (the engine columns move by ~1e-9) and drops the noise.
+    let certainty_absolute = 1e-10;
+    let options = IdentifyOptions {
+        certainty_absolute,
+        ..Default::default()
+    };
+    let id = lft_uncertainty::identify(&pairs, &options).map_err(EnvelopeError::Identification)?;
+    let report = EnvelopeReport {
+        grid: EnvelopeParameters {
+            grid: [grid.0, grid.1, grid.2],
+            speed_range: [g.speed.0, g.speed.1],
+            gamma_deg_range: [g.gamma.0.to_degrees(), g.gamma.1.to_degrees()],
+            altitude_range: [g.altitude.0, g.altitude.1],
+            thrust_limit_enforced: false,
+        },
+        factors: FactorsReport::of(&id.model),
+        parameters: parameter_reports(&id.parameters),
+        certainty_absolute,
+        max_reproduction_error: [id.verification.max_error_a, id.verification.max_error_b],
+        models: points
+            .iter()
+            .map(|p| EnvelopeModelReport {
+                speed: p.speed,
+                gamma_deg: p.gamma.to_degrees(),
+                altitude: p.altitude,
+                a: to_rows(p.model.a.as_ref()),
+                b: to_rows(p.model.b.as_ref()),
+                alpha_deg: p.model.trim.alpha_deg(),
+                thrust_per_engine_n: p.model.trim.u[input::ENGINE1] * ac.engines.thrust_unit,
+            })
+            .collect(),
+        // The identification's slopes are the entrywise half-ranges (max - min)/2 over the
+        // grid, taken before the certainty tolerance.
+        a_half_range: to_rows(id.a_slope.as_ref()),
+        b_half_range: to_rows(id.b_slope.as_ref()),
+    };
+    Ok(EnvelopeIdentification {
+        report,
+        model: id.model,
+        linearizations: pairs,
+    })
+}
+
+impl EnvelopeReport {
+    /// The readable report of `ftc envelope`.
+    pub fn to_text(&self) -> String {
+        let mut out = String::new();
+        let p = &self.grid;
+        let _ = writeln!(
+            out,
+            "B747 linearized on a {}x{}x{} grid: V in {:?} m/s, gamma in {:?} deg, h in {:?} m ({} models)",
+            p.grid[0], p.grid[1], p.grid[2], p.speed_range, p.gamma_deg_range, p.altitude_range, self.models.len()
+        );
+        let n_a = self.parameters_in_a();
+        let _ = writeln!(
+            out,
+            "identified (Section 2.3.1): {} parameters in A (E1 {}x{}), {} in B (E2 {}x{}); reproduction error {:.1e} (A), {:.1e} (B)",
+            n_a,
+            self.factors.e1.len(),
+            self.factors.e1.first().map_or(0, Vec::len),
+            self.parameters.len() - n_a,
+            self.factors.e2.len(),
+            self.factors.e2.first().map_or(0, Vec::len),
+            self.max_reproduction_error[0],
+            self.max_reproduction_error[1]
+        );
+        let _ = writeln!(out, "largest half-ranges of the A entries over the grid:");
+        let mut entries: Vec<(f64, usize, usize)> = Vec::new();
+        for (i, row) in self.a_half_range.iter().enumerate() {
+            for (j, v) in row.iter().enumerate() {
+                entries.push((*v, i, j));
+            }
+        }
+        entries.sort_by(|a, b| b.0.total_cmp(&a.0));
+        for (v, i, j) in entries.iter().take(12) {
+            let _ = writeln!(
+                out,
+                "  A[{}, {}]: {v:.4e}",
+                state::NAMES[*i],
+                state::NAMES[*j]
+            );
+        }
+        out
+    }
+
+    fn parameters_in_a(&self) -> usize {
+        self.parameters.iter().filter(|q| q.matrix == "A").count()
+    }
+
+    /// The key numbers, one line (a scenario's summary and its pages).
+    pub fn lines(&self) -> Vec<String> {
+        use ftc_core::text::short;
+        let n_a = self.parameters_in_a();
+        vec![format!(
+            "envelope identification from {} trimmed linearizations (grid {:?}): {} uncertain parameters in A (E1 {}x{}), {} in B (E2 {}x{}); reproduction error {} (A), {} (B)",
+            self.models.len(),
+            self.grid.grid,
+            n_a,
+            self.factors.e1.len(),
+            self.factors.e1.first().map_or(0, Vec::len),
+            self.parameters.len() - n_a,
+            self.factors.e2.len(),
+            self.factors.e2.first().map_or(0, Vec::len),
+            short(self.max_reproduction_error[0]),
+            short(self.max_reproduction_error[1])
+        )]
+    }
 }

@@ -21,7 +21,10 @@
 //!   Richardson extrapolation ([`linearize::jacobian`]). [`modes()`]: the five rigid-body modes.
 //! - [`simulate()`]: RK4 at a fixed step, ftc-core's [`FaultSchedule`](ftc_core::FaultSchedule)
 //!   applied at the plant input. [`calibration`]: how the coefficients were fitted.
-//!   [`envelope`]: linearizations over a grid of the Section 2.3 envelope.
+//!   [`envelope`]: linearizations over a grid of the Section 2.3 envelope and the
+//!   norm-bounded model identified from them (Section 2.3.1, through `lft-uncertainty`).
+//! - [`model_spec`]: a scenario's `[model]`: the Appendix B model, a model file, or this
+//!   aircraft trimmed and linearized (and the trimmed aircraft a simulation flies).
 //!
 //! ## Examples
 //! - `cargo run -p b747-dynamics --example trim_and_fly`: trim for level flight at 237.5 m/s
@@ -49,6 +52,7 @@ pub mod calibration;
 pub mod data;
 pub mod envelope;
 pub mod linearize;
+pub mod model_spec;
 pub mod modes;
 pub mod report;
 pub mod simulate;

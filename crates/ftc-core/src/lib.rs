@@ -17,6 +17,7 @@
 //!   stuck, drift, hard-over) from its onset time, several at once ([`FaultSchedule`]).
 //! - [`plant`]: the [`Plant`] trait `xdot = f(t, x, u)` that linear and nonlinear aircraft
 //!   implement, so one closed loop flies either.
+//! - [`text`]: numbers as the text reports print them (four significant digits).
 //!
 //! A type lives here only when more than one crate needs it.
 //!
@@ -51,6 +52,7 @@ pub mod model;
 pub mod names;
 pub mod plant;
 pub mod spectrum;
+pub mod text;
 pub mod values;
 pub mod weights;
 

@@ -3,6 +3,7 @@
 use crate::{draw_error, register_font, svg_and_png, DrawError, ReportError};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use std::fmt::Write as _;
 use std::path::Path;
 
 pub use ftc_core::spectrum::SpectrumPoint;
@@ -20,6 +21,38 @@ pub fn render_eigenvalue_map(
     Ok(svg_and_png!(out, stem, (1200, 560), |root| {
         draw_eigenvalues(&root, spectra, title)
     }))
+}
+
+/// [`render_eigenvalue_map`] with the poles beside it as `<stem>.csv`, one row per pole: the
+/// fault levels `eps1, ...`, then `re`, `im`. Creates `out`; returns the files written.
+pub fn write_eigenvalue_map(
+    spectra: &[SpectrumPoint],
+    title: &str,
+    out: &Path,
+    stem: &str,
+) -> Result<Vec<String>, ReportError> {
+    let faults = spectra.first().map_or(0, |p| p.eps.len());
+    let mut s = String::new();
+    for k in 0..faults {
+        let _ = write!(s, "eps{},", k + 1);
+    }
+    s.push_str("re,im\n");
+    for p in spectra {
+        for z in &p.poles {
+            for e in &p.eps {
+                let _ = write!(s, "{e},");
+            }
+            let _ = writeln!(s, "{},{}", z[0], z[1]);
+        }
+    }
+    let name = format!("{stem}.csv");
+    let path = out.join(&name);
+    std::fs::create_dir_all(out)
+        .and_then(|()| std::fs::write(&path, s))
+        .map_err(|source| ReportError::Write { path, source })?;
+    let mut files = vec![name];
+    files.extend(render_eigenvalue_map(spectra, title, out, stem)?);
+    Ok(files)
 }
 
 fn draw_eigenvalues<DB: DrawingBackend>(

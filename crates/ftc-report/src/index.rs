@@ -3,43 +3,95 @@
 //! the thesis reports beside the key numbers of the run, and its figures.
 
 use crate::html::{self, escape, heading, Section};
+use serde::Serialize;
 use std::fmt::Write as _;
 
-/// One scenario of the index.
-#[derive(Debug, Clone)]
-pub struct IndexEntry<'a> {
+/// One scenario of the index (and of the JSON of `ftc reproduce`).
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct FigureEntry {
     /// The scenario file, as the user named it.
-    pub file: &'a str,
+    pub file: String,
     /// The scenario's name, empty if the file could not be read.
-    pub scenario: &'a str,
+    pub scenario: String,
     /// The studies it holds, in run order.
-    pub studies: Vec<&'a str>,
+    pub studies: Vec<String>,
     /// Its thesis reference (`Figure 4.4`), or empty.
-    pub thesis: &'a str,
+    pub thesis: String,
     /// Its title (unless empty).
-    pub title: &'a str,
+    pub title: String,
     /// A paragraph under the title (unless empty; HTML only).
-    pub description: &'a str,
+    pub description: String,
     /// What the thesis reports, listed before the run's numbers.
-    pub thesis_reports: &'a [String],
+    pub thesis_reports: Vec<String>,
     /// Its output directory, relative to the index.
-    pub dir: &'a str,
+    pub dir: String,
     /// The key numbers of the run, one line each.
-    pub numbers: &'a [String],
+    pub numbers: Vec<String>,
     /// Its PNG figures, relative to the index.
-    pub pngs: &'a [String],
+    pub pngs: Vec<String>,
     /// Why it failed, if it did.
-    pub error: Option<&'a str>,
+    pub error: Option<String>,
 }
 
-impl IndexEntry<'_> {
+impl FigureEntry {
     /// The scenario's name, or its file when it has none.
     fn name(&self) -> &str {
         if self.scenario.is_empty() {
-            self.file
+            &self.file
         } else {
-            self.scenario
+            &self.scenario
         }
+    }
+}
+
+/// Sorts entries as the thesis reads: examples, then figures and tables (by file name,
+/// which keeps their chapter order), then the appendix, then the rest.
+pub fn sort_like_thesis(entries: &mut [FigureEntry]) {
+    let rank = |thesis: &str| match thesis.split_whitespace().next() {
+        Some("Example") => 0,
+        Some("Figure") | Some("Table") => 1,
+        Some("Appendix") => 2,
+        _ => 3,
+    };
+    entries.sort_by(|a, b| (rank(&a.thesis), &a.file).cmp(&(rank(&b.thesis), &b.file)));
+}
+
+/// What `ftc reproduce` reports.
+#[derive(Debug, Serialize)]
+pub struct ReproduceReport {
+    /// The output directory.
+    pub out: String,
+    /// The campaigns were shrunk (`--quick`).
+    pub quick: bool,
+    /// One entry per scenario, in index order.
+    pub figures: Vec<FigureEntry>,
+    /// `index.md`.
+    pub index: String,
+    /// `index.html`.
+    pub index_html: String,
+}
+
+impl ReproduceReport {
+    /// The scenarios that failed.
+    pub fn failures(&self) -> usize {
+        self.figures.iter().filter(|f| f.error.is_some()).count()
+    }
+
+    /// One line per scenario, then the index files.
+    pub fn to_text(&self) -> String {
+        let mut s = String::new();
+        for f in &self.figures {
+            match &f.error {
+                None => {
+                    let _ = writeln!(s, "{} ({}): ok, {}", f.scenario, f.thesis, f.dir);
+                }
+                Some(e) => {
+                    let _ = writeln!(s, "{} ({}): FAILED: {e}", f.file, f.thesis);
+                }
+            }
+        }
+        let _ = write!(s, "wrote {} and {}", self.index_html, self.index);
+        s
     }
 }
 
@@ -59,7 +111,7 @@ pub struct Index<'a> {
     /// The directory the scenarios were read from.
     pub configs: &'a str,
     /// One section each, in this order.
-    pub entries: &'a [IndexEntry<'a>],
+    pub entries: &'a [FigureEntry],
     /// `Some` for a quick run.
     pub quick: Option<QuickRun>,
 }
@@ -93,7 +145,7 @@ pub fn index_html(index: &Index<'_>) -> String {
         let _ = write!(
             intro,
             "<li>{}{}</li>",
-            escape(&heading(f.thesis, f.name())),
+            escape(&heading(&f.thesis, f.name())),
             if f.error.is_some() { " (FAILED)" } else { "" }
         );
     }
@@ -102,12 +154,12 @@ pub fn index_html(index: &Index<'_>) -> String {
         .entries
         .iter()
         .map(|f| Section {
-            heading: heading(f.thesis, f.name()),
-            title: f.title,
-            description: f.description,
-            scenario_file: Some(f.file),
-            thesis_reports: f.thesis_reports,
-            numbers: f.numbers,
+            heading: heading(&f.thesis, f.name()),
+            title: &f.title,
+            description: &f.description,
+            scenario_file: Some(&f.file),
+            thesis_reports: &f.thesis_reports,
+            numbers: &f.numbers,
             pngs: f.pngs.to_vec(),
             links: if f.error.is_none() {
                 vec![
@@ -117,7 +169,7 @@ pub fn index_html(index: &Index<'_>) -> String {
             } else {
                 vec![]
             },
-            error: f.error,
+            error: f.error.as_deref(),
         })
         .collect();
     html::page("The thesis, reproduced", &intro, &sections)
@@ -148,14 +200,14 @@ pub fn index_markdown(index: &Index<'_>) -> String {
         let thesis = if f.thesis.is_empty() {
             "(no thesis reference)"
         } else {
-            f.thesis
+            &f.thesis
         };
         let _ = writeln!(s, "## {thesis}: `{}`\n", f.name());
         if !f.title.is_empty() {
             let _ = writeln!(s, "{}\n", f.title);
         }
         let _ = writeln!(s, "Scenario `{}` ({}).", f.file, f.studies.join(", "));
-        if let Some(e) = f.error {
+        if let Some(e) = &f.error {
             let _ = writeln!(s, "\n**Failed**: {e}\n");
             continue;
         }
@@ -166,16 +218,16 @@ pub fn index_markdown(index: &Index<'_>) -> String {
         );
         if !f.thesis_reports.is_empty() {
             let _ = writeln!(s, "The thesis reports:\n");
-            for n in f.thesis_reports {
+            for n in &f.thesis_reports {
                 let _ = writeln!(s, "- {n}");
             }
             let _ = writeln!(s, "\nThis run:\n");
         }
-        for n in f.numbers {
+        for n in &f.numbers {
             let _ = writeln!(s, "- {n}");
         }
         s.push('\n');
-        for p in f.pngs {
+        for p in &f.pngs {
             let _ = writeln!(s, "[![{p}]({p})]({p})\n");
         }
     }
@@ -186,33 +238,23 @@ pub fn index_markdown(index: &Index<'_>) -> String {
 mod tests {
     use super::*;
 
-    fn entries<'a>(numbers: &'a [String], pngs: &'a [String]) -> Vec<IndexEntry<'a>> {
+    fn entries(numbers: &[String], pngs: &[String]) -> Vec<FigureEntry> {
         vec![
-            IndexEntry {
-                file: "configs/thesis/example3.toml",
-                scenario: "example3",
-                studies: vec!["designs"],
-                thesis: "Example 3",
-                title: "Polytopic stability",
-                description: "",
-                thesis_reports: &[],
-                dir: "example3",
-                numbers,
-                pngs,
-                error: None,
+            FigureEntry {
+                file: "configs/thesis/example3.toml".into(),
+                scenario: "example3".into(),
+                studies: vec!["designs".into()],
+                thesis: "Example 3".into(),
+                title: "Polytopic stability".into(),
+                dir: "example3".into(),
+                numbers: numbers.to_vec(),
+                pngs: pngs.to_vec(),
+                ..Default::default()
             },
-            IndexEntry {
-                file: "configs/thesis/broken.toml",
-                scenario: "",
-                studies: vec![],
-                thesis: "",
-                title: "",
-                description: "",
-                thesis_reports: &[],
-                dir: "",
-                numbers: &[],
-                pngs: &[],
-                error: Some("line 3: <bad> key"),
+            FigureEntry {
+                file: "configs/thesis/broken.toml".into(),
+                error: Some("line 3: <bad> key".into()),
+                ..Default::default()
             },
         ]
     }

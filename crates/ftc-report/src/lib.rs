@@ -78,6 +78,15 @@ pub enum ReportError {
     /// key path).
     #[error("{0}")]
     Plots(String),
+    /// A data file beside a figure could not be written.
+    #[error("cannot write {}: {source}", path.display())]
+    Write {
+        /// The file being written.
+        path: PathBuf,
+        /// What the file system said.
+        #[source]
+        source: std::io::Error,
+    },
     /// A figure that cannot be drawn as asked (`what` says why); nothing was written.
     #[error("figure `{stem}`: {what}")]
     Figure {

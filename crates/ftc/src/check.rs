@@ -173,7 +173,7 @@ pub struct ScenarioSummary {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub identification: Option<study::IdentificationOutput>,
     #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub designs: Vec<study::DesignResult>,
+    pub designs: Vec<lmi_synthesis::study::DesignResult>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub simulation: Option<Summary>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -211,7 +211,7 @@ impl ScenarioSummary {
     pub fn numbers(&self) -> Vec<String> {
         let mut v = study::numbers(self.identification.as_ref(), &self.designs);
         if let Some(s) = &self.simulation {
-            v.extend(crate::reproduce::fdi_numbers(s));
+            v.extend(s.report.lines());
         }
         if let Some(c) = &self.campaign {
             v.extend(crate::reproduce::campaign_numbers(c));

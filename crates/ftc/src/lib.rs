@@ -83,6 +83,18 @@ pub enum FtcError {
         #[source]
         source: Box<FtcError>,
     },
+    /// `[identification]` was refused or failed.
+    #[error(transparent)]
+    Identification(#[from] lft_uncertainty::study::StudyError),
+    /// `[uncertainty]` or `[[designs]]` was refused, or a design failed.
+    #[error(transparent)]
+    Design(#[from] lmi_synthesis::study::StudyError),
+    /// An analysis spec was refused or its analysis failed.
+    #[error(transparent)]
+    Analysis(#[from] lmi_synthesis::analysis::AnalysisError),
+    /// `[model]` gives no model.
+    #[error(transparent)]
+    ModelSpec(#[from] b747_dynamics::model_spec::ModelSpecError),
     /// A figure could not be drawn or written.
     #[error(transparent)]
     Report(#[from] ftc_report::ReportError),

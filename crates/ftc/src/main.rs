@@ -1,6 +1,6 @@
 //! The `ftc` command line. Parses flags, calls `ftc::commands`, prints the report.
 
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{Parser, Subcommand};
 use ftc::commands;
 use ftc::render::render;
 use lmi_synthesis::designs::{DesignMethod, DesignReport, DesignRequest};
@@ -136,8 +136,10 @@ struct DesignArgs {
     /// Model file (default: the thesis's Appendix B B747 model, embedded).
     #[arg(long)]
     model: Option<PathBuf>,
-    #[arg(long, value_enum, default_value = "nominal")]
-    method: Method,
+    /// nominal (LQR), reconfigurable (Theorems 2/3), polytopic (Corollary 1), reliable
+    /// (Theorem 5) or guaranteed-cost (Theorem 6).
+    #[arg(long, default_value = "nominal", value_parser = design_method)]
+    method: DesignMethod,
     /// Faulty actuators by input name (reconfigurable), e.g. rudder or aileron,rudder.
     #[arg(long, value_delimiter = ',')]
     actuator: Vec<String>,
@@ -183,13 +185,7 @@ fn design(args: DesignArgs) -> Result<(String, bool), ftc::FtcError> {
         ));
     }
     let request = DesignRequest {
-        method: match args.method {
-            Method::Nominal => DesignMethod::Nominal,
-            Method::Reconfigurable => DesignMethod::Reconfigurable,
-            Method::Polytopic => DesignMethod::Polytopic,
-            Method::Reliable => DesignMethod::Reliable,
-            Method::GuaranteedCost => DesignMethod::GuaranteedCost,
-        },
+        method: args.method,
         actuators: args.actuator,
         faults: args.fault,
         q_diag: args.q_diag,
@@ -252,16 +248,11 @@ impl ConditionArgs {
     }
 }
 
-#[derive(Clone, Copy, ValueEnum)]
-enum Method {
-    Nominal,
-    Reconfigurable,
-    /// Corollary 1, LMI (4.20).
-    Polytopic,
-    /// Theorem 5, LMIs (4.23)-(4.24).
-    Reliable,
-    /// Theorem 6, min λ s.t. (4.36)-(4.38).
-    GuaranteedCost,
+/// `--method NAME` ([`DesignMethod::from_name`]).
+fn design_method(name: &str) -> Result<DesignMethod, String> {
+    DesignMethod::from_name(name).ok_or_else(|| {
+        format!("`{name}` is not a design method; use nominal, reconfigurable, polytopic, reliable or guaranteed-cost")
+    })
 }
 
 fn main() -> ExitCode {

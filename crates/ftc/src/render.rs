@@ -41,7 +41,7 @@ report!(
     lft_uncertainty::report::IdentificationReport,
     b747_dynamics::report::TrimReport,
     b747_dynamics::report::LinearizationReport,
-    crate::aircraft::EnvelopeOutput,
+    b747_dynamics::envelope::EnvelopeReport,
     lmi_synthesis::MarginReport,
     crate::check::CheckOutcome,
     crate::campaign::CampaignOutput,

@@ -9,70 +9,14 @@
 //! numerics here.
 
 use crate::campaign::{CampaignOutput, CampaignScenario};
-use crate::check::{self, Study};
-use crate::run::Summary;
+use crate::check;
 use crate::FtcError;
-use ftc_report::index::{index_html, index_markdown, Index, IndexEntry, QuickRun};
-use serde::Serialize;
-use std::fmt::Write as _;
+use ftc_report::index::{index_html, index_markdown, sort_like_thesis, Index, QuickRun};
+pub use ftc_report::index::{FigureEntry, ReproduceReport};
 use std::path::{Path, PathBuf};
 
 /// How `--quick` shrinks a campaign: this many flights per cell.
 pub const QUICK_TRIALS_PER_CELL: u64 = 2;
-
-/// One scenario's line in `index.md`.
-#[derive(Debug, Serialize)]
-pub struct FigureEntry {
-    pub file: String,
-    pub scenario: String,
-    pub studies: Vec<Study>,
-    pub thesis: String,
-    pub title: String,
-    pub description: String,
-    /// What the thesis reports, from the scenario file.
-    pub thesis_reports: Vec<String>,
-    /// Output directory relative to `DIR`.
-    pub dir: String,
-    /// The key numbers, one Markdown bullet each.
-    pub numbers: Vec<String>,
-    /// PNG files, relative to `DIR`.
-    pub pngs: Vec<String>,
-    /// Why it failed, if it did.
-    pub error: Option<String>,
-}
-
-/// What `ftc reproduce` reports.
-#[derive(Debug, Serialize)]
-pub struct ReproduceReport {
-    pub out: String,
-    pub quick: bool,
-    pub figures: Vec<FigureEntry>,
-    /// `index.md`, then `index.html`.
-    pub index: String,
-    pub index_html: String,
-}
-
-impl ReproduceReport {
-    pub fn failures(&self) -> usize {
-        self.figures.iter().filter(|f| f.error.is_some()).count()
-    }
-
-    pub fn to_text(&self) -> String {
-        let mut s = String::new();
-        for f in &self.figures {
-            match &f.error {
-                None => {
-                    let _ = writeln!(s, "{} ({}): ok, {}", f.scenario, f.thesis, f.dir);
-                }
-                Some(e) => {
-                    let _ = writeln!(s, "{} ({}): FAILED: {e}", f.file, f.thesis);
-                }
-            }
-        }
-        let _ = write!(s, "wrote {} and {}", self.index_html, self.index);
-        s
-    }
-}
 
 /// The scenario files of `dir` (`*.toml`), sorted by name.
 pub fn scenario_files(dir: &Path) -> Result<Vec<PathBuf>, FtcError> {
@@ -117,41 +61,6 @@ fn pngs(files: &[String], dir: &str) -> Vec<String> {
         .filter(|f| f.ends_with(".png"))
         .map(|f| format!("{dir}/{f}"))
         .collect()
-}
-
-/// The key numbers of a simulation, one line each.
-pub fn fdi_numbers(s: &Summary) -> Vec<String> {
-    let mut v = vec![format!(
-        "detections: {}, switches: {}",
-        s.report.detections.len(),
-        s.report.switches.len()
-    )];
-    for d in &s.report.detections {
-        v.push(format!(
-            "run `{}`: {} fault at {} detected at {:.2} s, isolated at {:.2} s, estimated eps {}",
-            d.run,
-            d.actuator,
-            d.fault_time
-                .map_or("(none: false alarm)".into(), |t| format!("{t} s")),
-            d.detect_time,
-            d.isolate_time,
-            d.estimated_eps
-                .map_or("unknown".into(), |e| format!("{e:.3}"))
-        ));
-    }
-    for w in &s.report.switches {
-        v.push(format!(
-            "run `{}`: switch from `{}` to `{}` at {:.2} s",
-            w.run, w.from, w.controller, w.time
-        ));
-    }
-    for r in &s.report.runs {
-        v.push(format!(
-            "run `{}`: {:?} at {} s, final controller `{}`",
-            r.label, r.stop, r.final_time, r.final_controller
-        ));
-    }
-    v
 }
 
 /// The key numbers of a campaign, one line each.
@@ -203,27 +112,16 @@ fn start_afresh(dir: &Path) -> Result<(), FtcError> {
     crate::output::remove_earlier_outputs(dir)
 }
 
-impl FigureEntry {
-    /// The entry of a file not run (yet).
-    fn failed(path: &Path) -> Self {
-        FigureEntry {
-            file: path.display().to_string(),
-            scenario: String::new(),
-            studies: vec![],
-            thesis: String::new(),
-            title: String::new(),
-            description: String::new(),
-            thesis_reports: vec![],
-            dir: String::new(),
-            numbers: vec![],
-            pngs: vec![],
-            error: None,
-        }
+/// The entry of a file not run (yet).
+fn entry_of(path: &Path) -> FigureEntry {
+    FigureEntry {
+        file: path.display().to_string(),
+        ..Default::default()
     }
 }
 
 fn reproduce_one(path: &Path, out: &Path, quick: bool, resume: bool) -> FigureEntry {
-    let mut entry = FigureEntry::failed(path);
+    let mut entry = entry_of(path);
     let mut parsed = match check::parse_file(path) {
         Ok(p) => p,
         Err(e) => {
@@ -233,7 +131,11 @@ fn reproduce_one(path: &Path, out: &Path, quick: bool, resume: bool) -> FigureEn
     };
     let meta = parsed.meta.clone();
     entry.scenario = meta.name.clone();
-    entry.studies = parsed.studies();
+    entry.studies = parsed
+        .studies()
+        .iter()
+        .map(|s| s.as_str().to_owned())
+        .collect();
     entry.thesis = meta.thesis;
     entry.title = meta.title;
     entry.description = meta.description;
@@ -269,26 +171,6 @@ fn reproduce_one(path: &Path, out: &Path, quick: bool, resume: bool) -> FigureEn
     entry
 }
 
-/// The index pages' view of the entries.
-fn index_entries(figures: &[FigureEntry]) -> Vec<IndexEntry<'_>> {
-    figures
-        .iter()
-        .map(|f| IndexEntry {
-            file: &f.file,
-            scenario: &f.scenario,
-            studies: f.studies.iter().map(|s| s.as_str()).collect(),
-            thesis: &f.thesis,
-            title: &f.title,
-            description: &f.description,
-            thesis_reports: &f.thesis_reports,
-            dir: &f.dir,
-            numbers: &f.numbers,
-            pngs: &f.pngs,
-            error: f.error.as_deref(),
-        })
-        .collect()
-}
-
 /// `ftc reproduce`: every scenario of `configs` into `out/<name>/` (emptied first unless
 /// `resume`), and `out/index.html`, `out/index.md`. A scenario that fails is reported in the
 /// index and the report; the others still run.
@@ -312,7 +194,7 @@ pub fn reproduce(
                         "scenario.name = {name:?} is the name of {first} too: each scenario writes DIR/<name>/"
                     )),
                     scenario: name.clone(),
-                    ..FigureEntry::failed(f)
+                    ..entry_of(f)
                 },
                 _ => {
                     names.insert(name, f.display().to_string());
@@ -321,21 +203,12 @@ pub fn reproduce(
             }
         })
         .collect();
-    // The indexes read like the thesis: examples, then figures and tables (file names keep
-    // their chapter order), then the appendix.
-    let rank = |thesis: &str| match thesis.split_whitespace().next() {
-        Some("Example") => 0,
-        Some("Figure") | Some("Table") => 1,
-        Some("Appendix") => 2,
-        _ => 3,
-    };
     let mut figures = figures;
-    figures.sort_by(|a, b| (rank(&a.thesis), &a.file).cmp(&(rank(&b.thesis), &b.file)));
+    sort_like_thesis(&mut figures);
     let configs_text = configs.display().to_string();
-    let entries = index_entries(&figures);
     let pages = Index {
         configs: &configs_text,
-        entries: &entries,
+        entries: &figures,
         quick: quick.then_some(QuickRun {
             trials_per_cell: QUICK_TRIALS_PER_CELL,
             envelope_grid: QUICK_ENVELOPE_GRID,

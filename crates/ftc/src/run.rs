@@ -42,28 +42,24 @@ pub struct CheckedScenario {
     pub scenario: FlightScenario,
     pub simulation: CheckedSimulation,
     /// `plant = "nonlinear_b747"`: the aircraft flown instead of the linear model.
-    nonlinear: Option<crate::aircraft::TrimmedB747>,
+    nonlinear: Option<b747_dynamics::model_spec::TrimmedB747>,
 }
 
 /// Checks a parsed scenario's simulation against its model (the one validation of `ftc run`
 /// and `ftc check`). Reads the model file if the scenario names one; designs nothing.
 pub fn check_scenario(scenario: FlightScenario) -> Result<CheckedScenario, FtcError> {
     let (model, nonlinear) = match scenario.spec.simulation.plant.as_str() {
-        "linear" => (
-            crate::inputs::scenario_model(&scenario.model, &scenario.base_dir())?,
-            None,
-        ),
+        "linear" => (scenario.model.linear_model(&scenario.base_dir())?, None),
         "nonlinear_b747" => {
             let trim = match (&scenario.model.aircraft, &scenario.model.trim) {
-                (Some(a), Some(t)) if a == "b747" => t,
+                (Some(a), Some(t)) if a == "b747" => *t,
                 _ => {
                     return Err(FtcError::Input(
                         "simulation.plant = \"nonlinear_b747\" flies the aircraft of [model] aircraft = \"b747\" with trim = { speed, altitude, gamma_deg }; give that [model]".into(),
                     ))
                 }
             };
-            let (model, plant) =
-                crate::aircraft::trimmed_b747(trim.speed, trim.altitude, trim.gamma_deg)?;
+            let (model, plant) = b747_dynamics::model_spec::trimmed_b747(trim)?;
             (model, Some(plant))
         }
         other => {
@@ -141,12 +137,15 @@ pub fn fly_checked(checked: CheckedScenario) -> Result<SimulationResult, FtcErro
     Ok(checked.simulation.fly(&ReliableDesigner, plant)?)
 }
 
-/// An error about the contents of the scenario file `path`, named after it; errors of a
-/// computation (Riccati, LMI, aircraft) and of the model file stay as they are.
+/// An error about the scenario file `path` (its keys, or a study of it that failed), named
+/// after it; errors of the model file and of the aircraft's trim stay as they are.
 pub(crate) fn in_file(path: &Path, e: FtcError) -> FtcError {
     match e {
         e @ (FtcError::Input(_)
         | FtcError::Simulation(_)
+        | FtcError::Identification(_)
+        | FtcError::Design(_)
+        | FtcError::Analysis(_)
         | FtcError::Value(_)
         | FtcError::Report(_)) => FtcError::InFile {
             path: path.to_owned(),

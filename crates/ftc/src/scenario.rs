@@ -20,12 +20,15 @@
 //! `fdi_observer::simulation::spec`), and [`crate::run`] wires the simulation.
 
 use crate::FtcError;
+use b747_dynamics::model_spec::ModelSpec;
 use fdi_observer::simulation::spec::{
     ControllersSection, FaultSpec, FdiSection, RunSpec, SensorsSection, SimulationSection,
     SupervisorSection,
 };
 use fdi_observer::simulation::SimulationSpec;
 pub use ftc_report::simulation::{PanelSpec, PlotSpec};
+use lft_uncertainty::study::IdentificationSpec;
+use lmi_synthesis::study::{DesignSpec, UncertaintySpec};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -45,130 +48,6 @@ pub struct Meta {
     /// the reports).
     #[serde(default)]
     pub thesis_reports: Vec<String>,
-}
-
-/// `[model]`: the linear model of the designs and the simulation: `builtin = "appendix_b"`
-/// (the default), `file = "path"` (relative to the scenario file), or `aircraft = "b747"`
-/// with `trim = { speed, altitude, gamma_deg }`: the nonlinear B747 linearized there.
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ModelSection {
-    pub builtin: Option<String>,
-    pub file: Option<PathBuf>,
-    pub aircraft: Option<String>,
-    pub trim: Option<TrimSpec>,
-}
-
-/// `[model.trim]`: a trim point of the nonlinear B747 (m/s, m, degrees).
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TrimSpec {
-    pub speed: f64,
-    pub altitude: f64,
-    #[serde(default)]
-    pub gamma_deg: f64,
-}
-
-/// `[uncertainty]`: which uncertainty the designs see.
-///
-/// `norm_bounded = "model"` (default: the model's `E1 F1 E2 F2`), `"identification"` (the
-/// model identified by `[identification]` replaces `[model]` for the designs, with its
-/// nominal `A0 B0`), or `"none"`. `polytope` gives the vertices `A_i` of Corollary 1 and
-/// Example 3: `"identification"` (the identified linearizations themselves), `"delta_box"`
-/// (the vertices of `A0 + E1 Δ1 F1`, the default), or inline `vertices`.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct UncertaintySection {
-    pub norm_bounded: String,
-    pub polytope: String,
-    #[serde(rename = "vertices")]
-    pub vertices: Vec<Vec<Vec<f64>>>,
-}
-
-impl Default for UncertaintySection {
-    fn default() -> Self {
-        Self {
-            norm_bounded: "model".into(),
-            polytope: "delta_box".into(),
-            vertices: vec![],
-        }
-    }
-}
-
-/// `[identification]`: Section 2.3.1 on a set of linearizations: inline `[[identification.models]]`,
-/// an `ftc identify` `file`, or the nonlinear B747's `envelope`.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct IdentificationSection {
-    #[serde(default)]
-    pub models: Vec<ModelMatrices>,
-    pub file: Option<PathBuf>,
-    pub envelope: Option<EnvelopeSpec>,
-    /// `entry` (default), `column`, `row` or `any`.
-    pub grouping: Option<String>,
-    pub certainty_absolute: Option<f64>,
-    pub certainty_relative: Option<f64>,
-}
-
-/// `[[identification.models]]`: one linearization (`B` in every model or in none).
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ModelMatrices {
-    #[serde(rename = "A")]
-    pub a: Vec<Vec<f64>>,
-    #[serde(rename = "B")]
-    pub b: Option<Vec<Vec<f64>>>,
-}
-
-/// `[identification.envelope]`: points per axis of the thesis's envelope (speed x flight-path
-/// angle x altitude).
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct EnvelopeSpec {
-    pub grid: [usize; 3],
-}
-
-/// `[[designs]]`: one controller design, verified, reported and (with `eigenvalue_map`)
-/// drawn.
-///
-/// `method = "lqr" | "reconfigurable" | "polytopic" | "reliable" | "guaranteed_cost" |
-/// "lyapunov_inequality"`; the last one is Example 3's `A_i'P + PA_i ≺ bound·I` on the
-/// polytope's vertices, with no controller.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct DesignSpec {
-    pub name: String,
-    pub method: String,
-    #[serde(default)]
-    pub actuators: Vec<String>,
-    #[serde(default)]
-    pub eps_max: Vec<f64>,
-    #[serde(default)]
-    pub q_diag: Vec<f64>,
-    #[serde(default)]
-    pub r_diag: Vec<f64>,
-    /// Initial state (Theorem 6 needs it; the other LMI designs bound `x0'Y⁻¹x0` with it).
-    pub x0: Option<Vec<f64>>,
-    /// Fault-grid points per actuator of the verification.
-    #[serde(default = "default_design_grid")]
-    pub grid: usize,
-    /// `decoupled` (default), `condensed` or `as-written` (Theorems 5 and 6).
-    pub formulation: Option<String>,
-    /// Draw the closed-loop poles over the fault grid (thesis Figure 4.4).
-    #[serde(default)]
-    pub eigenvalue_map: bool,
-    /// `lyapunov_inequality`: the right-hand side `bound·I` (thesis (2.16): 1).
-    pub bound: Option<f64>,
-    /// `lyapunov_inequality`: a printed solution to check against the same inequalities.
-    #[serde(rename = "check_P")]
-    pub check_p: Option<Vec<Vec<f64>>>,
-    /// Also certify the gain's robust margin over the model's Δ box and the fault box.
-    #[serde(default)]
-    pub robust_margin: bool,
-}
-
-fn default_design_grid() -> usize {
-    11
 }
 
 /// `[report]` of a campaign.
@@ -208,9 +87,9 @@ pub struct FlightSpecEntry {
 pub struct Scenario {
     pub scenario: Meta,
     #[serde(default)]
-    pub model: ModelSection,
-    pub uncertainty: Option<UncertaintySection>,
-    pub identification: Option<IdentificationSection>,
+    pub model: ModelSpec,
+    pub uncertainty: Option<UncertaintySpec>,
+    pub identification: Option<IdentificationSpec>,
     #[serde(default)]
     pub designs: Vec<DesignSpec>,
     pub sensors: Option<SensorsSection>,
@@ -241,22 +120,12 @@ pub struct Scenario {
 pub struct ScenarioParts {
     pub meta: Meta,
     /// `[identification]` and `[[designs]]` over `[model]` and `[uncertainty]`.
-    pub study: Option<StudyScenario>,
+    pub study: Option<crate::study::StudyScenario>,
     pub flight: Option<FlightScenario>,
     pub campaign: Option<crate::campaign::CampaignScenario>,
     /// `[[analyses]]`, run last (they may name the bank's gains).
     pub analyses: Vec<crate::analyze::AnalysisSpec>,
     /// The directory model files of `[[analyses]]` are relative to.
-    pub base_dir: PathBuf,
-}
-
-/// The identification and design part of a scenario.
-#[derive(Debug, Clone)]
-pub struct StudyScenario {
-    pub model: ModelSection,
-    pub uncertainty: UncertaintySection,
-    pub identification: Option<IdentificationSection>,
-    pub designs: Vec<DesignSpec>,
     pub base_dir: PathBuf,
 }
 
@@ -326,7 +195,7 @@ impl Scenario {
             return Err(orphan("[uncertainty]", "the designs", "[[designs]]"));
         }
         let study = if self.identification.is_some() || !self.designs.is_empty() {
-            Some(StudyScenario {
+            Some(crate::study::StudyScenario {
                 model: self.model,
                 uncertainty: self.uncertainty.unwrap_or_default(),
                 identification: self.identification,
@@ -448,7 +317,7 @@ fn base_dir_of(path: &Path) -> PathBuf {
 #[derive(Debug, Clone)]
 pub struct FlightScenario {
     pub scenario: Meta,
-    pub model: ModelSection,
+    pub model: ModelSpec,
     /// The sections `fdi_observer::simulation` checks and flies.
     pub spec: SimulationSpec,
     pub plots: Vec<PlotSpec>,
@@ -474,102 +343,4 @@ pub fn parse_toml<T: serde::de::DeserializeOwned>(
     path: Option<&Path>,
 ) -> Result<T, String> {
     ftc_core::files::parse_toml(text, path)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    const MINIMAL: &str = r#"
-[scenario]
-name = "t"
-[controllers]
-bank = [{ name = "nominal", method = "lqr" }]
-[fdi]
-alpha = 10.0
-channels = ["rudder"]
-thresholds = [0.003]
-[simulation]
-dt = 0.01
-duration = 1.0
-"#;
-
-    #[test]
-    fn a_minimal_scenario_parses_with_defaults() {
-        let s = Scenario::from_toml_str(MINIMAL).unwrap();
-        let flight = s.into_parts().unwrap().flight.unwrap();
-        assert_eq!(flight.spec.controllers.bank.len(), 1);
-        assert_eq!(flight.spec.simulation.record_every, 1);
-        assert!(flight.spec.runs.is_empty());
-    }
-
-    #[test]
-    fn sections_without_their_study_are_named_with_what_to_add() {
-        let no_sim = MINIMAL.replace("[simulation]\ndt = 0.01\nduration = 1.0\n", "");
-        let e = Scenario::from_toml_str(&no_sim)
-            .unwrap()
-            .into_parts()
-            .unwrap_err()
-            .to_string();
-        assert_eq!(
-            e,
-            "[controllers] belongs to a flight simulation: add [simulation] (dt, duration) or remove [controllers]"
-        );
-        let e = Scenario::from_toml_str("[scenario]\nname = \"t\"\n[report]\nconfidence = 0.9\n")
-            .unwrap()
-            .into_parts()
-            .unwrap_err()
-            .to_string();
-        assert_eq!(
-            e,
-            "[report] belongs to a campaign: add [campaign] or remove [report]"
-        );
-        let e = Scenario::from_toml_str(
-            "[scenario]\nname = \"t\"\n[identification]\nmodels = [{ A = [[1.0]] }]\n[uncertainty]\npolytope = \"identification\"\n",
-        )
-        .unwrap()
-        .into_parts()
-        .unwrap_err()
-        .to_string();
-        assert_eq!(
-            e,
-            "[uncertainty] belongs to the designs: add [[designs]] or remove [uncertainty]"
-        );
-        let e = Scenario::from_toml_str("[scenario]\nname = \"t\"\n")
-            .unwrap()
-            .into_parts()
-            .unwrap_err()
-            .to_string();
-        assert!(e.starts_with("nothing to run"), "{e}");
-        let no_fdi = MINIMAL.replace(
-            "[fdi]\nalpha = 10.0\nchannels = [\"rudder\"]\nthresholds = [0.003]\n",
-            "",
-        );
-        let e = Scenario::from_toml_str(&no_fdi)
-            .unwrap()
-            .into_parts()
-            .unwrap_err()
-            .to_string();
-        assert_eq!(
-            e,
-            "[simulation] flies a bank of controllers with fault detection: it needs [fdi] (alpha, channels, thresholds) too"
-        );
-    }
-
-    #[test]
-    fn unknown_keys_are_named_with_their_path_and_line() {
-        let text = MINIMAL.replace("duration = 1.0", "duration = 1.0\ndurration = 2.0");
-        let e = Scenario::from_toml_str(&text).unwrap_err();
-        assert!(
-            e.starts_with("simulation.durration: unknown field `durration`"),
-            "{e}"
-        );
-        assert!(e.contains("line 13"), "{e}");
-        let text = format!("{MINIMAL}[[faults]]\nactuator = \"rudder\"\nstart_time = 1.0\nkind = \"stuck\"\n[[faults]]\nactuator = \"rudder\"\nstart = 2.0\n");
-        let e = Scenario::from_toml_str(&text).unwrap_err();
-        assert!(
-            e.starts_with("faults[1].start: unknown field `start`"),
-            "{e}"
-        );
-    }
 }

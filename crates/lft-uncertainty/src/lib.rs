@@ -31,6 +31,8 @@
 //!   [`upper_bound`] (a destabilizing Δ, verified by eigenvalues), [`hinf_norm`] (the
 //!   complex-block bound), [`RobustProblem::closed_loop`] (a model with a gain and fault
 //!   boxes); errors are [`RobustError`]. The certified lower bound is in `lmi-synthesis`.
+//! - [`study`]: a scenario's `[identification]`: the section checked, its tables turned
+//!   into linearizations, and Section 2.3.1 run on them with a report.
 //!
 //! Every fallible function returns an [`LftError`] whose message carries the numbers
 //! (both shapes of a mismatch, the norm of a block outside the ball, ...). Nothing
@@ -156,6 +158,7 @@ mod polytope;
 pub mod report;
 pub mod robust;
 mod structure;
+pub mod study;
 
 pub use error::LftError;
 pub use identify::{

@@ -180,6 +180,27 @@ fn write_rows(out: &mut String, name: &str, m: &[Vec<f64>]) {
 }
 
 impl IdentificationReport {
+    /// The key numbers, one line each (a scenario's summary and its pages).
+    pub fn lines(&self) -> Vec<String> {
+        use ftc_core::text::{matrix_text, short};
+        let n_a = self.parameters.iter().filter(|p| p.matrix == "A").count();
+        vec![
+            format!(
+                "identification of {} models: {} uncertain parameters in A (E1 {}x{}), {} in B; largest reproduction error {} (A), {} (B)",
+                self.models,
+                n_a,
+                self.factors.e1.len(),
+                self.factors.e1.first().map_or(0, Vec::len),
+                self.parameters.len() - n_a,
+                short(self.verification.max_error_a),
+                short(self.verification.max_error_b)
+            ),
+            format!("A0 = {}", matrix_text(&self.factors.a0)),
+            format!("E1 = {}", matrix_text(&self.factors.e1)),
+            format!("F1 = {}", matrix_text(&self.factors.f1)),
+        ]
+    }
+
     /// The readable report.
     pub fn to_text(&self) -> String {
         let mut out = String::new();

@@ -36,11 +36,15 @@
 //! - [`analyze`]: the robust stability margin of `A + E Δ F` (real parametric Δ, actuator
 //!   loss boxes): a lower bound certified by an LMI rechecked in f64, the upper bound of a
 //!   destabilizing Δ verified by eigenvalues, the complex-block bound ([`robust_margin`]).
+//!   [`analysis`] reads what to analyze: the file of `ftc analyze` and a scenario's
+//!   `[[analyses]]` ([`analysis::AnalysisSpec`]).
 //!
 //! - [`designs`]: one front end for every controller design of a scenario's `[[designs]]`
 //!   and of `ftc design` (nominal LQR and Theorems 2/3 through `riccati`, Corollary 1 and
 //!   Theorems 5/6 here): a [`designs::DesignRequest`] with actuators by name gives a
 //!   [`designs::DesignReport`] that names every signal and serializes to the documented JSON.
+//! - [`study`]: a scenario's `[uncertainty]` and `[[designs]]`, checked against the model
+//!   before anything is computed, then designed entry by entry ([`study::DesignStudy`]).
 //!
 //! ## Examples
 //! - `cargo run -p lmi-synthesis --example theorem5_rudder`: a Theorem 5 gain for the
@@ -99,6 +103,7 @@
 //! assert!(solution.scalar(t) > 0.0);
 //! ```
 
+pub mod analysis;
 mod decouple;
 pub mod designs;
 mod linalg;
@@ -109,6 +114,7 @@ pub mod reliable;
 pub mod robust_margin;
 pub mod scaling;
 pub mod sdp;
+pub mod study;
 pub mod verify;
 
 pub use clarabel;

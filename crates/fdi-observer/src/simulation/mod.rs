@@ -217,6 +217,42 @@ pub struct SimulationReport {
 }
 
 impl SimulationReport {
+    /// The key numbers, one line each (a scenario's summary and its pages): the counts,
+    /// then every detection, switch and run.
+    pub fn lines(&self) -> Vec<String> {
+        let mut v = vec![format!(
+            "detections: {}, switches: {}",
+            self.detections.len(),
+            self.switches.len()
+        )];
+        for d in &self.detections {
+            v.push(format!(
+                "run `{}`: {} fault at {} detected at {:.2} s, isolated at {:.2} s, estimated eps {}",
+                d.run,
+                d.actuator,
+                d.fault_time
+                    .map_or("(none: false alarm)".into(), |t| format!("{t} s")),
+                d.detect_time,
+                d.isolate_time,
+                d.estimated_eps
+                    .map_or("unknown".into(), |e| format!("{e:.3}"))
+            ));
+        }
+        for w in &self.switches {
+            v.push(format!(
+                "run `{}`: switch from `{}` to `{}` at {:.2} s",
+                w.run, w.from, w.controller, w.time
+            ));
+        }
+        for r in &self.runs {
+            v.push(format!(
+                "run `{}`: {:?} at {} s, final controller `{}`",
+                r.label, r.stop, r.final_time, r.final_controller
+            ));
+        }
+        v
+    }
+
     /// One line per run, detection and switch.
     pub fn to_text(&self) -> String {
         let mut s = String::new();

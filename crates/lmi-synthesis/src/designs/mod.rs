@@ -67,6 +67,37 @@ pub enum DesignMethod {
 }
 
 impl DesignMethod {
+    /// Every method, in the order the docs list them.
+    pub const ALL: [DesignMethod; 5] = [
+        Self::Nominal,
+        Self::Reconfigurable,
+        Self::Polytopic,
+        Self::Reliable,
+        Self::GuaranteedCost,
+    ];
+
+    /// The method's name in files and flags: `nominal`, `reconfigurable`, `polytopic`,
+    /// `reliable`, `guaranteed_cost`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Nominal => "nominal",
+            Self::Reconfigurable => "reconfigurable",
+            Self::Polytopic => "polytopic",
+            Self::Reliable => "reliable",
+            Self::GuaranteedCost => "guaranteed_cost",
+        }
+    }
+
+    /// The method called `name`: its [`DesignMethod::name`], with `-` for `_`, or `lqr` for
+    /// the nominal design.
+    pub fn from_name(name: &str) -> Option<Self> {
+        let name = name.replace('-', "_");
+        match name.as_str() {
+            "lqr" => Some(Self::Nominal),
+            _ => Self::ALL.into_iter().find(|m| m.name() == name),
+        }
+    }
+
     /// The LMI designs (Corollary 1, Theorems 5 and 6): their reports are [`LmiDesignReport`]s.
     pub fn is_lmi(self) -> bool {
         matches!(
@@ -548,5 +579,27 @@ fn lmi_design(
         DesignMethod::Nominal | DesignMethod::Reconfigurable => Err(DesignError::Request(
             "the nominal and reconfigurable designs are riccati_design's".into(),
         )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::DesignMethod;
+
+    #[test]
+    fn every_method_is_found_by_its_name_and_the_flag_spelling() {
+        for m in DesignMethod::ALL {
+            assert_eq!(DesignMethod::from_name(m.name()), Some(m));
+            assert_eq!(
+                DesignMethod::from_name(&m.name().replace('_', "-")),
+                Some(m)
+            );
+        }
+        assert_eq!(DesignMethod::from_name("lqr"), Some(DesignMethod::Nominal));
+        assert_eq!(
+            DesignMethod::from_name("guaranteed-cost"),
+            Some(DesignMethod::GuaranteedCost)
+        );
+        assert_eq!(DesignMethod::from_name("robust"), None);
     }
 }

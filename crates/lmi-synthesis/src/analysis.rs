@@ -1,0 +1,251 @@
+//! The robust-margin study: the file of `ftc analyze` and a scenario's `[[analyses]]`
+//! entries. An [`AnalysisSpec`] is a closed loop of its own (`A`, `E`, `F`, with optional
+//! `blocks`), a model with a gain `K` and fault boxes, or (in a scenario) a gain of the
+//! scenario's bank by name, or the whole bank. This module checks the spec and builds the
+//! [`RobustProblem`]; [`crate::analyze`] computes the margin.
+
+use crate::{analyze, AnalyzeOptions, CertificateChoice, LmiCertificate, LmiError, MarginReport};
+use faer::Mat;
+use ftc_core::matrix::from_rows;
+use ftc_core::LinearModel;
+use lft_uncertainty::{FaultParameter, RobustError, RobustProblem};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// One uncertain actuator loss `ε ∈ [eps_min, eps_max]`.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FaultBox {
+    pub actuator: String,
+    #[serde(default)]
+    pub eps_min: f64,
+    pub eps_max: f64,
+}
+
+/// The analysis file (and the `[[analyses]]` scenario section): either `A`, `E`, `F`
+/// (with optional `blocks`), or a model (`builtin` / `model`) with a gain `K` and faults.
+#[derive(Debug, Clone, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct AnalysisSpec {
+    #[serde(default)]
+    pub name: Option<String>,
+    #[serde(rename = "A", default)]
+    pub a: Option<Vec<Vec<f64>>>,
+    #[serde(rename = "E", default)]
+    pub e: Option<Vec<Vec<f64>>>,
+    #[serde(rename = "F", default)]
+    pub f: Option<Vec<Vec<f64>>>,
+    /// Repetition of each δ (default: one scalar per column of E).
+    #[serde(default)]
+    pub blocks: Option<Vec<usize>>,
+    /// `"appendix_b"`.
+    #[serde(default)]
+    pub builtin: Option<String>,
+    /// A model file (relative to the analysis file).
+    #[serde(default)]
+    pub model: Option<String>,
+    #[serde(rename = "K", default)]
+    pub k: Option<Vec<Vec<f64>>>,
+    #[serde(default)]
+    pub faults: Vec<FaultBox>,
+    /// `"auto"` (default), `"frequency"`, `"parameter_dependent"` or `"quadratic"`.
+    #[serde(default)]
+    pub certificate: Option<String>,
+    /// `[[analyses]]` of a scenario: the gain of this name in the scenario's bank
+    /// (`[controllers]` of a simulation, or a campaign's), over the model it was designed on,
+    /// with the fault box it was designed for.
+    #[serde(default)]
+    pub gain: Option<String>,
+    /// `[[analyses]]` of a scenario: every gain of the bank, one analysis each.
+    #[serde(default)]
+    pub bank: bool,
+}
+
+/// Where the model of a model-and-gain spec comes from (the caller loads it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModelSource<'a> {
+    /// The thesis's Appendix B model.
+    AppendixB,
+    /// A model file, relative to the analysis file.
+    File(&'a str),
+}
+
+/// Why an analysis spec was refused or its analysis failed.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum AnalysisError {
+    /// A key that does not fit; the message says which.
+    #[error("{0}")]
+    Invalid(String),
+    /// A matrix of the spec.
+    #[error("analysis: {0}")]
+    Matrix(#[from] ftc_core::MatrixError),
+    /// The closed loop is not one the analysis accepts (not Hurwitz, shapes, ...).
+    #[error("analysis: {0}")]
+    Problem(#[from] RobustError),
+    /// The analysis itself failed.
+    #[error("{0}")]
+    Analysis(#[from] LmiError),
+}
+
+fn invalid(message: impl Into<String>) -> AnalysisError {
+    AnalysisError::Invalid(message.into())
+}
+
+fn matrix(name: &str, rows: &Option<Vec<Vec<f64>>>) -> Result<Mat<f64>, AnalysisError> {
+    let r = rows
+        .as_ref()
+        .ok_or_else(|| invalid(format!("analysis: `{name}` is missing")))?;
+    Ok(from_rows(name, r)?)
+}
+
+impl AnalysisSpec {
+    /// The certificate the spec asks for.
+    pub fn certificate_choice(&self) -> Result<CertificateChoice, AnalysisError> {
+        match self.certificate.as_deref() {
+            None | Some("auto") => Ok(CertificateChoice::Auto),
+            Some("frequency") => Ok(CertificateChoice::FrequencyMu),
+            Some("parameter_dependent") => Ok(CertificateChoice::Lmi(
+                LmiCertificate::ParameterDependentLyapunov,
+            )),
+            Some("quadratic") => Ok(CertificateChoice::Lmi(LmiCertificate::QuadraticDScaled)),
+            Some(other) => Err(invalid(format!(
+                "analysis.certificate: `{other}` is not one of auto, frequency, parameter_dependent, quadratic"
+            ))),
+        }
+    }
+
+    /// The analysis names a gain of a scenario's bank (`gain` or `bank`) instead of a
+    /// closed loop of its own.
+    pub fn by_bank(&self) -> bool {
+        self.gain.is_some() || self.bank
+    }
+
+    /// Checks a `gain`/`bank` entry against the bank's gain names (`None`: the scenario has
+    /// no bank); `key` names the entry in errors.
+    pub fn check_bank_entry(
+        &self,
+        key: &str,
+        bank_names: Option<&[String]>,
+    ) -> Result<(), AnalysisError> {
+        let own = self.a.is_some()
+            || self.e.is_some()
+            || self.f.is_some()
+            || self.builtin.is_some()
+            || self.model.is_some()
+            || self.k.is_some()
+            || !self.faults.is_empty()
+            || self.blocks.is_some();
+        if own || (self.gain.is_some() && self.bank) {
+            return Err(invalid(format!(
+                "{key}: `gain` or `bank` analyses a gain of the scenario's bank on its own model; give either one of them or a closed loop (A, E, F, or a model with K), not both"
+            )));
+        }
+        let Some(names) = bank_names else {
+            return Err(invalid(format!(
+                "{key}: `gain`/`bank` need a bank of controllers ([controllers] of a [simulation], or a [campaign]); this scenario has none"
+            )));
+        };
+        if let Some(g) = &self.gain {
+            if !names.contains(g) {
+                return Err(invalid(format!(
+                    "{key}.gain: `{g}` is not a gain of the bank (its gains: {})",
+                    names.join(", ")
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// The model a model-and-gain spec needs (`None` for `A`, `E`, `F`), checked against the
+    /// other keys.
+    pub fn model_source(&self) -> Result<Option<ModelSource<'_>>, AnalysisError> {
+        let direct = self.a.is_some() || self.e.is_some() || self.f.is_some();
+        let modelled = self.builtin.is_some() || self.model.is_some() || self.k.is_some();
+        if direct && modelled {
+            return Err(invalid(
+                "analysis: give either A, E, F (the closed loop) or a model with K, not both",
+            ));
+        }
+        if direct {
+            if !self.faults.is_empty() {
+                return Err(invalid(
+                    "analysis.faults: fault boxes need a model and a gain (A, E, F already are the closed loop)",
+                ));
+            }
+            return Ok(None);
+        }
+        match (&self.builtin, &self.model) {
+            (Some(_), Some(_)) => Err(invalid("analysis: give `builtin` or `model`, not both")),
+            (Some(b), None) if b != "appendix_b" => Err(invalid(format!(
+                "analysis.builtin: `{b}` is not a built-in model; the only one is `appendix_b`"
+            ))),
+            (None, Some(f)) => Ok(Some(ModelSource::File(f))),
+            _ => Ok(Some(ModelSource::AppendixB)),
+        }
+    }
+
+    /// The problem the spec describes; `model` is the one [`AnalysisSpec::model_source`]
+    /// named (ignored for `A`, `E`, `F`).
+    pub fn problem(&self, model: Option<&LinearModel>) -> Result<RobustProblem, AnalysisError> {
+        match (self.model_source()?, model) {
+            (None, _) => {
+                let a = matrix("A", &self.a)?;
+                let e = matrix("E", &self.e)?;
+                let f = matrix("F", &self.f)?;
+                let blocks = self.blocks.clone().unwrap_or_else(|| vec![1; e.ncols()]);
+                Ok(RobustProblem::new(a, e, f, blocks)?)
+            }
+            (Some(_), Some(model)) => {
+                let gain = matrix("K", &self.k)?;
+                model_problem(model, &gain, &self.faults)
+            }
+            (Some(_), None) => Err(invalid("analysis: the model of the closed loop is missing")),
+        }
+    }
+}
+
+/// The closed loop of a model with a gain and fault boxes (fault actuators by input name).
+pub fn model_problem(
+    model: &LinearModel,
+    gain: &Mat<f64>,
+    faults: &[FaultBox],
+) -> Result<RobustProblem, AnalysisError> {
+    let mut params = Vec::with_capacity(faults.len());
+    for f in faults {
+        let input = model.input_index(&f.actuator).ok_or_else(|| {
+            invalid(format!(
+                "analysis.faults: `{}` is not an input of {} (inputs: {})",
+                f.actuator,
+                model.name,
+                model.input_names().join(", ")
+            ))
+        })?;
+        params.push(FaultParameter {
+            input,
+            eps_min: f.eps_min,
+            eps_max: f.eps_max,
+        });
+    }
+    Ok(RobustProblem::closed_loop(model, gain.as_ref(), &params)?)
+}
+
+/// Analyzes `problem` with `choice` and builds the report (the one place that times it).
+pub fn analyze_problem(
+    name: &str,
+    problem: &RobustProblem,
+    choice: CertificateChoice,
+) -> Result<MarginReport, AnalysisError> {
+    let started = std::time::Instant::now();
+    let options = AnalyzeOptions {
+        certificate: choice,
+        ..AnalyzeOptions::default()
+    };
+    let r = analyze(problem, &options)?;
+    Ok(MarginReport::new(
+        name,
+        problem,
+        &r,
+        started.elapsed().as_secs_f64(),
+    ))
+}
