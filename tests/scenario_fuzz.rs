@@ -5,7 +5,7 @@
 //! feeds each document to `ftc::check::check_text`, the parse-and-check path `ftc run` and
 //! `ftc check` share: the answer must be `Ok` or `Err`, never a panic. A second property
 //! test changes numbers only, runs the designs and flies the simulations that pass the check
-//! (`ftc::study::run_study`, `ftc::run::fly_checked`, short flights only), with the same demand. A deterministic test
+//! (`ftc::study::run_study`, `ftc::simulation::fly_checked`, short flights only), with the same demand. A deterministic test
 //! replays the corpus in `tests/data/scenario_corpus/` (cases that once broke the loader
 //! or show one error each), checking each file's expected outcome from its first line:
 //! `# expect: ok` or `# expect-error: <text the error contains>`.
@@ -293,16 +293,16 @@ fn fly_without_panic(text: &str) -> Result<(), String> {
                 }
             }
         }
-        let Some(s) = parsed.flight else {
+        let Some(s) = parsed.simulation else {
             return;
         };
-        let Ok(checked) = ftc::run::check_scenario(s) else {
+        let Ok(checked) = ftc::simulation::check_scenario(s) else {
             return;
         };
         let sim = &checked.scenario.spec.simulation;
         let steps = sim.duration / sim.dt * checked.scenario.spec.runs.len().max(1) as f64;
         if steps <= 1e5 {
-            let _ = ftc::run::fly_checked(checked);
+            let _ = ftc::simulation::fly_checked(checked);
         }
     }))
     .map_err(|p| {
@@ -357,7 +357,7 @@ duration = 1.0
     #[test]
     fn a_minimal_scenario_parses_with_defaults() {
         let s = Scenario::from_toml_str(MINIMAL).unwrap();
-        let flight = s.into_parts().unwrap().flight.unwrap();
+        let flight = s.into_parts().unwrap().simulation.unwrap();
         assert_eq!(flight.spec.controllers.bank.len(), 1);
         assert_eq!(flight.spec.simulation.record_every, 1);
         assert!(flight.spec.runs.is_empty());

@@ -257,7 +257,7 @@ fn resolve_panel(
 }
 
 /// Checks every `[[plots]]` entry against the model, the monitored inputs and the run
-/// labels, before anything is computed (part of `crate::run::check_scenario`).
+/// labels, before anything is computed (part of `crate::simulation::check_scenario`).
 pub fn check_plots(
     plots: &[PlotSpec],
     model: &LinearModel,

@@ -145,14 +145,14 @@ pub fn check_campaign(scenario: &CampaignScenario) -> Result<SwitchingFlight, Ft
 fn load(path: &Path) -> Result<(CampaignScenario, SwitchingFlight), FtcError> {
     let parts = crate::scenario::Scenario::from_file(path)?
         .into_parts()
-        .map_err(|e| crate::run::in_file(path, e))?;
+        .map_err(|e| crate::simulation::in_file(path, e))?;
     let Some(scenario) = parts.campaign else {
         return Err(FtcError::Input(format!(
             "{}: no [campaign] section: merge combines the shards of a campaign",
             path.display()
         )));
     };
-    let flight = check_campaign(&scenario).map_err(|e| crate::run::in_file(path, e))?;
+    let flight = check_campaign(&scenario).map_err(|e| crate::simulation::in_file(path, e))?;
     Ok((scenario, flight))
 }
 

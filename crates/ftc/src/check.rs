@@ -1,7 +1,7 @@
 //! `ftc check FILE` and the dispatch of `ftc run`: one scenario format, split into its
 //! studies, each checked by exactly the code `ftc run` uses before it computes anything:
 //! [`crate::study::check_study`] (`[identification]`, `[[designs]]`),
-//! [`crate::run::check_scenario`] (`[simulation]` and its sections),
+//! [`crate::simulation::check_scenario`] (`[simulation]` and its sections),
 //! [`crate::campaign::check_campaign`] (`[campaign]`). A campaign check trims the aircraft
 //! and designs the bank, as `ftc run` does before its first flight (that is where
 //! `montecarlo` checks the spec), but flies nothing.
@@ -11,8 +11,8 @@
 
 use crate::analyze;
 use crate::campaign::{self, CampaignOutput};
-use crate::run::{self, Summary};
 use crate::scenario::{self, Meta, Scenario, ScenarioParts};
+use crate::simulation::{self, SimulationSummary};
 use crate::study;
 use crate::FtcError;
 use serde::Serialize;
@@ -57,7 +57,7 @@ impl ScenarioParts {
                 Study::Identification,
             ),
             (study.is_some_and(|s| !s.designs.is_empty()), Study::Designs),
-            (p.flight.is_some(), Study::Simulation),
+            (p.simulation.is_some(), Study::Simulation),
             (p.campaign.is_some(), Study::Campaign),
             (!p.analyses.is_empty(), Study::Analyses),
         ]
@@ -100,7 +100,7 @@ pub fn parse_file(path: &Path) -> Result<ScenarioParts, FtcError> {
 
 fn named(path: Option<&Path>, e: FtcError) -> FtcError {
     match path {
-        Some(p) => run::in_file(p, e),
+        Some(p) => simulation::in_file(p, e),
         None => e,
     }
 }
@@ -110,8 +110,8 @@ pub fn check_parsed(p: &ScenarioParts, path: Option<&Path>) -> Result<CheckOutco
     if let Some(st) = &p.study {
         study::check_study(st).map_err(|e| named(path, e))?;
     }
-    if let Some(f) = &p.flight {
-        run::check_scenario(f.clone()).map_err(|e| named(path, e))?;
+    if let Some(f) = &p.simulation {
+        simulation::check_scenario(f.clone()).map_err(|e| named(path, e))?;
     }
     let campaign_flight = p
         .campaign
@@ -119,7 +119,7 @@ pub fn check_parsed(p: &ScenarioParts, path: Option<&Path>) -> Result<CheckOutco
         .map(campaign::check_campaign)
         .transpose()
         .map_err(|e| named(path, e))?;
-    let names = bank_names(p.flight.as_ref(), campaign_flight.as_ref());
+    let names = bank_names(p.simulation.as_ref(), campaign_flight.as_ref());
     analyze::check_analyses(&p.analyses, &p.base_dir, names.as_deref())
         .map_err(|e| named(path, e))?;
     Ok(CheckOutcome {
@@ -131,7 +131,7 @@ pub fn check_parsed(p: &ScenarioParts, path: Option<&Path>) -> Result<CheckOutco
 /// The gains `[[analyses]]` may name: the simulation's bank, else the campaign's (`None`:
 /// the scenario has no bank).
 fn bank_names(
-    flight: Option<&scenario::FlightScenario>,
+    flight: Option<&scenario::SimulationScenario>,
     campaign: Option<&montecarlo::flight::SwitchingFlight>,
 ) -> Option<Vec<String>> {
     match (flight, campaign) {
@@ -175,7 +175,7 @@ pub struct ScenarioSummary {
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub designs: Vec<lmi_synthesis::study::DesignResult>,
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub simulation: Option<Summary>,
+    pub simulation: Option<SimulationSummary>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub campaign: Option<CampaignOutput>,
     /// `[[analyses]]`: the certified robust margins.
@@ -277,7 +277,7 @@ pub fn run_parsed(
         .transpose()
         .map_err(|e| FtcError::Input(e.to_string()))?;
     if shard.is_some()
-        && (parts.campaign.is_none() || parts.study.is_some() || parts.flight.is_some())
+        && (parts.campaign.is_none() || parts.study.is_some() || parts.simulation.is_some())
     {
         return Err(FtcError::Input(format!(
             "{}: --shard splits a campaign: it applies to scenarios whose only study is [campaign] (with [[analyses]], which a shard skips)",
@@ -291,37 +291,37 @@ pub fn run_parsed(
         .as_ref()
         .map(study::check_study)
         .transpose()
-        .map_err(|e| run::in_file(path, e))?;
-    let flight = parts
-        .flight
-        .map(run::check_scenario)
+        .map_err(|e| simulation::in_file(path, e))?;
+    let checked_simulation = parts
+        .simulation
+        .map(simulation::check_scenario)
         .transpose()
-        .map_err(|e| run::in_file(path, e))?;
+        .map_err(|e| simulation::in_file(path, e))?;
     let campaign = parts
         .campaign
         .map(|c| campaign::check_campaign(&c).map(|f| (c, f)))
         .transpose()
-        .map_err(|e| run::in_file(path, e))?;
+        .map_err(|e| simulation::in_file(path, e))?;
     let names = bank_names(
-        flight.as_ref().map(|f| &f.scenario),
+        checked_simulation.as_ref().map(|f| &f.scenario),
         campaign.as_ref().map(|(_, f)| f),
     );
     analyze::check_analyses(&parts.analyses, &parts.base_dir, names.as_deref())
-        .map_err(|e| run::in_file(path, e))?;
+        .map_err(|e| simulation::in_file(path, e))?;
     crate::output::prepare(out)?;
     let mut bank: Option<analyze::GainSet> = None;
     let mut files = vec![];
     let (identification, designs) = match study {
         Some(checked) => {
-            let o = study::run_study(&checked, out).map_err(|e| run::in_file(path, e))?;
+            let o = study::run_study(&checked, out).map_err(|e| simulation::in_file(path, e))?;
             files.extend(o.files.iter().cloned());
             (o.identification, o.designs)
         }
         None => (None, vec![]),
     };
-    let simulation = match flight {
+    let simulation = match checked_simulation {
         Some(checked) => {
-            let (o, gains) = run::run_checked(checked, path, out)?;
+            let (o, gains) = simulation::run_checked(checked, path, out)?;
             files.extend(o.files.iter().cloned());
             bank = Some(gains);
             Some(o)
@@ -346,7 +346,7 @@ pub fn run_parsed(
         vec![]
     } else {
         analyze::run_analyses(&parts.analyses, &parts.base_dir, bank.as_ref())
-            .map_err(|e| run::in_file(path, e))?
+            .map_err(|e| simulation::in_file(path, e))?
     };
     let summary = ScenarioSummary {
         identification,

@@ -13,19 +13,21 @@
 //!   `lmi_synthesis::designs`).
 //! - [`identify`]: `ftc identify`, the black-box identification of Section 2.3.1 on a
 //!   file of `[[model]]` tables (numerics in `lft_uncertainty::identify`).
-//! - [`scenario`]: the one scenario format (the sections as written, most of them the
-//!   serde types of the crate that computes them) and
+//! - [`scenario`]: the one scenario format (the sections as written, each the serde type
+//!   of the crate that computes it) and
 //!   `Scenario::into_parts`, which splits a file into its studies.
 //! - [`check`]: `ftc check FILE` and `ftc run FILE --out DIR`: every study checked before
 //!   anything is computed, then run, and one `summary.json` and `index.html` written.
-//! - [`study`]: the identification and `[[designs]]` studies (`lft-uncertainty`,
-//!   `riccati`, `lmi-synthesis`), with eigenvalue maps.
-//! - [`run`]: the simulation study's wiring: the plant, `fdi_observer::simulation` (check
-//!   and flight), the CSV time series and `ftc_report::simulation`'s figures.
+//! - [`study`]: the identification and `[[designs]]` studies wired: `[identification]` to
+//!   `lft_uncertainty::study` (or `b747_dynamics::envelope`), the designs to
+//!   `lmi_synthesis::study`, their eigenvalue maps to `ftc-report`.
+//! - [`simulation`]: the simulation study's wiring: the plant, `fdi_observer::simulation`
+//!   (check and flight), the CSV time series and `ftc_report::simulation`'s figures.
 //! - [`campaign`]: the campaign study (Monte Carlo on the nonlinear B747 with `montecarlo`,
 //!   optionally one `--shard`) and `ftc merge`; its figures are drawn by `ftc-report`.
-//! - [`analyze`]: `ftc analyze FILE`, the certified robust stability margin of a closed
-//!   loop (numerics in `lmi_synthesis::analyze`), and the margin the LMI designs report.
+//! - [`analyze`]: `ftc analyze FILE` and a scenario's `[[analyses]]`: the certified robust
+//!   stability margin of a closed loop (spec in `lmi_synthesis::analysis`, numerics in
+//!   `lmi_synthesis::analyze`), and of the gains of a scenario's bank.
 //! - [`render`]: the one renderer of every command's result (text or `--json`).
 //! - [`output`]: the output directory: created if needed, refused when it holds a symbolic
 //!   link, and cleared of exactly the files an earlier run wrote.
@@ -33,6 +35,12 @@
 //!   `index.html` and `index.md` (written by `ftc_report::index`).
 //!
 //! Figures and HTML pages are `ftc-report`'s: this crate hands it the results.
+//!
+//! ## Words
+//! A *scenario* file holds *studies* (identification, designs, simulation, campaign,
+//! analyses). A *simulation* flies *runs* (`[[runs]]`) of one closed loop; a *campaign* flies
+//! *trials* (`trials_per_cell`) and records some of them as *flights* (`[[flights]]`). What
+//! a study returns is its *report*; `summary.json` holds the reports of one scenario.
 //!
 //! ```
 //! let model = ftc::inputs::load_model(None).unwrap(); // the embedded Appendix B model
@@ -50,8 +58,8 @@ pub mod inputs;
 pub mod output;
 pub mod render;
 pub mod reproduce;
-pub mod run;
 pub mod scenario;
+pub mod simulation;
 pub mod study;
 
 use thiserror::Error;

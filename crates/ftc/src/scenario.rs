@@ -121,7 +121,7 @@ pub struct ScenarioParts {
     pub meta: Meta,
     /// `[identification]` and `[[designs]]` over `[model]` and `[uncertainty]`.
     pub study: Option<crate::study::StudyScenario>,
-    pub flight: Option<FlightScenario>,
+    pub simulation: Option<SimulationScenario>,
     pub campaign: Option<crate::campaign::CampaignScenario>,
     /// `[[analyses]]`, run last (they may name the bank's gains).
     pub analyses: Vec<crate::analyze::AnalysisSpec>,
@@ -189,7 +189,7 @@ impl Scenario {
 
     pub fn into_parts(mut self) -> Result<ScenarioParts, FtcError> {
         self.check_output_names()?;
-        let flight = self.flight_part()?;
+        let simulation = self.simulation_part()?;
         let campaign = self.campaign_part()?;
         if self.uncertainty.is_some() && self.designs.is_empty() {
             return Err(orphan("[uncertainty]", "the designs", "[[designs]]"));
@@ -205,7 +205,8 @@ impl Scenario {
         } else {
             None
         };
-        if study.is_none() && flight.is_none() && campaign.is_none() && self.analyses.is_empty() {
+        if study.is_none() && simulation.is_none() && campaign.is_none() && self.analyses.is_empty()
+        {
             return Err(FtcError::Input(
                 "nothing to run: a scenario needs at least one of [identification], [[designs]], [simulation], [campaign] or [[analyses]]".into(),
             ));
@@ -213,7 +214,7 @@ impl Scenario {
         Ok(ScenarioParts {
             meta: self.scenario,
             study,
-            flight,
+            simulation,
             campaign,
             analyses: self.analyses,
             base_dir: base_dir_of(&self.path),
@@ -222,8 +223,8 @@ impl Scenario {
 
     /// `[simulation]` and the sections it reads (taken out of `self`), or an error naming a
     /// section that has no simulation to belong to.
-    fn flight_part(&mut self) -> Result<Option<FlightScenario>, FtcError> {
-        let flight_sections = [
+    fn simulation_part(&mut self) -> Result<Option<SimulationScenario>, FtcError> {
+        let simulation_sections = [
             ("[sensors]", self.sensors.is_some()),
             ("[controllers]", self.controllers.is_some()),
             ("[fdi]", self.fdi.is_some()),
@@ -233,7 +234,7 @@ impl Scenario {
             ("[[plots]]", !self.plots.is_empty()),
         ];
         let Some(simulation) = self.simulation.take() else {
-            if let Some((name, _)) = flight_sections.iter().find(|(_, present)| *present) {
+            if let Some((name, _)) = simulation_sections.iter().find(|(_, present)| *present) {
                 return Err(orphan(
                     name,
                     "a flight simulation",
@@ -247,7 +248,7 @@ impl Scenario {
                 "[simulation] flies a bank of controllers with fault detection: it needs {what} too"
             ))
         };
-        Ok(Some(FlightScenario {
+        Ok(Some(SimulationScenario {
             scenario: self.scenario.clone(),
             model: self.model.clone(),
             spec: SimulationSpec {
@@ -315,7 +316,7 @@ fn base_dir_of(path: &Path) -> PathBuf {
 
 /// The flight-simulation part of a scenario (`[simulation]` and the sections it reads).
 #[derive(Debug, Clone)]
-pub struct FlightScenario {
+pub struct SimulationScenario {
     pub scenario: Meta,
     pub model: ModelSpec,
     /// The sections `fdi_observer::simulation` checks and flies.
@@ -324,7 +325,7 @@ pub struct FlightScenario {
     pub path: PathBuf,
 }
 
-impl FlightScenario {
+impl SimulationScenario {
     /// The directory model files are relative to.
     pub fn base_dir(&self) -> PathBuf {
         base_dir_of(&self.path)

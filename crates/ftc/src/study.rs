@@ -48,7 +48,7 @@ pub struct StudyScenario {
 
 /// What the study part of a scenario produced (its parts go into `summary.json`).
 #[derive(Debug)]
-pub struct StudyOutput {
+pub struct StudyReport {
     pub identification: Option<IdentificationOutput>,
     pub designs: Vec<DesignResult>,
     pub files: Vec<String>,
@@ -126,7 +126,7 @@ pub fn check_study(s: &StudyScenario) -> Result<CheckedStudy, FtcError> {
 }
 
 /// Identifies and designs: every result verified; eigenvalue maps into `out`.
-pub fn run_study(checked: &CheckedStudy, out: &Path) -> Result<StudyOutput, FtcError> {
+pub fn run_study(checked: &CheckedStudy, out: &Path) -> Result<StudyReport, FtcError> {
     let (identification, identified): (_, Option<(NormBoundedModel, Linearizations)>) =
         match &checked.identification {
             None => (None, None),
@@ -174,7 +174,7 @@ pub fn run_study(checked: &CheckedStudy, out: &Path) -> Result<StudyOutput, FtcE
             d.files = drawn;
         }
     }
-    Ok(StudyOutput {
+    Ok(StudyReport {
         identification,
         designs,
         files,

@@ -86,14 +86,14 @@ pub enum StudyError {
         table: String,
         index: usize,
         #[source]
-        source: MatrixError,
+        source: Box<MatrixError>,
     },
     /// Section 2.3.1 refused the models of `origin`.
     #[error("{origin}: {source}")]
     Identify {
         origin: String,
         #[source]
-        source: LftError,
+        source: Box<LftError>,
     },
 }
 
@@ -196,7 +196,7 @@ pub fn models_from_tables(
             origin: origin.to_owned(),
             table: table_name.to_owned(),
             index: i + 1,
-            source,
+            source: Box::new(source),
         };
         let a = from_rows("A", &table.a).map_err(at)?;
         let b = match (&table.b, with_b) {
@@ -225,7 +225,7 @@ pub fn identify_models(
 ) -> Result<(IdentificationReport, NormBoundedModel), StudyError> {
     let id = identify(models, options).map_err(|source| StudyError::Identify {
         origin: origin.to_owned(),
-        source,
+        source: Box::new(source),
     })?;
     let report = IdentificationReport::new(&id, options.grouping);
     Ok((report, id.model))

@@ -109,7 +109,7 @@ pub enum StudyError {
     Matrix {
         key: String,
         #[source]
-        source: MatrixError,
+        source: Box<MatrixError>,
     },
     /// The identified model could not be named after the scenario's model.
     #[error(transparent)]
@@ -119,14 +119,14 @@ pub enum StudyError {
     Design {
         key: String,
         #[source]
-        source: DesignError,
+        source: Box<DesignError>,
     },
     /// Example 3's inequality of entry `key` could not be solved or checked.
     #[error("{key}: {source}")]
     Lmi {
         key: String,
         #[source]
-        source: LmiError,
+        source: Box<LmiError>,
     },
 }
 
@@ -235,7 +235,7 @@ fn method_kind(key: &str, name: &str) -> Result<MethodKind, StudyError> {
 fn box_vertices(key: &str, model: &LinearModel) -> Result<Vec<Mat<f64>>, StudyError> {
     designs::delta1_vertices(model, VERTICES_KEY).map_err(|source| StudyError::Design {
         key: key.to_owned(),
-        source,
+        source: Box::new(source),
     })
 }
 
@@ -245,7 +245,7 @@ fn matrices(key: &str, list: &[Vec<Vec<f64>>]) -> Result<Vec<Mat<f64>>, StudyErr
         .map(|(i, a)| {
             from_rows(&format!("{key}[{i}]"), a).map_err(|source| StudyError::Matrix {
                 key: String::new(),
-                source,
+                source: Box::new(source),
             })
         })
         .collect()
@@ -573,7 +573,7 @@ impl DesignStudy {
                     let report = designs::design(&model, &request(d, *method), polytope).map_err(
                         |source| StudyError::Design {
                             key: key.clone(),
-                            source,
+                            source: Box::new(source),
                         },
                     )?;
                     DesignResult {
@@ -615,7 +615,7 @@ fn lyapunov_design(
     let bound = d.bound.unwrap_or(1.0);
     let lmi = |source: LmiError| StudyError::Lmi {
         key: key.to_owned(),
-        source,
+        source: Box::new(source),
     };
     let solved = crate::lyapunov_inequality(vertices, bound, &crate::SolverOptions::default())
         .map_err(lmi)?;
@@ -624,7 +624,7 @@ fn lyapunov_design(
         Some(p) => {
             let p = from_rows("check_P", p).map_err(|source| StudyError::Matrix {
                 key: format!("{key}."),
-                source,
+                source: Box::new(source),
             })?;
             let check = crate::check_lyapunov_inequality(vertices, bound, &p).map_err(lmi)?;
             Some((p, check))

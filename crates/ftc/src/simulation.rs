@@ -2,7 +2,7 @@
 //! study checked and flown by `fdi_observer::simulation`, then one CSV per run, the plots and
 //! the summary written. The Theorem 5 gains of the bank come from `lmi-synthesis`.
 
-use crate::scenario::FlightScenario;
+use crate::scenario::SimulationScenario;
 use crate::FtcError;
 use fdi_observer::simulation::{
     check_simulation, CheckedSimulation, GainDesigner, SimulationReport, SimulationResult,
@@ -14,7 +14,7 @@ use std::path::Path;
 
 /// `DIR/summary.json`'s `simulation` (documented in `docs/cli.md`).
 #[derive(Debug, Serialize)]
-pub struct Summary {
+pub struct SimulationSummary {
     pub scenario: String,
     pub title: String,
     pub thesis: String,
@@ -23,7 +23,7 @@ pub struct Summary {
     pub files: Vec<String>,
 }
 
-impl Summary {
+impl SimulationSummary {
     pub fn to_text(&self) -> String {
         format!(
             "scenario {} ({}): {}\n{}files: {}",
@@ -39,7 +39,7 @@ impl Summary {
 /// A scenario's simulation checked against its model before anything is computed, with the
 /// aircraft it flies when that is not the linear model.
 pub struct CheckedScenario {
-    pub scenario: FlightScenario,
+    pub scenario: SimulationScenario,
     pub simulation: CheckedSimulation,
     /// `plant = "nonlinear_b747"`: the aircraft flown instead of the linear model.
     nonlinear: Option<b747_dynamics::model_spec::TrimmedB747>,
@@ -47,7 +47,7 @@ pub struct CheckedScenario {
 
 /// Checks a parsed scenario's simulation against its model (the one validation of `ftc run`
 /// and `ftc check`). Reads the model file if the scenario names one; designs nothing.
-pub fn check_scenario(scenario: FlightScenario) -> Result<CheckedScenario, FtcError> {
+pub fn check_scenario(scenario: SimulationScenario) -> Result<CheckedScenario, FtcError> {
     let (model, nonlinear) = match scenario.spec.simulation.plant.as_str() {
         "linear" => (scenario.model.linear_model(&scenario.base_dir())?, None),
         "nonlinear_b747" => {
@@ -162,7 +162,7 @@ pub fn run_checked(
     checked: CheckedScenario,
     path: &Path,
     out: &Path,
-) -> Result<(Summary, crate::analyze::GainSet), FtcError> {
+) -> Result<(SimulationSummary, crate::analyze::GainSet), FtcError> {
     let meta = checked.scenario.scenario.clone();
     let model = checked.simulation.model().clone();
     let plots = checked.scenario.plots.clone();
@@ -181,7 +181,7 @@ pub fn run_checked(
     files.extend(ftc_report::simulation::render(&plots, &result, out)?);
     let bank = crate::analyze::GainSet::of_bank(&model, &result.bank);
     Ok((
-        Summary {
+        SimulationSummary {
             scenario: meta.name,
             title: meta.title,
             thesis: meta.thesis,
