@@ -598,7 +598,8 @@ pub struct DestabilizingDelta {
     pub verification: DeltaVerification,
 }
 
-/// The result of the search: a destabilizing Δ, or none along any ray tried.
+/// The result of the search: a destabilizing Δ, or none along any ray tried (the two
+/// outcomes a search can have, so not `#[non_exhaustive]`).
 #[derive(Debug, Clone, PartialEq)]
 pub enum UpperBound {
     Found(DestabilizingDelta),

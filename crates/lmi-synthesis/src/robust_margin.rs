@@ -37,6 +37,7 @@ use lft_uncertainty::{DestabilizingDelta, RobustProblem};
 /// What proves the lower bound (serialized as [`CertificateKind::as_str`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum CertificateKind {
     ParameterDependentLyapunov,
     QuadraticDScaled,

@@ -493,6 +493,7 @@ impl Default for SolverOptions {
 
 /// Clarabel's termination status, in this crate's vocabulary.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum SdpStatus {
     Solved,
     AlmostSolved,

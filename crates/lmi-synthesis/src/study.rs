@@ -192,6 +192,7 @@ pub struct DesignStudy {
 /// One design's result, by kind.
 #[derive(Debug, Serialize)]
 #[serde(untagged)]
+#[non_exhaustive]
 pub enum DesignOutcome {
     /// A controller design ([`crate::designs`]).
     Design(DesignReport),

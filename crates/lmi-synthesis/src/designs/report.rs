@@ -338,6 +338,7 @@ impl LyapunovReport {
 /// A design's report, by family.
 #[derive(Debug, Serialize)]
 #[serde(untagged)]
+#[non_exhaustive]
 pub enum DesignReport {
     /// Nominal LQR, Theorems 2 and 3.
     Riccati(Box<RiccatiDesignReport>),
