@@ -28,16 +28,20 @@ fn request(ac: &Aircraft, c: &Condition) -> TrimRequest {
 /// `ftc trim`.
 pub fn trim_command(c: &Condition) -> Result<TrimReport, FtcError> {
     let ac = Aircraft::b747();
-    let t = trim(&ac, &request(&ac, c)).map_err(|e| FtcError::Aircraft(e.to_string()))?;
+    let t = trim(&ac, &request(&ac, c))?;
     Ok(TrimReport::new(&ac, c.speed, c.altitude, c.gamma_deg, &t))
 }
 
 /// `ftc linearize`.
 pub fn linearize_command(c: &Condition) -> Result<LinearizationReport, FtcError> {
     let ac = Aircraft::b747();
-    let t = trim(&ac, &request(&ac, c)).map_err(|e| FtcError::Aircraft(e.to_string()))?;
-    LinearizationReport::new(c.speed, c.altitude, c.gamma_deg, &linearize(&ac, &t))
-        .map_err(|e| FtcError::Aircraft(e.to_string()))
+    let t = trim(&ac, &request(&ac, c))?;
+    Ok(LinearizationReport::new(
+        c.speed,
+        c.altitude,
+        c.gamma_deg,
+        &linearize(&ac, &t),
+    )?)
 }
 
 /// The most points per axis of `ftc envelope --grid`.
@@ -67,7 +71,5 @@ pub fn parse_grid(text: &str) -> Result<(usize, usize, usize), FtcError> {
 
 /// `ftc envelope`.
 pub fn envelope_command(grid: (usize, usize, usize)) -> Result<EnvelopeReport, FtcError> {
-    identify_envelope(&Aircraft::b747(), grid)
-        .map(|id| id.report)
-        .map_err(|e| FtcError::Aircraft(e.to_string()))
+    Ok(identify_envelope(&Aircraft::b747(), grid)?.report)
 }

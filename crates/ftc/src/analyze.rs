@@ -115,7 +115,10 @@ pub fn run_analyses(
                     &gain.faults,
                     &AnalyzeOptions::default(),
                 )
-                .map_err(|e| FtcError::Lmi(format!("analysis of `{name}`: {e}")))?,
+                .map_err(|source| FtcError::BankAnalysis {
+                    name: name.clone(),
+                    source,
+                })?,
             };
             Ok(MarginSummary::from(&report))
         })

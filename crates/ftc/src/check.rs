@@ -365,8 +365,7 @@ pub fn write_summary(summary: &ScenarioSummary, out: &Path) -> Result<(), FtcErr
     let json = serde_json::to_string_pretty(summary).map_err(|e| FtcError::Input(e.to_string()))?;
     let write = |name: &str, text: String| {
         let p = out.join(name);
-        std::fs::write(&p, text)
-            .map_err(|e| FtcError::Input(format!("cannot write {}: {e}", p.display())))
+        std::fs::write(&p, text).map_err(FtcError::io("write", &p))
     };
     write("summary.json", json)?;
     let studies: Vec<&str> = summary.studies.iter().map(|s| s.as_str()).collect();

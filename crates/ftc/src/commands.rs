@@ -5,15 +5,14 @@ use crate::inputs::{load_care_problem, load_model};
 use crate::FtcError;
 use faer::Mat;
 use ftc_core::matrix::from_rows;
-use lmi_synthesis::designs::{DesignError, DesignReport, DesignRequest, LqrReport};
+use lmi_synthesis::designs::{DesignReport, DesignRequest, LqrReport};
 use serde::Deserialize;
 use std::path::Path;
 
 /// `ftc care FILE`.
 pub fn care(path: &Path) -> Result<LqrReport, FtcError> {
     let p = load_care_problem(path)?;
-    let sol = riccati::lqr(p.a.as_ref(), p.b.as_ref(), p.q.as_ref(), p.r.as_ref())
-        .map_err(|e| FtcError::Riccati(e.to_string()))?;
+    let sol = riccati::lqr(p.a.as_ref(), p.b.as_ref(), p.q.as_ref(), p.r.as_ref())?;
     Ok(LqrReport::from(&sol))
 }
 
@@ -25,28 +24,17 @@ pub fn design(
     req: &DesignRequest,
 ) -> Result<DesignReport, FtcError> {
     let vertices = vertices.map(load_vertices).transpose()?;
-    let report =
-        lmi_synthesis::designs::design(&load_model(model)?, req, vertices).map_err(design_error)?;
+    let report = lmi_synthesis::designs::design(&load_model(model)?, req, vertices)?;
     if let DesignReport::Lmi(out) = &report {
         let cost = out.verification.cost_bound;
         if !cost.is_finite() {
-            return Err(FtcError::Lmi(format!(
+            return Err(FtcError::Input(format!(
                 "the cost bound {cost} ({}) is not a finite number: x0 is too large for this design; scale it",
                 out.verification.cost_bound_kind
             )));
         }
     }
     Ok(report)
-}
-
-/// A design error as the kind of error it is (bad request, Riccati, LMI).
-pub(crate) fn design_error(e: DesignError) -> FtcError {
-    match e {
-        DesignError::Request(m) => FtcError::Input(m),
-        DesignError::Weight(w) => FtcError::Input(w.to_string()),
-        DesignError::Riccati { .. } => FtcError::Riccati(e.to_string()),
-        other => FtcError::Lmi(other.to_string()),
-    }
 }
 
 #[derive(Deserialize)]

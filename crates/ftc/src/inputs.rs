@@ -63,5 +63,5 @@ pub fn diagonal_weight(
     n: usize,
     weight: Weight,
 ) -> Result<Mat<f64>, FtcError> {
-    ftc_core::diagonal_weight(flag, values, n, weight).map_err(|e| FtcError::Input(e.to_string()))
+    Ok(ftc_core::diagonal_weight(flag, values, n, weight)?)
 }

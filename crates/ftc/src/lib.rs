@@ -64,20 +64,51 @@ pub mod study;
 
 use thiserror::Error;
 
-/// Errors of the tool: bad input files or flags, or a failed computation.
+/// Errors of the tool: bad input files or flags, or a failed computation. Each carries the
+/// error of the crate that found it as its source.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum FtcError {
+    /// A flag or the structure of a file (the message names which).
     #[error("{0}")]
     Input(String),
+    /// A file or directory could not be read or written.
+    #[error("cannot {action} {}: {source}", path.display())]
+    Io {
+        /// What was being done: read, write, create, remove.
+        action: &'static str,
+        path: std::path::PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// A model file.
     #[error(transparent)]
     Model(#[from] ftc_core::ModelError),
-    #[error("{0}")]
-    Riccati(String),
-    #[error("{0}")]
-    Aircraft(String),
-    /// An LMI design failed (solver status, infeasibility, bad data), with what to change.
-    #[error("{0}")]
-    Lmi(String),
+    /// `--q-diag` or `--r-diag`.
+    #[error(transparent)]
+    Weight(#[from] ftc_core::WeightError),
+    /// `ftc care`: the Riccati solver refused.
+    #[error(transparent)]
+    Care(#[from] riccati::RiccatiError),
+    /// `ftc design`: the request or the design failed.
+    #[error(transparent)]
+    DesignRequest(#[from] lmi_synthesis::designs::DesignError),
+    /// The nonlinear B747 has no trim at the condition asked for.
+    #[error(transparent)]
+    Trim(#[from] b747_dynamics::TrimError),
+    /// The linearization's modes could not be identified.
+    #[error(transparent)]
+    Modes(#[from] b747_dynamics::ModeError),
+    /// The envelope sweep or its identification failed.
+    #[error(transparent)]
+    Envelope(#[from] b747_dynamics::envelope::EnvelopeError),
+    /// The margin of gain `name` of a scenario's bank could not be computed.
+    #[error("analysis of `{name}`: {source}")]
+    BankAnalysis {
+        name: String,
+        #[source]
+        source: lmi_synthesis::LmiError,
+    },
     /// A number of a file or flag out of its range.
     #[error(transparent)]
     Value(#[from] ftc_core::ValueError),
@@ -106,4 +137,16 @@ pub enum FtcError {
     /// A figure could not be drawn or written.
     #[error(transparent)]
     Report(#[from] ftc_report::ReportError),
+}
+
+impl FtcError {
+    /// The error of `action` ("read", "write", ...) on `path`, for `map_err`.
+    pub fn io(action: &'static str, path: &std::path::Path) -> impl FnOnce(std::io::Error) -> Self {
+        let path = path.to_owned();
+        move |source| FtcError::Io {
+            action,
+            path,
+            source,
+        }
+    }
 }

@@ -24,8 +24,7 @@ pub fn prepare(out: &Path) -> Result<(), FtcError> {
         Ok(_) => refuse_links(out, LINK_SEARCH_DEPTH)?,
         Err(_) => {}
     }
-    std::fs::create_dir_all(out)
-        .map_err(|e| FtcError::Input(format!("cannot create {}: {e}", out.display())))
+    std::fs::create_dir_all(out).map_err(FtcError::io("create", out))
 }
 
 fn refuse_links(dir: &Path, depth: usize) -> Result<(), FtcError> {
@@ -83,8 +82,7 @@ pub fn remove_earlier_outputs(dir: &Path) -> Result<(), FtcError> {
         let path = dir.join(&name);
         // A link is not removed (nor followed): `prepare` refuses the directory instead.
         if std::fs::symlink_metadata(&path).is_ok_and(|m| m.is_file()) {
-            std::fs::remove_file(&path)
-                .map_err(|e| FtcError::Input(format!("cannot remove {}: {e}", path.display())))?;
+            std::fs::remove_file(&path).map_err(FtcError::io("remove", &path))?;
         }
     }
     Ok(())

@@ -20,8 +20,7 @@ pub const QUICK_TRIALS_PER_CELL: u64 = 2;
 
 /// The scenario files of `dir` (`*.toml`), sorted by name.
 pub fn scenario_files(dir: &Path) -> Result<Vec<PathBuf>, FtcError> {
-    let entries = std::fs::read_dir(dir)
-        .map_err(|e| FtcError::Input(format!("cannot read {}: {e}", dir.display())))?;
+    let entries = std::fs::read_dir(dir).map_err(FtcError::io("read", dir))?;
     let mut files: Vec<PathBuf> = entries
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x == "toml"))
@@ -215,11 +214,10 @@ pub fn reproduce(
         }),
     };
     let index = out.join("index.md");
-    std::fs::write(&index, index_markdown(&pages))
-        .map_err(|e| FtcError::Input(format!("cannot write {}: {e}", index.display())))?;
+    std::fs::write(&index, index_markdown(&pages)).map_err(FtcError::io("write", &index))?;
     let index_html_path = out.join("index.html");
     std::fs::write(&index_html_path, index_html(&pages))
-        .map_err(|e| FtcError::Input(format!("cannot write {}: {e}", index_html_path.display())))?;
+        .map_err(FtcError::io("write", &index_html_path))?;
     Ok(ReproduceReport {
         out: out.display().to_string(),
         quick,

@@ -167,14 +167,12 @@ pub fn run_checked(
     let model = checked.simulation.model().clone();
     let plots = checked.scenario.plots.clone();
     let result = fly_checked(checked).map_err(|e| in_file(path, e))?;
-    std::fs::create_dir_all(out)
-        .map_err(|e| FtcError::Input(format!("cannot create {}: {e}", out.display())))?;
+    std::fs::create_dir_all(out).map_err(FtcError::io("create", out))?;
     let mut files = vec![];
     for run in &result.runs {
         let csv = format!("{}.csv", ftc_core::names::slug(&run.label));
         let file = out.join(&csv);
-        std::fs::write(&file, result.csv(run))
-            .map_err(|e| FtcError::Input(format!("cannot write {}: {e}", file.display())))?;
+        std::fs::write(&file, result.csv(run)).map_err(FtcError::io("write", &file))?;
         files.push(csv);
     }
     let report = result.report(&files);

@@ -143,8 +143,7 @@ pub fn run_study(checked: &CheckedStudy, out: &Path) -> Result<StudyReport, FtcE
             }
             Some(IdentificationPlan::Envelope { grid }) => {
                 let ac = b747_dynamics::Aircraft::b747();
-                let id = identify_envelope(&ac, (grid[0], grid[1], grid[2]))
-                    .map_err(|e| FtcError::Aircraft(e.to_string()))?;
+                let id = identify_envelope(&ac, (grid[0], grid[1], grid[2]))?;
                 (
                     Some(IdentificationOutput::Envelope(Box::new(id.report))),
                     Some((id.model, id.linearizations)),
