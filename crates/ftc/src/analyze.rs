@@ -117,7 +117,7 @@ pub fn run_analyses(
                 )
                 .map_err(|source| FtcError::BankAnalysis {
                     name: name.clone(),
-                    source,
+                    source: Box::new(source),
                 })?,
             };
             Ok(MarginSummary::from(&report))

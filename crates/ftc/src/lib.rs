@@ -89,25 +89,25 @@ pub enum FtcError {
     Weight(#[from] ftc_core::WeightError),
     /// `ftc care`: the Riccati solver refused.
     #[error(transparent)]
-    Care(#[from] riccati::RiccatiError),
+    Care(Box<riccati::RiccatiError>),
     /// `ftc design`: the request or the design failed.
     #[error(transparent)]
-    DesignRequest(#[from] lmi_synthesis::designs::DesignError),
+    DesignRequest(Box<lmi_synthesis::designs::DesignError>),
     /// The nonlinear B747 has no trim at the condition asked for.
     #[error(transparent)]
-    Trim(#[from] b747_dynamics::TrimError),
+    Trim(Box<b747_dynamics::TrimError>),
     /// The linearization's modes could not be identified.
     #[error(transparent)]
-    Modes(#[from] b747_dynamics::ModeError),
+    Modes(Box<b747_dynamics::ModeError>),
     /// The envelope sweep or its identification failed.
     #[error(transparent)]
-    Envelope(#[from] b747_dynamics::envelope::EnvelopeError),
+    Envelope(Box<b747_dynamics::envelope::EnvelopeError>),
     /// The margin of gain `name` of a scenario's bank could not be computed.
     #[error("analysis of `{name}`: {source}")]
     BankAnalysis {
         name: String,
         #[source]
-        source: lmi_synthesis::LmiError,
+        source: Box<lmi_synthesis::LmiError>,
     },
     /// A number of a file or flag out of its range.
     #[error(transparent)]
@@ -138,6 +138,26 @@ pub enum FtcError {
     #[error(transparent)]
     Report(#[from] ftc_report::ReportError),
 }
+
+/// `?` on the large errors of other crates boxes them, so that every `Result` of the tool
+/// stays small.
+macro_rules! boxed_from {
+    ($($variant:ident: $ty:ty),* $(,)?) => {$(
+        impl From<$ty> for FtcError {
+            fn from(e: $ty) -> Self {
+                FtcError::$variant(Box::new(e))
+            }
+        }
+    )*};
+}
+
+boxed_from!(
+    Care: riccati::RiccatiError,
+    DesignRequest: lmi_synthesis::designs::DesignError,
+    Trim: b747_dynamics::TrimError,
+    Envelope: b747_dynamics::envelope::EnvelopeError,
+    Modes: b747_dynamics::ModeError,
+);
 
 impl FtcError {
     /// The error of `action` ("read", "write", ...) on `path`, for `map_err`.
