@@ -105,23 +105,53 @@ fn named(path: Option<&Path>, e: FtcError) -> FtcError {
     }
 }
 
+/// A scenario's studies, each checked by the code that will run it.
+struct CheckedParts {
+    study: Option<study::CheckedStudy>,
+    simulation: Option<simulation::CheckedScenario>,
+    campaign: Option<(
+        campaign::CampaignScenario,
+        montecarlo::flight::SwitchingFlight,
+    )>,
+}
+
+/// Every check of every study, before anything is computed (so a bad campaign key does not
+/// surface after a long design); `path` names the file in errors.
+fn check_studies(p: &ScenarioParts, path: Option<&Path>) -> Result<CheckedParts, FtcError> {
+    let at = |e| named(path, e);
+    let study = p
+        .study
+        .as_ref()
+        .map(study::check_study)
+        .transpose()
+        .map_err(at)?;
+    let simulation = p
+        .simulation
+        .clone()
+        .map(simulation::check_scenario)
+        .transpose()
+        .map_err(at)?;
+    let campaign = p
+        .campaign
+        .clone()
+        .map(|c| campaign::check_campaign(&c).map(|f| (c, f)))
+        .transpose()
+        .map_err(at)?;
+    let names = bank_names(
+        simulation.as_ref().map(|s| &s.scenario),
+        campaign.as_ref().map(|(_, f)| f),
+    );
+    analyze::check_analyses(&p.analyses, &p.base_dir, names.as_deref()).map_err(at)?;
+    Ok(CheckedParts {
+        study,
+        simulation,
+        campaign,
+    })
+}
+
 /// Checks a parsed scenario with the validation `ftc run` does before it computes.
 pub fn check_parsed(p: &ScenarioParts, path: Option<&Path>) -> Result<CheckOutcome, FtcError> {
-    if let Some(st) = &p.study {
-        study::check_study(st).map_err(|e| named(path, e))?;
-    }
-    if let Some(f) = &p.simulation {
-        simulation::check_scenario(f.clone()).map_err(|e| named(path, e))?;
-    }
-    let campaign_flight = p
-        .campaign
-        .as_ref()
-        .map(campaign::check_campaign)
-        .transpose()
-        .map_err(|e| named(path, e))?;
-    let names = bank_names(p.simulation.as_ref(), campaign_flight.as_ref());
-    analyze::check_analyses(&p.analyses, &p.base_dir, names.as_deref())
-        .map_err(|e| named(path, e))?;
+    check_studies(p, path)?;
     Ok(CheckOutcome {
         scenario: p.meta.name.clone(),
         studies: p.studies(),
@@ -284,34 +314,11 @@ pub fn run_parsed(
             path.display()
         )));
     }
-    // Everything is checked before anything is computed, so a bad campaign key does not
-    // surface after a long design.
-    let study = parts
-        .study
-        .as_ref()
-        .map(study::check_study)
-        .transpose()
-        .map_err(|e| simulation::in_file(path, e))?;
-    let checked_simulation = parts
-        .simulation
-        .map(simulation::check_scenario)
-        .transpose()
-        .map_err(|e| simulation::in_file(path, e))?;
-    let campaign = parts
-        .campaign
-        .map(|c| campaign::check_campaign(&c).map(|f| (c, f)))
-        .transpose()
-        .map_err(|e| simulation::in_file(path, e))?;
-    let names = bank_names(
-        checked_simulation.as_ref().map(|f| &f.scenario),
-        campaign.as_ref().map(|(_, f)| f),
-    );
-    analyze::check_analyses(&parts.analyses, &parts.base_dir, names.as_deref())
-        .map_err(|e| simulation::in_file(path, e))?;
+    let checked = check_studies(&parts, Some(path))?;
     crate::output::prepare(out)?;
     let mut bank: Option<analyze::GainSet> = None;
     let mut files = vec![];
-    let (identification, designs) = match study {
+    let (identification, designs) = match checked.study {
         Some(checked) => {
             let o = study::run_study(&checked, out).map_err(|e| simulation::in_file(path, e))?;
             files.extend(o.files.iter().cloned());
@@ -319,7 +326,7 @@ pub fn run_parsed(
         }
         None => (None, vec![]),
     };
-    let simulation = match checked_simulation {
+    let simulation = match checked.simulation {
         Some(checked) => {
             let (o, gains) = simulation::run_checked(checked, path, out)?;
             files.extend(o.files.iter().cloned());
@@ -328,7 +335,7 @@ pub fn run_parsed(
         }
         None => None,
     };
-    let campaign = match campaign {
+    let campaign = match checked.campaign {
         Some((c, flight)) => {
             let o = campaign::run_checked(c, &flight, out, shard)?;
             files.extend(o.files.iter().cloned());
