@@ -16,6 +16,8 @@
 //!   bytes for any thread count, shard or order. Records stream to `trials.jsonl`; a killed
 //!   run resumes; [`merge_shards`](campaign::merge_shards) joins the shards of a cluster run.
 //! - [`stats`]: Clopper-Pearson intervals and the Chernoff sample size.
+//! - [`study`]: a scenario's campaign sections (`[campaign]`, `[report]`, `[[flights]]`)
+//!   checked into the flight every trial flies.
 //!
 //! ## Examples
 //! - `cargo run --release -p montecarlo --example rudder_campaign`: a 2 x 2-cell switching
@@ -61,3 +63,4 @@ pub mod campaign;
 pub mod flight;
 pub mod judge;
 pub mod stats;
+pub mod study;
