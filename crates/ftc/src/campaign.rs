@@ -2,7 +2,8 @@
 //! reads the file, hands the experiment to `montecarlo`, writes `summary.json`,
 //! `trials.jsonl`, the robustness-profile heat map and the single-flight figures.
 
-use crate::scenario::{FlightSpecEntry, Meta, ReportSpec};
+use crate::scenario::Meta;
+use montecarlo::study::{RecordedFlight, ReportSpec};
 use crate::FtcError;
 use ftc_report::campaign::{render_flights, render_profile, FlightTrace};
 use montecarlo::campaign::{merge_shards, run_campaign, trial_rng, CampaignSummary, Cell, Shard};
@@ -19,7 +20,7 @@ pub struct CampaignScenario {
     pub campaign: SwitchingCampaignSpec,
     pub report: ReportSpec,
     /// Single flights to record and plot (Figures 5.5 and 5.6).
-    pub flights: Vec<FlightSpecEntry>,
+    pub flights: Vec<RecordedFlight>,
 }
 
 /// What `ftc run` reports for a campaign.

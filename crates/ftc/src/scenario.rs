@@ -50,37 +50,6 @@ pub struct Meta {
     pub thesis_reports: Vec<String>,
 }
 
-/// `[report]` of a campaign.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ReportSpec {
-    /// Run the whole campaign (false: only the `[[flights]]`).
-    pub run_campaign: bool,
-    /// Confidence of the Clopper-Pearson intervals.
-    pub confidence: f64,
-}
-
-impl Default for ReportSpec {
-    fn default() -> Self {
-        Self {
-            run_campaign: true,
-            confidence: 0.95,
-        }
-    }
-}
-
-/// `[[flights]]`: one recorded campaign flight: a cell and the trial index whose random
-/// stream it uses.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct FlightSpecEntry {
-    pub label: String,
-    pub fault: f64,
-    pub controller: String,
-    #[serde(default)]
-    pub trial: u64,
-}
-
 /// A whole scenario file, every section optional but `[scenario]`.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -104,9 +73,9 @@ pub struct Scenario {
     #[serde(default)]
     pub plots: Vec<PlotSpec>,
     pub campaign: Option<montecarlo::flight::SwitchingCampaignSpec>,
-    pub report: Option<ReportSpec>,
+    pub report: Option<montecarlo::study::ReportSpec>,
     #[serde(default)]
-    pub flights: Vec<FlightSpecEntry>,
+    pub flights: Vec<montecarlo::study::RecordedFlight>,
     /// Robust stability margins: of closed loops given here, or of the bank's gains.
     #[serde(default)]
     pub analyses: Vec<crate::analyze::AnalysisSpec>,
