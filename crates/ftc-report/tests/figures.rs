@@ -190,6 +190,8 @@ fn cell(fault: f64, controller: &str, counts: [u64; 3]) -> montecarlo::campaign:
         interval,
         stable_rate: (counts[0] + counts[1]) as f64 / n as f64,
         stable_interval: interval,
+        worst_margin: None,
+        worst_margin_trial: None,
     }
 }
 

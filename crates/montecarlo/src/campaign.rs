@@ -12,7 +12,7 @@
 //! A run that was killed resumes from the records already written; a torn last line is
 //! discarded.
 
-use crate::judge::{Indicator, TrialVerdict};
+use crate::judge::{margin_agrees, Indicator, TrialVerdict};
 use crate::stats::{chernoff_accuracy, chernoff_sample_size, clopper_pearson, Interval};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -52,7 +52,7 @@ pub const MAX_TRIALS: u64 = 1_000_000;
 
 /// The version of the record format of `trials.jsonl` and `plan.json`; part of the
 /// fingerprint, so that records of another format are never resumed or merged.
-pub const RECORD_FORMAT: u32 = 3;
+pub const RECORD_FORMAT: u32 = 4;
 
 /// The longest line a `trials.jsonl` may hold (a record is about a kilobyte).
 const MAX_RECORD_BYTES: usize = 1 << 20;
@@ -147,6 +147,13 @@ impl CampaignPlan {
                 "indicator {} but a verdict of class {} (the indicator is 1, 2 or 3 and equals the verdict's)",
                 record.indicator,
                 record.verdict.indicator.value()
+            ));
+        }
+        if !margin_agrees(record.verdict.margin, record.verdict.indicator) {
+            return Some(format!(
+                "margin {} with indicator {} (a margin is finite, >= 0 exactly for indicator 1)",
+                record.verdict.margin,
+                record.indicator
             ));
         }
         if self.drawn_ranges.is_empty() {
@@ -297,6 +304,10 @@ pub struct CellSummary {
     /// The same for "stable" (safe or not).
     pub stable_rate: f64,
     pub stable_interval: Interval,
+    /// The smallest robustness margin of the cell's trials (`None` for a cell with none).
+    pub worst_margin: Option<f64>,
+    /// The index of the trial that has it (the first, on a tie).
+    pub worst_margin_trial: Option<u64>,
 }
 
 /// `campaign.json`.
@@ -485,6 +496,7 @@ where
                     line: *lines,
                     cell: id.cell as u32,
                     indicator: record.verdict.indicator,
+                    margin: record.verdict.margin,
                     hash: fnv1a(line.as_bytes()),
                 });
                 *end += line.len() as u64;
@@ -712,6 +724,7 @@ struct Entry {
     line: u64,
     cell: u32,
     indicator: Indicator,
+    margin: f64,
     hash: u64,
 }
 
@@ -810,6 +823,7 @@ fn scan_records(
                 line: line_no,
                 cell: record.cell as u32,
                 indicator: record.verdict.indicator,
+                margin: record.verdict.margin,
                 hash: fnv1a(&buf),
             });
         }
@@ -887,7 +901,14 @@ fn summarize(
     seconds: f64,
 ) -> CampaignSummary {
     let mut counts = vec![[0u64; 3]; plan.cells.len()];
+    let mut worst: Vec<Option<(f64, u64)>> = vec![None; plan.cells.len()];
+    // Entries are sorted by index, so the strict `<` keeps the first trial of a tie.
     for e in entries {
+        if let Some(w) = worst.get_mut(e.cell as usize) {
+            if w.is_none_or(|(m, _)| e.margin < m) {
+                *w = Some((e.margin, e.index));
+            }
+        }
         if let Some(c) = counts.get_mut(e.cell as usize) {
             let k = match e.indicator {
                 Indicator::StableSafe => 0,
@@ -901,7 +922,8 @@ fn summarize(
         .cells
         .iter()
         .zip(&counts)
-        .map(|(cell, c)| {
+        .zip(&worst)
+        .map(|((cell, c), w)| {
             let n = c.iter().sum::<u64>();
             let rate = |k: u64| {
                 if n == 0 {
@@ -929,6 +951,8 @@ fn summarize(
                 interval: interval(c[0]),
                 stable_rate: rate(c[0] + c[1]),
                 stable_interval: interval(c[0] + c[1]),
+                worst_margin: w.map(|(m, _)| m),
+                worst_margin_trial: w.map(|(_, i)| i),
             }
         })
         .collect();

@@ -13,6 +13,20 @@ pub const STATE_NAMES: [&str; 10] = [
     "p", "q", "r", "V_TAS", "alpha", "beta", "phi", "theta", "psi", "h",
 ];
 
+/// The names of the margin's Table 5.1 terms, one per state.
+const DERIVATIVE_TERMS: [&str; 10] = [
+    "derivative_p",
+    "derivative_q",
+    "derivative_r",
+    "derivative_V_TAS",
+    "derivative_alpha",
+    "derivative_beta",
+    "derivative_phi",
+    "derivative_theta",
+    "derivative_psi",
+    "derivative_h",
+];
+
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
 /// Table 5.1: bounds on the state derivatives averaged over the last seconds of a flight,
@@ -176,6 +190,8 @@ pub enum JudgeError {
     NotFinite { what: &'static str, value: f64 },
     #[error("a sample has {found} states, the judge needs the thesis's 10 (p q r V alpha beta phi theta psi h)")]
     StateCount { found: usize },
+    #[error("safety.{what} = {value}: the safe set needs finite limits with a positive scale (max_bank, max_alpha, max_altitude_loss > 0; min_pitch < max_pitch; min_load_factor < max_load_factor)")]
+    BadLimit { what: &'static str, value: f64 },
 }
 
 /// What a judge concluded about one flight; every number needed to recompute the verdict
@@ -201,6 +217,13 @@ pub struct TrialVerdict {
     pub growth_rate: Option<f64>,
     /// The deviation settled below the growth test's floor (its rate is then roundoff).
     pub settled: bool,
+    /// The robustness margin ([`TrialJudge::verdict`]): at least 0 exactly when the indicator
+    /// is 1 (0 only for a flight on a limit, which the judge counts as inside), negative for
+    /// 2 and 3.
+    pub margin: f64,
+    /// The term of the margin that is smallest (`bank`, `min_pitch`, `derivative_h`,
+    /// `growth`, `diverged`, ...).
+    pub margin_term: String,
 }
 
 /// Extremes of the safety quantities over a flight (radians, g, metres).
@@ -241,7 +264,53 @@ pub struct TrialJudge {
     max_load_factor: f64,
     max_altitude_loss: f64,
     end_time: f64,
+    final_time: f64,
+    scales: SafetyScales,
     growth: Option<GrowthFit>,
+}
+
+/// What each safety term of the margin is divided by: the one-sided limits by themselves,
+/// the two-sided ones by their half-width (the distance from the middle of the range to
+/// either end).
+#[derive(Debug, Clone, Copy)]
+struct SafetyScales {
+    bank: f64,
+    pitch: f64,
+    alpha: f64,
+    load_factor: f64,
+    altitude_loss: f64,
+}
+
+impl SafetyScales {
+    fn of(s: &SafetyLimits) -> Result<Self, JudgeError> {
+        let positive = |what, value: f64| {
+            if value > 0.0 && value.is_finite() {
+                Ok(value)
+            } else {
+                Err(JudgeError::BadLimit { what, value })
+            }
+        };
+        for (what, v) in [
+            ("min_pitch", s.min_pitch),
+            ("max_pitch", s.max_pitch),
+            ("min_load_factor", s.min_load_factor),
+            ("max_load_factor", s.max_load_factor),
+        ] {
+            if !v.is_finite() {
+                return Err(JudgeError::BadLimit { what, value: v });
+            }
+        }
+        Ok(Self {
+            bank: positive("max_bank", s.max_bank)?,
+            pitch: positive("max_pitch - min_pitch", 0.5 * (s.max_pitch - s.min_pitch))?,
+            alpha: positive("max_alpha", s.max_alpha)?,
+            load_factor: positive(
+                "max_load_factor - min_load_factor",
+                0.5 * (s.max_load_factor - s.min_load_factor),
+            )?,
+            altitude_loss: positive("max_altitude_loss", s.max_altitude_loss)?,
+        })
+    }
 }
 
 /// The reference of the growth test and its running least-squares sums.
@@ -303,6 +372,19 @@ impl TrialJudge {
         if !(final_time.is_finite() && final_time >= window) {
             return Err(JudgeError::FlightShorterThanWindow { final_time, window });
         }
+        if let Some((i, b)) = settings
+            .stability
+            .derivative_bound
+            .iter()
+            .enumerate()
+            .find(|(_, b)| !(**b > 0.0 && b.is_finite()))
+        {
+            return Err(JudgeError::NotPositive {
+                what: DERIVATIVE_TERMS[i],
+                value: *b,
+            });
+        }
+        let scales = SafetyScales::of(&settings.safety)?;
         Ok(Self {
             settings,
             window_start: final_time - window,
@@ -319,6 +401,8 @@ impl TrialJudge {
             max_load_factor: f64::NEG_INFINITY,
             max_altitude_loss: 0.0,
             end_time: 0.0,
+            final_time,
+            scales,
             growth: None,
         })
     }
@@ -398,7 +482,7 @@ impl TrialJudge {
         self.end_time = t;
         let (phi, theta, alpha, h) = (x[6], x[7], x[4], x[9]);
         let h0 = *self.initial_altitude.get_or_insert(h);
-        if let Some(reason) = self.divergence(x, xdot) {
+        if let Some(reason) = self.divergence(x, xdot, load_factor) {
             self.diverged = Some((t, reason.to_string()));
             return Ok(Continue::Stop);
         }
@@ -440,9 +524,9 @@ impl TrialJudge {
         Ok(Continue::Yes)
     }
 
-    fn divergence(&self, x: &[f64], xdot: &[f64]) -> Option<&'static str> {
+    fn divergence(&self, x: &[f64], xdot: &[f64], load_factor: f64) -> Option<&'static str> {
         let d = &self.settings.divergence;
-        if x.iter().chain(xdot).any(|v| !v.is_finite()) {
+        if x.iter().chain(xdot).any(|v| !v.is_finite()) || !load_factor.is_finite() {
             return Some("non-finite state");
         }
         if x[..3].iter().any(|w| w.abs() > d.max_rate) {
@@ -465,9 +549,29 @@ impl TrialJudge {
 
     /// The verdict. A flight that never reached its averaging window (it stopped early) is
     /// unstable.
+    ///
+    /// The margin is the smallest of these terms, each dimensionless, positive inside its
+    /// limit, 0 on it and negative beyond (docs/montecarlo.md):
+    /// - safety, over the whole flight: `(max_bank - max|phi|) / max_bank`,
+    ///   `(min theta - min_pitch) / w_theta` and `(max_pitch - max theta) / w_theta`,
+    ///   `(max_alpha - max alpha) / max_alpha`, the load factor like the pitch,
+    ///   `(max_altitude_loss - loss) / max_altitude_loss` (`w` the half-width of a two-sided
+    ///   range);
+    /// - Table 5.1, for a flight that reached its window: `1 - |mean xdot_i| / bound_i`;
+    /// - the growth test, when it ran and the deviation has not settled:
+    ///   `(max_rate - rate) * T_fit`, the e-foldings the deviation may still grow over the
+    ///   fitting window before the test fails;
+    /// - a flight that diverged or stopped before its window: `-(T - t_end) / T`, the share
+    ///   of the flight lost (at least 2^-52, so that it is negative).
     pub fn verdict(&self) -> TrialVerdict {
         let mut worst: Option<(usize, f64)> = None;
         let stable_window = self.window_samples > 0 && self.diverged.is_none();
+        let mut margin = (f64::INFINITY, "none");
+        let mut term = |value: f64, name: &'static str| {
+            if value < margin.0 {
+                margin = (value, name);
+            }
+        };
         let mean = (self.window_samples > 0).then(|| {
             let mut mean = [0.0; 10];
             for (i, m) in mean.iter_mut().enumerate() {
@@ -475,6 +579,9 @@ impl TrialJudge {
                 let ratio = m.abs() / self.settings.stability.derivative_bound[i];
                 if ratio > 1.0 && worst.is_none_or(|(_, r)| ratio > r) {
                     worst = Some((i, ratio));
+                }
+                if stable_window {
+                    term(1.0 - ratio, DERIVATIVE_TERMS[i]);
                 }
             }
             mean
@@ -488,7 +595,50 @@ impl TrialJudge {
                     .map(|d0| g.last <= self.settings.growth.floor * d0.max(1.0))
             })
             .unwrap_or(false);
-        let growing = !settled && growth_rate.is_some_and(|r| r > self.settings.growth.max_rate);
+        let max_rate = self.settings.growth.max_rate;
+        let growing = !settled && growth_rate.is_some_and(|r| r > max_rate);
+        if let (false, Some(rate), Some(g)) = (settled, growth_rate, self.growth.as_ref()) {
+            term((max_rate - rate) * (self.final_time - g.start), "growth");
+        }
+        if !stable_window {
+            let lost = ((self.final_time - self.end_time) / self.final_time).max(f64::EPSILON);
+            term(
+                -lost,
+                if self.diverged.is_some() {
+                    "diverged"
+                } else {
+                    "incomplete"
+                },
+            );
+        }
+        let extremes = self.min_pitch.is_finite().then_some(Extremes {
+            max_abs_bank: self.max_abs_bank,
+            min_pitch: self.min_pitch,
+            max_pitch: self.max_pitch,
+            max_alpha: self.max_alpha,
+            min_load_factor: self.min_load_factor,
+            max_load_factor: self.max_load_factor,
+            max_altitude_loss: self.max_altitude_loss,
+        });
+        if let Some(e) = &extremes {
+            let (s, w) = (&self.settings.safety, &self.scales);
+            term((s.max_bank - e.max_abs_bank) / w.bank, "bank");
+            term((e.min_pitch - s.min_pitch) / w.pitch, "min_pitch");
+            term((s.max_pitch - e.max_pitch) / w.pitch, "max_pitch");
+            term((s.max_alpha - e.max_alpha) / w.alpha, "angle_of_attack");
+            term(
+                (e.min_load_factor - s.min_load_factor) / w.load_factor,
+                "min_load_factor",
+            );
+            term(
+                (s.max_load_factor - e.max_load_factor) / w.load_factor,
+                "max_load_factor",
+            );
+            term(
+                (s.max_altitude_loss - e.max_altitude_loss) / w.altitude_loss,
+                "altitude_loss",
+            );
+        }
         let stable = stable_window && worst.is_none() && !growing;
         let indicator = if !stable {
             Indicator::Unstable
@@ -503,20 +653,20 @@ impl TrialJudge {
             worst_derivative_state: worst.map(|(i, _)| i),
             first_unsafe: self.first_unsafe.clone(),
             diverged: self.diverged.clone(),
-            extremes: self.min_pitch.is_finite().then_some(Extremes {
-                max_abs_bank: self.max_abs_bank,
-                min_pitch: self.min_pitch,
-                max_pitch: self.max_pitch,
-                max_alpha: self.max_alpha,
-                min_load_factor: self.min_load_factor,
-                max_load_factor: self.max_load_factor,
-                max_altitude_loss: self.max_altitude_loss,
-            }),
+            extremes,
             end_time: self.end_time,
             growth_rate,
             settled,
+            margin: margin.0,
+            margin_term: margin.1.to_string(),
         }
     }
+}
+
+/// Whether a margin and an indicator say the same thing: `margin >= 0` exactly for a flight
+/// that is stable and safe.
+pub fn margin_agrees(margin: f64, indicator: Indicator) -> bool {
+    margin.is_finite() && ((margin >= 0.0) == (indicator == Indicator::StableSafe))
 }
 
 #[cfg(test)]
@@ -671,5 +821,146 @@ mod tests {
             j.observe(0.0, &[0.0; 9], &[0.0; 10], 1.0),
             Err(JudgeError::StateCount { found: 9 })
         );
+    }
+
+    /// Flies a damped excursion of one quantity and returns the verdict.
+    fn excursion(settings: JudgeSettings, f: impl Fn(f64, &mut [f64; 10], &mut f64)) -> TrialVerdict {
+        let mut j = TrialJudge::new(settings, 60.0).unwrap();
+        fly(&mut j, 60.0, |t| {
+            let mut x = level();
+            let mut nz = 1.0;
+            f((-0.5 * t).exp(), &mut x, &mut nz);
+            (x, [0.0; 10], nz)
+        });
+        j.verdict()
+    }
+
+    #[test]
+    fn the_margin_of_flights_just_inside_and_just_outside_each_limit() {
+        let settings = JudgeSettings::default();
+        let s = settings.safety;
+        let level_theta = level()[7];
+        let level_alpha = level()[4];
+        // (term, how far a unit push goes past trim, the push that reaches the limit, the
+        // margin per unit of push beyond it); e = exp(-0.5 t) is 1 at t = 0.
+        type Push = fn(f64, f64, &mut [f64; 10], &mut f64);
+        let cases: [(&str, f64, f64, Push); 7] = [
+            ("bank", s.max_bank, s.max_bank, |a, e, x, _| x[6] = a * e),
+            (
+                "min_pitch",
+                level_theta - s.min_pitch,
+                0.5 * (s.max_pitch - s.min_pitch),
+                |a, e, x, _| x[7] -= a * e,
+            ),
+            (
+                "max_pitch",
+                s.max_pitch - level_theta,
+                0.5 * (s.max_pitch - s.min_pitch),
+                |a, e, x, _| x[7] += a * e,
+            ),
+            (
+                "angle_of_attack",
+                s.max_alpha - level_alpha,
+                s.max_alpha,
+                |a, e, x, _| x[4] += a * e,
+            ),
+            ("min_load_factor", 1.0 - s.min_load_factor, 1.25, |a, e, _, nz| {
+                *nz -= a * e
+            }),
+            ("max_load_factor", s.max_load_factor - 1.0, 1.25, |a, e, _, nz| {
+                *nz += a * e
+            }),
+            ("altitude_loss", s.max_altitude_loss, s.max_altitude_loss, |a, e, x, _| {
+                x[9] -= a * (1.0 - e)
+            }),
+        ];
+        for (name, reach, scale, push) in cases {
+            for (factor, expect) in [(0.99, Indicator::StableSafe), (1.01, Indicator::StableUnsafe)] {
+                let a = reach * factor;
+                let v = excursion(settings, |e, x, nz| push(a, e, x, nz));
+                assert_eq!(v.indicator, expect, "{name} x {factor}: {v:?}");
+                assert_eq!(v.margin_term, name, "{name} x {factor}: {v:?}");
+                // The flight reaches `a` (at t = 0, or as t -> inf for the altitude, where
+                // 1 - e^{-30} leaves 1e-13 of the push).
+                let want = (reach - a) / scale;
+                assert!((v.margin - want).abs() < 1e-9 * reach.max(1.0), "{name} x {factor}: margin {} want {want}", v.margin);
+                assert!(margin_agrees(v.margin, v.indicator));
+            }
+        }
+        // A flight at trim: the smallest distance is the load factor's (1 g is 0.8 of the
+        // half-width 1.25 g from either end), then the pitch.
+        let v = excursion(settings, |_, _, _| {});
+        assert_eq!(v.indicator, Indicator::StableSafe);
+        assert!((v.margin - 0.8).abs() < 1e-12, "{v:?}");
+        assert_eq!(v.margin_term, "min_load_factor");
+    }
+
+    #[test]
+    fn the_margin_of_the_stability_tests() {
+        let settings = JudgeSettings::default();
+        // Table 5.1: a steady climb at 9.9 and 10.1 m/s against the 10 m/s bound.
+        for (climb, expect) in [(9.9, Indicator::StableSafe), (10.1, Indicator::Unstable)] {
+            let mut j = TrialJudge::new(settings, 20.0).unwrap();
+            fly(&mut j, 20.0, |t| {
+                let mut x = level();
+                let mut xd = [0.0; 10];
+                x[9] += climb * t;
+                xd[9] = climb;
+                (x, xd, 1.0)
+            });
+            let v = j.verdict();
+            assert_eq!(v.indicator, expect);
+            assert_eq!(v.margin_term, "derivative_h");
+            assert!((v.margin - (1.0 - climb / 10.0)).abs() < 1e-12, "{v:?}");
+            assert!(margin_agrees(v.margin, v.indicator));
+        }
+        // The growth test: psi = 1e-3 e^{r t} over 120 s, fitted over the last 30 s, against
+        // max_rate = 0.001: the margin is (0.001 - r) * 30.
+        let growth = GrowthTest {
+            max_rate: 0.001,
+            ..GrowthTest::default()
+        };
+        let settings = JudgeSettings { growth, ..settings };
+        for (rate, expect) in [(0.0009, Indicator::StableSafe), (0.0011, Indicator::Unstable)] {
+            let mut j = TrialJudge::new(settings, 120.0)
+                .unwrap()
+                .with_reference(level(), [1.0; 10], 120.0)
+                .unwrap();
+            fly(&mut j, 120.0, |t| {
+                let mut x = level();
+                x[8] = 1e-3 * (rate * t).exp();
+                (x, [0.0; 10], 1.0)
+            });
+            let v = j.verdict();
+            assert_eq!(v.indicator, expect, "{v:?}");
+            assert_eq!(v.margin_term, "growth");
+            assert!((v.margin - (0.001 - rate) * 30.0).abs() < 1e-9, "{v:?}");
+            assert!(margin_agrees(v.margin, v.indicator));
+        }
+        // Divergence at t = 10.02 s of a 60 s flight: the margin is -(60 - t_div) / 60.
+        let mut j = TrialJudge::new(JudgeSettings::default(), 60.0).unwrap();
+        fly(&mut j, 60.0, |t| {
+            let mut x = level();
+            x[0] = 0.01 * (0.5 * t).exp();
+            (x, [0.0; 10], 1.0)
+        });
+        let v = j.verdict();
+        let (t_div, _) = v.diverged.clone().unwrap();
+        assert_eq!(v.margin_term, "diverged");
+        assert!((v.margin + (60.0 - t_div) / 60.0).abs() < 1e-12, "{v:?}");
+        assert!(margin_agrees(v.margin, v.indicator));
+        // A flight that stopped before its window, without diverging.
+        let mut j = TrialJudge::new(JudgeSettings::default(), 60.0).unwrap();
+        fly(&mut j, 30.0, |_| (level(), [0.0; 10], 1.0));
+        let v = j.verdict();
+        assert_eq!((v.indicator, v.margin_term.as_str()), (Indicator::Unstable, "incomplete"));
+        assert!((v.margin + 0.5).abs() < 1e-12);
+        // Limits without a positive scale are refused.
+        let mut bad = JudgeSettings::default();
+        bad.safety.min_pitch = bad.safety.max_pitch;
+        assert!(matches!(
+            TrialJudge::new(bad, 60.0),
+            Err(JudgeError::BadLimit { what: "max_pitch - min_pitch", .. })
+        ));
     }
 }
