@@ -2,11 +2,17 @@
 //! `montecarlo/flight60s` is one Section 5.5.1 flight (60 s of the nonlinear B747 at 100 Hz,
 //! RK4, elevator 90 % lost, switch after t_d), `montecarlo/campaign_2x2x10` a reduced
 //! Figure 5.7 campaign (2 fault levels x 2 controllers x 10 flights) through the whole
-//! engine: rayon, the judge, records streamed to disk, summary.
+//! engine: rayon, the judge, records streamed to disk, summary. `montecarlo/search_40` is a
+//! worst-case search of 40 flights (two generations of 20, cross-entropy method) on a cell of
+//! the same campaign, `montecarlo/rare_event_40` an importance-sampling estimate of 40
+//! flights (three levels and a final sample of 10): flights per second side by side with the
+//! 40 flights of `campaign_2x2x10`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use montecarlo::campaign::{run_campaign, trial_rng, Cell, Shard};
 use montecarlo::flight::{FlightSpec, SwitchingCampaignSpec, SwitchingFlight};
+use montecarlo::rare_event::{importance_sampling, RareEventSettings};
+use montecarlo::search::{cross_entropy, search_space, CemSettings, FlightObjective};
 use std::hint::black_box;
 
 fn spec(fault_levels: Vec<f64>, controller_levels: Vec<f64>, trials: u64) -> SwitchingCampaignSpec {
@@ -33,6 +39,8 @@ fn spec(fault_levels: Vec<f64>, controller_levels: Vec<f64>, trials: u64) -> Swi
         judge: Default::default(),
         plant: Default::default(),
         design_model: None,
+        search: None,
+        replay: None,
     }
 }
 
@@ -72,6 +80,33 @@ fn campaigns(c: &mut Criterion) {
             )
             .expect("campaign");
             black_box(summary)
+        })
+    });
+    let objective = FlightObjective {
+        flight: &small,
+        cell: cell.clone(),
+        seed: plan.seed,
+        stream: 0,
+        space: search_space(&plan),
+    };
+    group.bench_function("search_40", |b| {
+        let settings = CemSettings {
+            population: 20,
+            ..CemSettings::new(40, 1)
+        };
+        b.iter(|| black_box(cross_entropy(&objective, &[], &settings).expect("search")))
+    });
+    group.bench_function("rare_event_40", |b| {
+        let settings = RareEventSettings {
+            per_level: 10,
+            final_flights: 10,
+            max_levels: 3,
+            ..RareEventSettings::default()
+        };
+        b.iter(|| {
+            let est = importance_sampling(&objective, &settings).expect("estimate");
+            assert_eq!(est.flights, 40);
+            black_box(est)
         })
     });
     group.finish();

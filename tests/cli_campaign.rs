@@ -210,3 +210,105 @@ fn the_single_flight_figures_are_written() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_search_reports_its_worst_case_and_the_worst_case_file_flies_it_again() {
+    let base = fresh_dir("ftc-campaign", "search");
+    let file = scenario(&base, 4, 12.0);
+    let text = std::fs::read_to_string(&file).unwrap().replace(
+        "improper_switching_probability = 0.0",
+        "improper_switching_probability = 0.0\nsearch = { budget = 24, method = \"cem\", seed = 3, population = 8 }",
+    );
+    std::fs::write(&file, text).unwrap();
+    let out = base.join("out");
+    let text = run_ok(
+        &[
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert!(
+        text.contains("worst-case search (cem, 24 flights)"),
+        "{text}"
+    );
+    let read = |p: PathBuf| -> Value {
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    };
+    let summary = read(out.join("summary.json"));
+    let search = &summary["campaign"]["search"];
+    let worst = search["worst"]["margin"].as_f64().unwrap();
+    assert_eq!(search["flights"], 24);
+    assert_eq!(search["generations"], 3);
+    // The first generation flies the cell's worst Monte Carlo trial again, on its own
+    // stream: the search can only go lower, and that trial is the profile's worst.
+    let cell = summary["campaign"]["summary"]["profile"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["fault"] == search["fault"] && c["controller"] == search["controller"])
+        .unwrap()
+        .clone();
+    let mc = search["monte_carlo_worst_margin"].as_f64().unwrap();
+    assert_eq!(cell["worst_margin"].as_f64().unwrap(), mc);
+    assert_eq!(cell["worst_margin_trial"], search["stream"]);
+    assert!(worst <= mc, "search {worst} above Monte Carlo {mc}");
+    let progress = search["progress"].as_array().unwrap();
+    assert_eq!(progress.len(), 3);
+    assert_eq!(progress[2][1].as_f64().unwrap(), worst);
+    // Every drawn value is reported, with the indicator the margin's sign says.
+    let params = search["worst"]["parameters"].as_object().unwrap();
+    for k in [
+        "x0_p",
+        "x0_V_TAS",
+        "x0_h",
+        "detection_delay",
+        "switch_time",
+        "improper",
+    ] {
+        assert!(params.contains_key(k), "{k} missing from {params:?}");
+    }
+    assert_eq!(search["worst"]["indicator"] == 1, worst >= 0.0);
+
+    // The worst case, flown on its own.
+    assert_eq!(search["worst"]["scenario"], "worst_case.toml");
+    let replay = base.join("replay");
+    let text = run_ok(
+        &[
+            "run",
+            out.join("worst_case.toml").to_str().unwrap(),
+            "--out",
+            replay.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert!(text.contains("1 of 1 flights"), "{text}");
+    let again = read(replay.join("summary.json"));
+    let m = again["campaign"]["margin"].as_f64().unwrap();
+    assert!((m - worst).abs() <= 1e-9, "replayed {m}, searched {worst}");
+    let record: Value = serde_json::from_str(
+        std::fs::read_to_string(replay.join("trials.jsonl"))
+            .unwrap()
+            .lines()
+            .next()
+            .unwrap(),
+    )
+    .unwrap();
+    assert_eq!(record["drawn"].as_object().unwrap(), params);
+    // With its time histories.
+    let files = again["files"].as_array().unwrap();
+    for f in files.iter().filter_map(|f| f.as_str()) {
+        assert!(
+            replay.join(f).exists() || f == "summary.json" || f == "index.html",
+            "{f}"
+        );
+    }
+    assert!(
+        files
+            .iter()
+            .any(|f| f.as_str().unwrap().ends_with("_worst_case_states.png")),
+        "{files:?}"
+    );
+}

@@ -7,7 +7,9 @@ use crate::FtcError;
 use ftc_report::campaign::{render_flights, render_profile, FlightTrace};
 use montecarlo::campaign::{merge_shards, run_campaign, trial_rng, CampaignSummary, Cell, Shard};
 use montecarlo::flight::{SwitchingCampaignSpec, SwitchingFlight};
+use montecarlo::search::{search_campaign, Replay};
 use serde::Serialize;
+use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
@@ -30,7 +32,90 @@ pub struct CampaignOutput {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub summary: Option<CampaignSummary>,
     pub flights: Vec<FlightOutput>,
+    /// `[campaign] search`: the worst case found.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub search: Option<SearchOutput>,
+    /// `[campaign] replay`: the replayed flight's margin.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub margin: Option<f64>,
     pub files: Vec<String>,
+}
+
+/// What a worst-case search reports.
+#[derive(Debug, Serialize)]
+pub struct SearchOutput {
+    pub method: String,
+    pub budget: u64,
+    pub seed: u64,
+    /// Flights the search flew.
+    pub flights: u64,
+    pub generations: usize,
+    pub fault: f64,
+    pub controller: String,
+    /// The trial whose random stream every candidate flew on.
+    pub stream: u64,
+    /// The searched cell's lowest margin in the Monte Carlo sample.
+    pub monte_carlo_worst_margin: f64,
+    pub worst: WorstCase,
+    /// After each generation: [flights so far, lowest margin so far].
+    pub progress: Vec<[f64; 2]>,
+    pub seconds: f64,
+}
+
+/// The worst case a search found.
+#[derive(Debug, Serialize)]
+pub struct WorstCase {
+    pub margin: f64,
+    pub margin_term: String,
+    pub indicator: u8,
+    /// Every drawn value of the flight (the searched ones and the stream's).
+    pub parameters: BTreeMap<String, f64>,
+    /// The standalone scenario that flies it again, relative to the output directory.
+    pub scenario: String,
+}
+
+/// The file a search writes its worst case to.
+pub const WORST_CASE_FILE: &str = "worst_case.toml";
+
+/// The replay scenario of a worst case: this scenario's `[campaign]` with `replay` set and
+/// no search.
+fn worst_case_scenario(
+    scenario: &CampaignScenario,
+    replay: &Replay,
+    margin: f64,
+) -> Result<String, FtcError> {
+    let bad = |e: &dyn std::fmt::Display| {
+        FtcError::Input(format!("the worst case does not serialize: {e}"))
+    };
+    let mut campaign = scenario.campaign.clone();
+    campaign.search = None;
+    campaign.replay = Some(replay.clone());
+    let mut meta = toml::Table::new();
+    meta.insert(
+        "name".into(),
+        format!("{}_worst_case", scenario.scenario.name).into(),
+    );
+    meta.insert(
+        "title".into(),
+        format!("Worst case found in {}", scenario.scenario.name).into(),
+    );
+    meta.insert(
+        "description".into(),
+        format!(
+            "The lowest-margin flight a worst-case search found (margin {margin:e}); ftc run flies it again."
+        )
+        .into(),
+    );
+    let mut report = toml::Table::new();
+    report.insert("confidence".into(), scenario.report.confidence.into());
+    let mut doc = toml::Table::new();
+    doc.insert("scenario".into(), meta.into());
+    doc.insert(
+        "campaign".into(),
+        toml::Value::try_from(&campaign).map_err(|e| bad(&e))?,
+    );
+    doc.insert("report".into(), report.into());
+    toml::to_string(&doc).map_err(|e| bad(&e))
 }
 
 #[derive(Debug, Serialize)]
@@ -77,6 +162,23 @@ impl CampaignOutput {
                 ));
             }
         }
+        if let Some(m) = self.margin {
+            s.push_str(&format!("replayed flight: margin {m:e}\n"));
+        }
+        if let Some(r) = &self.search {
+            s.push_str(&format!(
+                "worst-case search ({}, {} flights) on fault {:.0} %, {}: margin {:e} ({}, indicator {}), Monte Carlo's worst {:e}; replay: {}\n",
+                r.method,
+                r.flights,
+                r.fault * 100.0,
+                r.controller,
+                r.worst.margin,
+                r.worst.margin_term,
+                r.worst.indicator,
+                r.monte_carlo_worst_margin,
+                r.worst.scenario
+            ));
+        }
         for f in &self.flights {
             s.push_str(&format!(
                 "flight {}: fault {:.0} %, controller {}, indicator {}\n",
@@ -117,6 +219,30 @@ pub fn check_campaign(scenario: &CampaignScenario) -> Result<SwitchingFlight, Ft
         }
         other => FtcError::Input(format!("campaign: {other}")),
     })?;
+    let plan = || flight.plan(&scenario.scenario.name);
+    if let Some(search) = &scenario.campaign.search {
+        search
+            .check()
+            .map_err(|e| FtcError::Input(format!("campaign: {e}")))?;
+        search
+            .cell(&plan())
+            .map_err(|e| FtcError::Input(format!("campaign: {e}")))?;
+        if !scenario.report.run_campaign {
+            return Err(FtcError::Input(
+                "campaign.search starts from the Monte Carlo sample: report.run_campaign must be true".into(),
+            ));
+        }
+        if scenario.campaign.replay.is_some() {
+            return Err(FtcError::Input(
+                "campaign: search and replay do not go together (a replay is one flight)".into(),
+            ));
+        }
+    }
+    if let Some(replay) = &scenario.campaign.replay {
+        replay
+            .plan(plan())
+            .map_err(|e| FtcError::Input(format!("campaign: {e}")))?;
+    }
     for (i, f) in scenario.flights.iter().enumerate() {
         let key = format!("flights[{i}]");
         ftc_core::values::in_range(&format!("{key}.fault"), f.fault, 0.0, 1.0)?;
@@ -167,8 +293,15 @@ pub fn run_checked(
         .map_err(|e| FtcError::Input(format!("cannot create {}: {e}", out.display())))?;
     let mut files = vec![];
     let mut summary = None;
+    let mut search = None;
+    let mut margin = None;
+    let mut traces = vec![];
+    let replay = scenario.campaign.replay.as_ref();
     if scenario.report.run_campaign {
-        let plan = flight.plan(&scenario.scenario.name);
+        let mut plan = flight.plan(&scenario.scenario.name);
+        if let Some(r) = replay {
+            plan = r.plan(plan).map_err(|e| FtcError::Input(e.to_string()))?;
+        }
         let total = plan.total_trials();
         let bar = progress_bar(total);
         let progress = |done: u64, _total: u64| {
@@ -176,12 +309,16 @@ pub fn run_checked(
                 b.set_position(done);
             }
         };
+        let seed = scenario.campaign.seed;
         let s = run_campaign(
             &plan,
             shard.unwrap_or(Shard::ALL),
             out,
             scenario.report.confidence,
-            |_, cell, rng| flight.trial(cell, rng),
+            |_, cell, rng| match replay {
+                None => flight.trial(cell, rng),
+                Some(r) => r.fly(flight, seed, &mut |_| {}).map_err(|e| e.to_string()),
+            },
             &progress,
         )
         .map_err(|e| FtcError::Input(e.to_string()))?;
@@ -189,13 +326,58 @@ pub fn run_checked(
             b.finish_and_clear();
         }
         files.extend(["plan.json", "trials.jsonl", "campaign.json"].map(String::from));
-        if shard.is_none_or(|s| s.count == 1) {
+        let whole = shard.is_none_or(|s| s.count == 1);
+        if whole {
             files.extend(render_profile(&s, &scenario.scenario.title, out)?);
+        }
+        if let Some(r) = replay {
+            margin = s.profile.first().and_then(|c| c.worst_margin);
+            let mut trace = FlightTrace::new("worst_case");
+            r.fly(flight, seed, &mut |x| trace.push(x))
+                .map_err(|e| FtcError::Input(format!("replay: {e}")))?;
+            traces.push(trace);
+        }
+        // A shard holds part of the sample: the search belongs to the whole run.
+        if let (Some(spec), true) = (&scenario.campaign.search, whole) {
+            let started = std::time::Instant::now();
+            let worst: Vec<Option<f64>> = s.profile.iter().map(|c| c.worst_margin).collect();
+            let found = search_campaign(flight, &plan, &out.join("trials.jsonl"), &worst, spec)
+                .map_err(|e| FtcError::Input(format!("campaign.search: {e}")))?;
+            let v = &found.result.best_outcome.verdict;
+            let text = worst_case_scenario(&scenario, &found.replay, v.margin)?;
+            let path = out.join(WORST_CASE_FILE);
+            std::fs::write(&path, text)
+                .map_err(|e| FtcError::Input(format!("cannot write {}: {e}", path.display())))?;
+            files.push(WORST_CASE_FILE.into());
+            search = Some(SearchOutput {
+                method: spec.method.clone(),
+                budget: spec.budget,
+                seed: spec.seed,
+                flights: found.result.flights,
+                generations: found.result.generations,
+                fault: found.cell.fault,
+                controller: found.cell.controller.clone(),
+                stream: found.stream,
+                monte_carlo_worst_margin: found.monte_carlo_worst_margin,
+                worst: WorstCase {
+                    margin: v.margin,
+                    margin_term: v.margin_term.clone(),
+                    indicator: v.indicator.value(),
+                    parameters: found.result.best_outcome.drawn.clone(),
+                    scenario: WORST_CASE_FILE.into(),
+                },
+                progress: found
+                    .result
+                    .progress
+                    .iter()
+                    .map(|&(n, m)| [n as f64, m])
+                    .collect(),
+                seconds: started.elapsed().as_secs_f64(),
+            });
         }
         summary = Some(s);
     }
     let mut flights = vec![];
-    let mut traces = vec![];
     for f in &scenario.flights {
         let cell = Cell {
             fault: f.fault,
@@ -228,6 +410,8 @@ pub fn run_checked(
         thesis: scenario.scenario.thesis,
         summary,
         flights,
+        search,
+        margin,
         files,
     })
 }
@@ -247,6 +431,8 @@ pub fn merge(path: &Path, out: &Path, shards: &[PathBuf]) -> Result<CampaignOutp
         thesis: scenario.scenario.thesis,
         summary: Some(s),
         flights: vec![],
+        search: None,
+        margin: None,
         files,
     })
 }

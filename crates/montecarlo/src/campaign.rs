@@ -152,8 +152,7 @@ impl CampaignPlan {
         if !margin_agrees(record.verdict.margin, record.verdict.indicator) {
             return Some(format!(
                 "margin {} with indicator {} (a margin is finite, >= 0 exactly for indicator 1)",
-                record.verdict.margin,
-                record.indicator
+                record.verdict.margin, record.indicator
             ));
         }
         if self.drawn_ranges.is_empty() {

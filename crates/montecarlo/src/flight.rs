@@ -77,6 +77,13 @@ pub struct SwitchingCampaignSpec {
     /// plant, [`DesignModel::for_plant`]).
     #[serde(default)]
     pub design_model: Option<DesignModel>,
+    /// A worst-case search after the Monte Carlo (`montecarlo::search`); not part of the
+    /// plan, so that it never changes the records.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub search: Option<crate::search::SearchSpec>,
+    /// Fly one trial with pinned draws instead of the campaign (a search's worst case).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub replay: Option<crate::search::Replay>,
 }
 
 /// The linear model a campaign's bank is designed on.
@@ -340,8 +347,10 @@ impl SwitchingFlight {
             .iter()
             .map(|g| serde_json::json!({ "name": g.name, "k": rows(&g.k) }))
             .collect();
+        let mut spec = self.spec.clone();
+        spec.search = None;
         let experiment = serde_json::json!({
-            "spec": self.spec,
+            "spec": spec,
             "design_model_fnv1a": text_fingerprint(self.design_model().toml()),
             "aircraft_data_fnv1a": text_fingerprint(b747_dynamics::data::B747_TOML),
             "trim": { "x": self.x_trim, "u": self.u_trim },
@@ -395,6 +404,19 @@ impl SwitchingFlight {
         rng: &mut ChaCha8Rng,
         observe: &mut dyn FnMut(&FlightSample<'_>),
     ) -> Result<TrialOutcome, FlightError> {
+        self.fly_pinned(cell, rng, &BTreeMap::new(), observe)
+    }
+
+    /// [`SwitchingFlight::fly`] with some draws replaced by `pins` (by their name in
+    /// `drawn`: `x0_<state>`, `detection_delay`). Every value is still drawn first, so the
+    /// rest of the stream is the unpinned trial's.
+    pub fn fly_pinned(
+        &self,
+        cell: &Cell,
+        rng: &mut ChaCha8Rng,
+        pins: &BTreeMap<String, f64>,
+        observe: &mut dyn FnMut(&FlightSample<'_>),
+    ) -> Result<TrialOutcome, FlightError> {
         let spec = &self.spec;
         let target = self
             .bank
@@ -413,14 +435,21 @@ impl SwitchingFlight {
             } else {
                 0.0
             };
-            drawn.insert(format!("x0_{}", state::NAMES[i]), x[i]);
+            let name = format!("x0_{}", state::NAMES[i]);
+            if let Some(&v) = pins.get(&name) {
+                x[i] = v;
+            }
+            drawn.insert(name, x[i]);
         }
         let [td_min, td_max] = spec.detection_delay;
-        let detection_delay = if td_max > td_min {
+        let mut detection_delay = if td_max > td_min {
             uniform(rng, td_min, td_max)?
         } else {
             td_min
         };
+        if let Some(&v) = pins.get("detection_delay") {
+            detection_delay = v;
+        }
         let improper_draw: f64 = rng.random();
         let improper = improper_draw < spec.improper_switching_probability && self.bank.len() > 1;
         let other: usize = rng.random_range(0..self.bank.len().max(2) - 1);

@@ -824,7 +824,10 @@ mod tests {
     }
 
     /// Flies a damped excursion of one quantity and returns the verdict.
-    fn excursion(settings: JudgeSettings, f: impl Fn(f64, &mut [f64; 10], &mut f64)) -> TrialVerdict {
+    fn excursion(
+        settings: JudgeSettings,
+        f: impl Fn(f64, &mut [f64; 10], &mut f64),
+    ) -> TrialVerdict {
         let mut j = TrialJudge::new(settings, 60.0).unwrap();
         fly(&mut j, 60.0, |t| {
             let mut x = level();
@@ -864,18 +867,30 @@ mod tests {
                 s.max_alpha,
                 |a, e, x, _| x[4] += a * e,
             ),
-            ("min_load_factor", 1.0 - s.min_load_factor, 1.25, |a, e, _, nz| {
-                *nz -= a * e
-            }),
-            ("max_load_factor", s.max_load_factor - 1.0, 1.25, |a, e, _, nz| {
-                *nz += a * e
-            }),
-            ("altitude_loss", s.max_altitude_loss, s.max_altitude_loss, |a, e, x, _| {
-                x[9] -= a * (1.0 - e)
-            }),
+            (
+                "min_load_factor",
+                1.0 - s.min_load_factor,
+                1.25,
+                |a, e, _, nz| *nz -= a * e,
+            ),
+            (
+                "max_load_factor",
+                s.max_load_factor - 1.0,
+                1.25,
+                |a, e, _, nz| *nz += a * e,
+            ),
+            (
+                "altitude_loss",
+                s.max_altitude_loss,
+                s.max_altitude_loss,
+                |a, e, x, _| x[9] -= a * (1.0 - e),
+            ),
         ];
         for (name, reach, scale, push) in cases {
-            for (factor, expect) in [(0.99, Indicator::StableSafe), (1.01, Indicator::StableUnsafe)] {
+            for (factor, expect) in [
+                (0.99, Indicator::StableSafe),
+                (1.01, Indicator::StableUnsafe),
+            ] {
                 let a = reach * factor;
                 let v = excursion(settings, |e, x, nz| push(a, e, x, nz));
                 assert_eq!(v.indicator, expect, "{name} x {factor}: {v:?}");
@@ -883,7 +898,11 @@ mod tests {
                 // The flight reaches `a` (at t = 0, or as t -> inf for the altitude, where
                 // 1 - e^{-30} leaves 1e-13 of the push).
                 let want = (reach - a) / scale;
-                assert!((v.margin - want).abs() < 1e-9 * reach.max(1.0), "{name} x {factor}: margin {} want {want}", v.margin);
+                assert!(
+                    (v.margin - want).abs() < 1e-9 * reach.max(1.0),
+                    "{name} x {factor}: margin {} want {want}",
+                    v.margin
+                );
                 assert!(margin_agrees(v.margin, v.indicator));
             }
         }
@@ -921,7 +940,10 @@ mod tests {
             ..GrowthTest::default()
         };
         let settings = JudgeSettings { growth, ..settings };
-        for (rate, expect) in [(0.0009, Indicator::StableSafe), (0.0011, Indicator::Unstable)] {
+        for (rate, expect) in [
+            (0.0009, Indicator::StableSafe),
+            (0.0011, Indicator::Unstable),
+        ] {
             let mut j = TrialJudge::new(settings, 120.0)
                 .unwrap()
                 .with_reference(level(), [1.0; 10], 120.0)
@@ -953,14 +975,20 @@ mod tests {
         let mut j = TrialJudge::new(JudgeSettings::default(), 60.0).unwrap();
         fly(&mut j, 30.0, |_| (level(), [0.0; 10], 1.0));
         let v = j.verdict();
-        assert_eq!((v.indicator, v.margin_term.as_str()), (Indicator::Unstable, "incomplete"));
+        assert_eq!(
+            (v.indicator, v.margin_term.as_str()),
+            (Indicator::Unstable, "incomplete")
+        );
         assert!((v.margin + 0.5).abs() < 1e-12);
         // Limits without a positive scale are refused.
         let mut bad = JudgeSettings::default();
         bad.safety.min_pitch = bad.safety.max_pitch;
         assert!(matches!(
             TrialJudge::new(bad, 60.0),
-            Err(JudgeError::BadLimit { what: "max_pitch - min_pitch", .. })
+            Err(JudgeError::BadLimit {
+                what: "max_pitch - min_pitch",
+                ..
+            })
         ));
     }
 }

@@ -16,6 +16,11 @@
 //!   bytes for any thread count, shard or order. Records stream to `trials.jsonl`; a killed
 //!   run resumes; [`merge_shards`](campaign::merge_shards) joins the shards of a cluster run.
 //! - [`stats`]: Clopper-Pearson intervals and the Chernoff sample size.
+//! - [`search`]: worst-case search, the cross-entropy method driving the judge's robustness
+//!   margin down over a campaign's random draws (deterministic for a seed, parallel over
+//!   candidates), and the pinned [`Replay`](search::Replay) of what it finds.
+//! - [`rare_event`]: importance-sampling estimates of a failure probability too small for
+//!   plain Monte Carlo to count (cross-entropy adapted proposals), with an interval.
 //!
 //! ## Examples
 //! - `cargo run --release -p montecarlo --example rudder_campaign`: a 2 x 2-cell switching
@@ -60,4 +65,6 @@
 pub mod campaign;
 pub mod flight;
 pub mod judge;
+pub mod rare_event;
+pub mod search;
 pub mod stats;

@@ -32,6 +32,8 @@ fn spec() -> SwitchingCampaignSpec {
         judge: Default::default(),
         plant: Default::default(),
         design_model: None,
+        search: None,
+        replay: None,
     }
 }
 

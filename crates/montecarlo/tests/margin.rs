@@ -31,6 +31,8 @@ fn spec() -> SwitchingCampaignSpec {
         judge: Default::default(),
         plant: Default::default(),
         design_model: None,
+        search: None,
+        replay: None,
     }
 }
 

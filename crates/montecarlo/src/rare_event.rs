@@ -1,0 +1,442 @@
+//! Rare-event estimates: the probability that a flight's margin is negative when the
+//! parameters are uniform on their box, by adaptive importance sampling with the
+//! cross-entropy method.
+//!
+//! With 0 failures in N flights plain Monte Carlo only bounds the failure probability (the
+//! Clopper-Pearson upper bound, about 3/N at 95 %). [`importance_sampling`] moves the
+//! sampling towards the failures first: the proposals are a defensive mixture
+//! `q = (1 - λ) U(S) + λ U(B)` of a uniform sub-box `S` and the nominal box `B`; each level
+//! draws from `q`, takes the `ρ` share with the lowest margins, and fits `S` to them (for the
+//! uniform-box family the cross-entropy fit, the maximum-likelihood box, is the elites'
+//! bounding box; it is widened by 10 % of its own width and 0.1 % of the interval's so that it
+//! never collapses). When at
+//! least that share fails, a final sample from `q` gives the estimate
+//! `p = mean(w · 1[margin < 0])` with the weights `w = p_nominal / q`, bounded by `1/λ`, so
+//! the estimate is unbiased whatever `S` is, and its normal-theory interval.
+//!
+//! The box family fits one failure region: when there are several (a bank to either side),
+//! the box spans them, and the estimate stays unbiased but gains less over plain Monte
+//! Carlo; the levels may then run out before the threshold reaches 0 (`threshold` > 0 in
+//! the estimate says so).
+//!
+//! The estimate is of the nominal distribution the objective's box stands for (uniform, as
+//! the campaigns draw their initial deviations and detection delays); for a campaign cell it
+//! is conditional on the draws the objective holds fixed (the stream of one trial).
+
+use crate::search::{Objective, SearchError};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// The estimator's settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RareEventSettings {
+    /// Flights per adaptive level (default 200).
+    pub per_level: usize,
+    /// Flights of the final estimate (default 1000).
+    pub final_flights: usize,
+    /// The elite share of a level (default 0.1).
+    pub rho: f64,
+    /// The nominal box's weight in the proposal, `λ` (default 0.1).
+    pub defensive: f64,
+    /// Adaptive levels at most (default 10).
+    pub max_levels: usize,
+    pub seed: u64,
+    /// Two-sided confidence of the interval (default 0.95).
+    pub confidence: f64,
+}
+
+impl Default for RareEventSettings {
+    fn default() -> Self {
+        Self {
+            per_level: 200,
+            final_flights: 1000,
+            rho: 0.1,
+            defensive: 0.1,
+            max_levels: 10,
+            seed: 0,
+            confidence: 0.95,
+        }
+    }
+}
+
+/// An importance-sampling estimate of `P(margin < 0)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RareEventEstimate {
+    pub probability: f64,
+    /// Standard error of `probability`.
+    pub standard_error: f64,
+    /// `probability ± z · standard_error`, clipped to [0, 1].
+    pub interval: [f64; 2],
+    pub confidence: f64,
+    /// Flights flown in all (levels and final sample).
+    pub flights: u64,
+    pub levels: usize,
+    /// Failures in the final sample.
+    pub failures: u64,
+    /// The last level's threshold: 0 when the proposal reached the failures, above 0 when the
+    /// levels ran out first (the estimate is then still unbiased, but rests on few failures).
+    pub threshold: f64,
+    /// The sub-box of the final proposal.
+    pub proposal: Vec<[f64; 2]>,
+}
+
+/// The standard normal quantile (Acklam's rational approximation, relative error below
+/// 1.2e-9).
+fn normal_quantile(p: f64) -> f64 {
+    const A: [f64; 6] = [
+        -3.969683028665376e1,
+        2.209460984245205e2,
+        -2.759285104469687e2,
+        1.383_577_518_672_69e2,
+        -3.066479806614716e1,
+        2.506628277459239,
+    ];
+    const B: [f64; 5] = [
+        -5.447609879822406e1,
+        1.615858368580409e2,
+        -1.556989798598866e2,
+        6.680131188771972e1,
+        -1.328068155288572e1,
+    ];
+    const C: [f64; 6] = [
+        -7.784894002430293e-3,
+        -3.223964580411365e-1,
+        -2.400758277161838,
+        -2.549732539343734,
+        4.374664141464968,
+        2.938163982698783,
+    ];
+    const D: [f64; 4] = [
+        7.784695709041462e-3,
+        3.224671290700398e-1,
+        2.445134137142996,
+        3.754408661907416,
+    ];
+    let tail = |q: f64| {
+        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+    };
+    if p < 0.02425 {
+        tail((-2.0 * p.ln()).sqrt())
+    } else if p > 1.0 - 0.02425 {
+        -tail((-2.0 * (1.0 - p).ln()).sqrt())
+    } else {
+        let q = p - 0.5;
+        let r = q * q;
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
+            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+    }
+}
+
+fn check(s: &RareEventSettings) -> Result<(), SearchError> {
+    let bad = |what, value: String, reason| {
+        Err(SearchError::Invalid {
+            what,
+            value,
+            reason,
+        })
+    };
+    if s.per_level < 10 {
+        return bad(
+            "per_level",
+            s.per_level.to_string(),
+            "needs at least 10 flights",
+        );
+    }
+    if s.final_flights < 2 {
+        return bad(
+            "final_flights",
+            s.final_flights.to_string(),
+            "needs at least 2 flights",
+        );
+    }
+    if !(s.rho > 0.0 && s.rho < 0.5) {
+        return bad("rho", s.rho.to_string(), "must be in (0, 0.5)");
+    }
+    if !(s.defensive > 0.0 && s.defensive < 1.0) {
+        return bad("defensive", s.defensive.to_string(), "must be in (0, 1)");
+    }
+    if !(s.confidence > 0.0 && s.confidence < 1.0) {
+        return bad("confidence", s.confidence.to_string(), "must be in (0, 1)");
+    }
+    Ok(())
+}
+
+/// Draws `n` points from `q` (sub-box `sub` with weight `1 - λ`, else the box), in one
+/// thread from the stream of (seed, level), each with its weight `p_nominal / q`.
+fn draw(
+    bounds: &[[f64; 2]],
+    sub: &[[f64; 2]],
+    lambda: f64,
+    n: usize,
+    seed: u64,
+    level: u64,
+) -> Vec<(Vec<f64>, f64)> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(level);
+    // Volume ratio |B| / |S|, as a product of per-dimension ratios (no overflow for boxes
+    // of any scale).
+    let ratio: f64 = bounds
+        .iter()
+        .zip(sub)
+        .map(|([lo, hi], [a, b])| if hi > lo { (hi - lo) / (b - a) } else { 1.0 })
+        .product();
+    (0..n)
+        .map(|_| {
+            let from_sub = rng.random::<f64>() >= lambda;
+            let region = if from_sub { sub } else { bounds };
+            let x: Vec<f64> = region
+                .iter()
+                .map(|[a, b]| a + (b - a) * rng.random::<f64>())
+                .collect();
+            let inside = x.iter().zip(sub).all(|(v, [a, b])| v >= a && v <= b);
+            let q = if inside {
+                (1.0 - lambda) * ratio + lambda
+            } else {
+                lambda
+            };
+            (x, 1.0 / q)
+        })
+        .collect()
+}
+
+fn margins<O: Objective>(
+    objective: &O,
+    points: &[(Vec<f64>, f64)],
+    level: usize,
+) -> Result<Vec<f64>, SearchError> {
+    points
+        .par_iter()
+        .enumerate()
+        .map(|(candidate, (x, _))| {
+            let (m, _) = objective
+                .evaluate(x)
+                .map_err(|reason| SearchError::Evaluation {
+                    generation: level,
+                    candidate,
+                    reason,
+                })?;
+            if m.is_finite() {
+                Ok(m)
+            } else {
+                Err(SearchError::NotFinite { margin: m })
+            }
+        })
+        .collect()
+}
+
+/// Estimates `P(margin < 0)` for parameters uniform on the objective's box.
+pub fn importance_sampling<O: Objective>(
+    objective: &O,
+    settings: &RareEventSettings,
+) -> Result<RareEventEstimate, SearchError> {
+    check(settings)?;
+    let bounds = objective.bounds();
+    if bounds.is_empty() {
+        return Err(SearchError::NoDimension);
+    }
+    for (index, &[lo, hi]) in bounds.iter().enumerate() {
+        if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+            return Err(SearchError::BadBound { index, lo, hi });
+        }
+    }
+    let lambda = settings.defensive;
+    let mut sub = bounds.clone();
+    let mut flights = 0u64;
+    let mut levels = 0usize;
+    let mut threshold = f64::INFINITY;
+    while levels < settings.max_levels {
+        let points = draw(
+            &bounds,
+            &sub,
+            lambda,
+            settings.per_level,
+            settings.seed,
+            levels as u64,
+        );
+        let m = margins(objective, &points, levels)?;
+        flights += points.len() as u64;
+        levels += 1;
+        let mut order: Vec<usize> = (0..m.len()).collect();
+        order.sort_by(|&a, &b| m[a].total_cmp(&m[b]).then(a.cmp(&b)));
+        let elite = ((settings.rho * m.len() as f64).ceil() as usize).max(1);
+        threshold = m[order[elite - 1]].max(0.0);
+        // The elites: the ρ share, or every failure when there are more.
+        let chosen: Vec<usize> = if threshold == 0.0 {
+            order.iter().copied().filter(|&i| m[i] < 0.0).collect()
+        } else {
+            order[..elite].to_vec()
+        };
+        for (j, ([lo, hi], s)) in bounds.iter().zip(sub.iter_mut()).enumerate() {
+            let (mut a, mut b) =
+                chosen
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &i| {
+                        let v = points[i].0[j];
+                        (a.min(v), b.max(v))
+                    });
+            let pad = 0.1 * (b - a) + 1e-3 * (hi - lo);
+            a = (a - pad).max(*lo);
+            b = (b + pad).min(*hi);
+            *s = [a, b];
+        }
+        if threshold == 0.0 {
+            break;
+        }
+    }
+    let points = draw(
+        &bounds,
+        &sub,
+        lambda,
+        settings.final_flights,
+        settings.seed,
+        u64::MAX,
+    );
+    let m = margins(objective, &points, levels)?;
+    flights += points.len() as u64;
+    let n = points.len() as f64;
+    let terms: Vec<f64> = points
+        .iter()
+        .zip(&m)
+        .map(|((_, w), m)| if *m < 0.0 { *w } else { 0.0 })
+        .collect();
+    let failures = m.iter().filter(|m| **m < 0.0).count() as u64;
+    let p = terms.iter().sum::<f64>() / n;
+    let var = terms.iter().map(|t| (t - p).powi(2)).sum::<f64>() / (n - 1.0);
+    let se = (var / n).sqrt();
+    let z = normal_quantile(0.5 + 0.5 * settings.confidence);
+    Ok(RareEventEstimate {
+        probability: p,
+        standard_error: se,
+        interval: [(p - z * se).max(0.0), (p + z * se).min(1.0)],
+        confidence: settings.confidence,
+        flights,
+        levels,
+        failures,
+        threshold,
+        proposal: sub,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::judge::{JudgeSettings, TrialJudge};
+
+    /// The judged toy flight of the search tests: the bank grows as `phi0 e^{0.4 t}` until
+    /// `d`, then decays; it fails when `phi0 e^{0.4 d} > max_bank`. One-sided (`phi0 >= 0`):
+    /// the box family fits one failure region (module doc).
+    struct ToyFlight {
+        max_bank: f64,
+    }
+    impl Objective for ToyFlight {
+        type Outcome = ();
+        fn bounds(&self) -> Vec<[f64; 2]> {
+            vec![[0.0, 0.3], [0.0, 2.0]]
+        }
+        fn evaluate(&self, p: &[f64]) -> Result<(f64, ()), String> {
+            let (phi0, d) = (p[0], p[1]);
+            let mut settings = JudgeSettings::default();
+            settings.safety.max_bank = self.max_bank;
+            let mut judge = TrialJudge::new(settings, 10.0).map_err(|e| e.to_string())?;
+            // Samples at d itself and every 0.05 s: the peak is a sample.
+            let mut times: Vec<f64> = (0..=200).map(|k| k as f64 * 0.05).collect();
+            times.push(d);
+            times.sort_by(f64::total_cmp);
+            for t in times {
+                let mut x = [0.0, 0.0, 0.0, 237.5, 0.03, 0.0, 0.0, 0.03, 0.0, 8000.0];
+                x[6] = if t <= d {
+                    phi0 * (0.4 * t).exp()
+                } else {
+                    phi0 * (0.4 * d).exp() * (-(t - d)).exp()
+                };
+                judge
+                    .observe(t, &x, &[0.0; 10], 1.0)
+                    .map_err(|e| e.to_string())?;
+            }
+            Ok((judge.verdict().margin, ()))
+        }
+    }
+
+    /// `P(phi0 e^{0.4 d} > c)` for `phi0 ~ U(0, 0.3)`, `d ~ U(0, 2)`:
+    /// `(1/2) ∫ (1 - c e^{-0.4 d} / 0.3) dd` over `d` from `ln(c / 0.3) / 0.4` to 2.
+    fn exact(c: f64) -> f64 {
+        let d0 = ((c / 0.3).ln() / 0.4).max(0.0);
+        if d0 >= 2.0 {
+            return 0.0;
+        }
+        let integral = (2.0 - d0) - c / 0.3 * ((-0.4 * d0).exp() - (-0.8f64).exp()) / 0.4;
+        0.5 * integral
+    }
+
+    #[test]
+    fn the_estimate_agrees_with_plain_monte_carlo_and_the_closed_form() {
+        // 35 deg: p = 0.0048, which 20000 plain flights count (about 96 failures).
+        let toy = ToyFlight {
+            max_bank: 35f64.to_radians(),
+        };
+        let p = exact(toy.max_bank);
+        assert!((p - 0.004797).abs() < 1e-6, "{p}");
+        let n = 20000;
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let mut failures = 0u64;
+        for _ in 0..n {
+            let x = [rng.random_range(0.0..0.3), rng.random_range(0.0..2.0)];
+            if toy.evaluate(&x).unwrap().0 < 0.0 {
+                failures += 1;
+            }
+        }
+        let mc = crate::stats::clopper_pearson(failures, n, 0.99).unwrap();
+        let est = importance_sampling(
+            &toy,
+            &RareEventSettings {
+                seed: 4,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert!(mc.lower <= p && p <= mc.upper, "MC {mc:?} misses {p}");
+        let [lo, hi] = est.interval;
+        assert!(lo <= p && p <= hi, "IS {est:?} misses {p}");
+        // The two intervals overlap, and IS needed fewer flights than MC.
+        assert!(lo <= mc.upper && mc.lower <= hi);
+        assert!(est.flights < n / 5, "{}", est.flights);
+    }
+
+    #[test]
+    fn a_failure_too_rare_for_the_same_budget_of_plain_monte_carlo() {
+        // 37.9 deg: p = 5e-5, 0 or 1 failure expected in the 3000 flights IS takes.
+        let toy = ToyFlight {
+            max_bank: 37.9f64.to_radians(),
+        };
+        let p = exact(toy.max_bank);
+        assert!(p > 1e-5 && p < 1e-4, "{p}");
+        let est = importance_sampling(
+            &toy,
+            &RareEventSettings {
+                seed: 1,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let [lo, hi] = est.interval;
+        assert!(lo <= p && p <= hi, "IS {est:?} misses {p}");
+        assert!(est.failures > 10 && est.threshold == 0.0, "{est:?}");
+        assert!(hi < 10.0 * p && lo > 0.0, "{est:?}");
+    }
+
+    #[test]
+    fn the_normal_quantile_matches_its_table() {
+        // scipy.stats.norm.ppf(0.975), ppf(0.995), ppf(0.01).
+        for (p, z) in [
+            (0.975, 1.959963984540054),
+            (0.995, 2.5758293035489004),
+            (0.01, -2.3263478740408408),
+        ] {
+            assert!((normal_quantile(p) - z).abs() < 1e-8, "{p}");
+        }
+    }
+}

@@ -1,0 +1,772 @@
+//! Worst-case search: the cross-entropy method driving a flight's robustness margin down
+//! over the random parameters of a campaign, and the pinned replay of what it finds.
+//!
+//! Monte Carlo says how often a cell fails at random; a search asks how bad a flight of the
+//! cell can get. [`cross_entropy`] minimizes any [`Objective`] over a box: each generation
+//! draws a population from a diagonal Gaussian (clamped to the box), flies it in parallel
+//! (rayon), and moves the Gaussian to the best `elite` share. The candidates of a generation
+//! are drawn in one thread from a ChaCha stream keyed by the seed and the generation, and the
+//! elite is chosen by (margin, candidate number), so the result is the same for any thread
+//! count. The first generation holds the seed points (the lowest-margin Monte Carlo trials).
+//!
+//! [`FlightObjective`] is the objective of a campaign cell: the parameters are the draws of
+//! [`SwitchingFlight::fly`] that are continuous (the initial deviations with a non-zero
+//! half-width, the detection delay when its interval is not a point); the rest of a flight
+//! (improper switching, the model drawn for the linear plant) comes from the random stream
+//! of one trial, the cell's worst Monte Carlo trial. A [`Replay`] pins the same values on the
+//! same stream, so the worst case flies again to the same bits.
+//!
+//! A search that finds no failure is not a proof that there is none: the method is a local,
+//! stochastic optimizer over a finite budget of flights (docs/montecarlo.md).
+
+use crate::campaign::{trial_rng, CampaignPlan, Cell, TrialOutcome, TrialRecord};
+use crate::flight::{FlightError, SwitchingFlight};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use thiserror::Error;
+
+/// `[campaign] search = { ... }`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SearchSpec {
+    /// Flights the search may fly (the Monte Carlo sample it starts from is not counted).
+    pub budget: u64,
+    /// `cem` (the cross-entropy method), the only one.
+    #[serde(default = "default_method")]
+    pub method: String,
+    #[serde(default)]
+    pub seed: u64,
+    /// Candidates per generation (default 40).
+    #[serde(default = "default_population")]
+    pub population: usize,
+    /// The share of a generation the next one is fitted to (default 0.2).
+    #[serde(default = "default_elite")]
+    pub elite: f64,
+    /// The cell to search, by fault level and controller (default: the cell with the lowest
+    /// Monte Carlo margin).
+    #[serde(default)]
+    pub fault: Option<f64>,
+    #[serde(default)]
+    pub controller: Option<String>,
+}
+
+fn default_method() -> String {
+    "cem".into()
+}
+fn default_population() -> usize {
+    40
+}
+fn default_elite() -> f64 {
+    0.2
+}
+
+/// `[campaign] replay = { ... }`: one flight of a cell on the random stream of trial
+/// `stream`, with the draws `values` pinned.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Replay {
+    pub fault: f64,
+    pub controller: String,
+    pub stream: u64,
+    pub values: BTreeMap<String, f64>,
+}
+
+/// Why a search cannot run.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum SearchError {
+    #[error("search.{what} = {value}: {reason}")]
+    Invalid {
+        what: &'static str,
+        value: String,
+        reason: &'static str,
+    },
+    #[error("the search space has no dimension (every drawn value of the campaign is fixed)")]
+    NoDimension,
+    #[error("bound {index} of the search space is [{lo}, {hi}], not a finite interval")]
+    BadBound { index: usize, lo: f64, hi: f64 },
+    #[error("seed point {index} has {found} values, the search space {dimension}")]
+    SeedLength {
+        index: usize,
+        found: usize,
+        dimension: usize,
+    },
+    #[error("candidate {candidate} of generation {generation} failed: {reason}")]
+    Evaluation {
+        generation: usize,
+        candidate: usize,
+        reason: String,
+    },
+    #[error("the candidate's margin is {margin}, not a finite number")]
+    NotFinite { margin: f64 },
+}
+
+/// What a search minimizes: a margin over a box of parameters.
+pub trait Objective: Sync {
+    /// What an evaluation gives besides its margin (a flight's verdict, say).
+    type Outcome: Send;
+    /// `[lo, hi]` of each parameter.
+    fn bounds(&self) -> Vec<[f64; 2]>;
+    /// The margin at `x` (inside the bounds) and its outcome; a pure function of `x`.
+    fn evaluate(&self, x: &[f64]) -> Result<(f64, Self::Outcome), String>;
+}
+
+/// The cross-entropy method's settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CemSettings {
+    pub budget: u64,
+    pub population: usize,
+    pub elite: f64,
+    /// Weight of the new elite's mean and spread against the old (1: no memory).
+    pub smoothing: f64,
+    /// The first generation's spread, as a share of each interval's width.
+    pub initial_spread: f64,
+    pub seed: u64,
+}
+
+impl CemSettings {
+    /// The defaults for a budget and seed: 40 per generation, elite 20 %, smoothing 0.7,
+    /// a first spread of a quarter of each interval.
+    pub fn new(budget: u64, seed: u64) -> Self {
+        Self {
+            budget,
+            population: 40,
+            elite: 0.2,
+            smoothing: 0.7,
+            initial_spread: 0.25,
+            seed,
+        }
+    }
+
+    fn check(&self) -> Result<(), SearchError> {
+        let bad = |what, value: String, reason| {
+            Err(SearchError::Invalid {
+                what,
+                value,
+                reason,
+            })
+        };
+        if self.budget == 0 {
+            return bad("budget", "0".into(), "a search needs at least one flight");
+        }
+        if self.population < 2 {
+            return bad(
+                "population",
+                self.population.to_string(),
+                "a generation needs at least 2 candidates",
+            );
+        }
+        if !(self.elite > 0.0 && self.elite < 1.0) {
+            return bad("elite", self.elite.to_string(), "must be in (0, 1)");
+        }
+        if !(self.smoothing > 0.0 && self.smoothing <= 1.0) {
+            return bad("smoothing", self.smoothing.to_string(), "must be in (0, 1]");
+        }
+        if !(self.initial_spread > 0.0 && self.initial_spread.is_finite()) {
+            return bad(
+                "initial_spread",
+                self.initial_spread.to_string(),
+                "must be a positive number",
+            );
+        }
+        Ok(())
+    }
+}
+
+/// The lowest margin found, where, and how the search got there.
+#[derive(Debug, Clone)]
+pub struct SearchResult<O> {
+    pub best_x: Vec<f64>,
+    pub best_margin: f64,
+    pub best_outcome: O,
+    /// Flights flown.
+    pub flights: u64,
+    pub generations: usize,
+    /// After each generation: (flights so far, lowest margin so far).
+    pub progress: Vec<(u64, f64)>,
+}
+
+/// A standard normal draw (Box-Muller; one uniform pair per draw keeps the stream simple).
+fn normal(rng: &mut ChaCha8Rng) -> f64 {
+    let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]
+    let u2: f64 = rng.random();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+/// Minimizes `objective` with the cross-entropy method from the `seeds` (points inside the
+/// bounds, best first; they are flown in the first generation and fix its mean), within
+/// `settings.budget` evaluations.
+pub fn cross_entropy<O: Objective>(
+    objective: &O,
+    seeds: &[Vec<f64>],
+    settings: &CemSettings,
+) -> Result<SearchResult<O::Outcome>, SearchError> {
+    settings.check()?;
+    let bounds = objective.bounds();
+    let n = bounds.len();
+    if n == 0 {
+        return Err(SearchError::NoDimension);
+    }
+    for (index, &[lo, hi]) in bounds.iter().enumerate() {
+        if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+            return Err(SearchError::BadBound { index, lo, hi });
+        }
+    }
+    for (index, s) in seeds.iter().enumerate() {
+        if s.len() != n {
+            return Err(SearchError::SeedLength {
+                index,
+                found: s.len(),
+                dimension: n,
+            });
+        }
+    }
+    let clamp = |x: &mut [f64]| {
+        for (v, [lo, hi]) in x.iter_mut().zip(&bounds) {
+            *v = v.clamp(*lo, *hi);
+        }
+    };
+    let width: Vec<f64> = bounds.iter().map(|[lo, hi]| hi - lo).collect();
+    // The first mean is the seeds' (the middle of the box without seeds); the first spread a
+    // share of the box, so the search looks around the seeds rather than only at them.
+    let mut mean: Vec<f64> = if seeds.is_empty() {
+        bounds.iter().map(|[lo, hi]| 0.5 * (lo + hi)).collect()
+    } else {
+        (0..n)
+            .map(|j| seeds.iter().map(|s| s[j]).sum::<f64>() / seeds.len() as f64)
+            .collect()
+    };
+    clamp(&mut mean);
+    let mut spread: Vec<f64> = width.iter().map(|w| settings.initial_spread * w).collect();
+    let elite = ((settings.population as f64 * settings.elite).ceil() as usize).max(1);
+    let mut best: Option<(f64, Vec<f64>, O::Outcome)> = None;
+    let mut flights = 0u64;
+    let mut progress = vec![];
+    let mut generation = 0usize;
+    while flights < settings.budget {
+        let size = (settings.budget - flights).min(settings.population as u64) as usize;
+        let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
+        rng.set_stream(generation as u64);
+        let candidates: Vec<Vec<f64>> = (0..size)
+            .map(|k| {
+                let mut x = match seeds.get(k).filter(|_| generation == 0) {
+                    Some(s) => s.clone(),
+                    None => (0..n)
+                        .map(|j| mean[j] + spread[j] * normal(&mut rng))
+                        .collect(),
+                };
+                clamp(&mut x);
+                x
+            })
+            .collect();
+        let results: Vec<Result<(f64, O::Outcome), SearchError>> = candidates
+            .par_iter()
+            .enumerate()
+            .map(|(candidate, x)| {
+                let (m, o) = objective
+                    .evaluate(x)
+                    .map_err(|reason| SearchError::Evaluation {
+                        generation,
+                        candidate,
+                        reason,
+                    })?;
+                if !m.is_finite() {
+                    return Err(SearchError::NotFinite { margin: m });
+                }
+                Ok((m, o))
+            })
+            .collect();
+        flights += size as u64;
+        let mut scored = Vec::with_capacity(size);
+        for (k, (r, x)) in results.into_iter().zip(candidates).enumerate() {
+            let (m, o) = r?;
+            scored.push((m, k, x, Some(o)));
+        }
+        scored.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        if best.as_ref().is_none_or(|(m, _, _)| scored[0].0 < *m) {
+            let first = &mut scored[0];
+            best = first.3.take().map(|o| (first.0, first.2.clone(), o));
+        }
+        // Elitist update: the next generation is centred on the best flight so far, which
+        // breaks the symmetry of a failure region with two mirror images (a bank to either
+        // side) that the elite's mean would average away; its spread is the elite's RMS
+        // distance from that centre.
+        let top = &scored[..elite.min(scored.len())];
+        let a = settings.smoothing;
+        if let Some((_, centre, _)) = &best {
+            for j in 0..n {
+                let rms = (top
+                    .iter()
+                    .map(|c| (c.2[j] - centre[j]).powi(2))
+                    .sum::<f64>()
+                    / top.len() as f64)
+                    .sqrt();
+                mean[j] = centre[j];
+                spread[j] = a * rms + (1.0 - a) * spread[j];
+            }
+        }
+        generation += 1;
+        progress.push((flights, best.as_ref().map_or(f64::NAN, |b| b.0)));
+    }
+    let (best_margin, best_x, best_outcome) = best.ok_or(SearchError::Invalid {
+        what: "budget",
+        value: settings.budget.to_string(),
+        reason: "no flight was flown",
+    })?;
+    Ok(SearchResult {
+        best_x,
+        best_margin,
+        best_outcome,
+        flights,
+        generations: generation,
+        progress,
+    })
+}
+
+/// The search space of a campaign: the names of its continuous draws and their intervals,
+/// in the order of `drawn_ranges` (alphabetical).
+pub fn search_space(plan: &CampaignPlan) -> Vec<(String, [f64; 2])> {
+    plan.drawn_ranges
+        .iter()
+        .filter(|(k, [lo, hi])| (k.starts_with("x0_") || *k == "detection_delay") && hi > lo)
+        .map(|(k, r)| (k.clone(), *r))
+        .collect()
+}
+
+/// One cell of a campaign as an [`Objective`]: the margin of its flight on the stream of
+/// trial `stream` with the search space's draws pinned to the candidate.
+pub struct FlightObjective<'a> {
+    pub flight: &'a SwitchingFlight,
+    pub cell: Cell,
+    pub seed: u64,
+    pub stream: u64,
+    pub space: Vec<(String, [f64; 2])>,
+}
+
+impl FlightObjective<'_> {
+    /// The candidate `x` as the pins of a flight.
+    pub fn pins(&self, x: &[f64]) -> BTreeMap<String, f64> {
+        self.space
+            .iter()
+            .zip(x)
+            .map(|((k, _), v)| (k.clone(), *v))
+            .collect()
+    }
+
+    /// Flies the candidate, showing every sample to `observe`.
+    pub fn fly(
+        &self,
+        x: &[f64],
+        observe: &mut dyn FnMut(&crate::flight::FlightSample<'_>),
+    ) -> Result<TrialOutcome, FlightError> {
+        let mut rng = trial_rng(self.seed, self.stream);
+        self.flight
+            .fly_pinned(&self.cell, &mut rng, &self.pins(x), observe)
+    }
+}
+
+impl Objective for FlightObjective<'_> {
+    type Outcome = TrialOutcome;
+    fn bounds(&self) -> Vec<[f64; 2]> {
+        self.space.iter().map(|(_, r)| *r).collect()
+    }
+    fn evaluate(&self, x: &[f64]) -> Result<(f64, TrialOutcome), String> {
+        let out = self.fly(x, &mut |_| {}).map_err(|e| e.to_string())?;
+        Ok((out.verdict.margin, out))
+    }
+}
+
+/// The records of `cell` in a campaign's `trials.jsonl` with the `k` lowest margins, lowest
+/// first (ties by trial index).
+pub fn lowest_margin_records(
+    trials: &std::path::Path,
+    cell: usize,
+    k: usize,
+) -> Result<Vec<TrialRecord>, CampaignSearchError> {
+    use std::io::BufRead;
+    let io = |source| CampaignSearchError::Io {
+        path: trials.to_path_buf(),
+        source,
+    };
+    let file = std::fs::File::open(trials).map_err(io)?;
+    let mut kept: Vec<TrialRecord> = Vec::with_capacity(k + 1);
+    for (n, line) in std::io::BufReader::new(file).lines().enumerate() {
+        let line = line.map_err(io)?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let r: TrialRecord =
+            serde_json::from_str(&line).map_err(|e| CampaignSearchError::BadRecord {
+                path: trials.to_path_buf(),
+                line: n as u64 + 1,
+                reason: e.to_string(),
+            })?;
+        if r.cell != cell {
+            continue;
+        }
+        kept.push(r);
+        kept.sort_by(|a, b| {
+            a.verdict
+                .margin
+                .total_cmp(&b.verdict.margin)
+                .then(a.index.cmp(&b.index))
+        });
+        kept.truncate(k);
+    }
+    Ok(kept)
+}
+
+/// Why a campaign's search or replay cannot run.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum CampaignSearchError {
+    #[error("{path}: {source}")]
+    Io {
+        path: std::path::PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}, line {line}: not a trial record: {reason}")]
+    BadRecord {
+        path: std::path::PathBuf,
+        line: u64,
+        reason: String,
+    },
+    #[error("search.method = `{0}`: the only method is `cem` (the cross-entropy method)")]
+    UnknownMethod(String),
+    #[error("{what}: fault {fault} with `{controller}` is not a cell of this campaign")]
+    NoSuchCell {
+        what: &'static str,
+        fault: f64,
+        controller: String,
+    },
+    #[error("replay.values.{name}: not a continuous draw of this campaign ({known})")]
+    UnknownValue { name: String, known: String },
+    #[error("replay.values.{name} = {value} is outside this campaign's [{lo}, {hi}]")]
+    OutOfRange {
+        name: String,
+        value: f64,
+        lo: f64,
+        hi: f64,
+    },
+    #[error("the Monte Carlo sample holds no trial of the searched cell")]
+    NoSample,
+    #[error(transparent)]
+    Search(#[from] SearchError),
+}
+
+/// The most flights a search may fly (the most trials of one campaign).
+pub const MAX_SEARCH_FLIGHTS: u64 = crate::campaign::MAX_TRIALS;
+
+impl SearchSpec {
+    /// Refuses an unknown method and settings the method cannot use, with the numbers.
+    pub fn check(&self) -> Result<CemSettings, CampaignSearchError> {
+        if self.method != "cem" {
+            return Err(CampaignSearchError::UnknownMethod(self.method.clone()));
+        }
+        if self.budget > MAX_SEARCH_FLIGHTS {
+            return Err(SearchError::Invalid {
+                what: "budget",
+                value: self.budget.to_string(),
+                reason: "more flights than a campaign may plan (1000000)",
+            }
+            .into());
+        }
+        let settings = CemSettings {
+            population: self.population,
+            elite: self.elite,
+            ..CemSettings::new(self.budget, self.seed)
+        };
+        settings.check()?;
+        Ok(settings)
+    }
+
+    /// The cell this spec names in `plan`, if it names one (both keys, or neither).
+    pub fn cell(&self, plan: &CampaignPlan) -> Result<Option<usize>, CampaignSearchError> {
+        match (self.fault, &self.controller) {
+            (None, None) => Ok(None),
+            (fault, controller) => {
+                let fault = fault.unwrap_or(f64::NAN);
+                let controller = controller.clone().unwrap_or_default();
+                plan.cells
+                    .iter()
+                    .position(|c| {
+                        c.fault.to_bits() == fault.to_bits() && c.controller == controller
+                    })
+                    .map(Some)
+                    .ok_or(CampaignSearchError::NoSuchCell {
+                        what: "search (give both fault and controller)",
+                        fault,
+                        controller,
+                    })
+            }
+        }
+    }
+}
+
+/// What a campaign's search found.
+#[derive(Debug, Clone)]
+pub struct CampaignSearch {
+    pub cell: Cell,
+    /// The trial whose random stream every candidate flies on (the cell's worst Monte Carlo
+    /// trial).
+    pub stream: u64,
+    /// The cell's lowest Monte Carlo margin.
+    pub monte_carlo_worst_margin: f64,
+    pub result: SearchResult<TrialOutcome>,
+    /// The worst case as a replay: its cell, stream and pinned values.
+    pub replay: Replay,
+}
+
+/// Searches one cell of a finished campaign (`trials` its `trials.jsonl`): `cell` (default:
+/// the cell whose worst margin is lowest, `worst_margins[i]` each cell's), seeded with the
+/// cell's `population * elite` lowest-margin trials.
+pub fn search_campaign(
+    flight: &SwitchingFlight,
+    plan: &CampaignPlan,
+    trials: &std::path::Path,
+    worst_margins: &[Option<f64>],
+    spec: &SearchSpec,
+) -> Result<CampaignSearch, CampaignSearchError> {
+    let settings = spec.check()?;
+    let cell_index = match spec.cell(plan)? {
+        Some(i) => i,
+        None => worst_margins
+            .iter()
+            .enumerate()
+            .filter_map(|(i, m)| m.map(|m| (i, m)))
+            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
+            .map(|(i, _)| i)
+            .ok_or(CampaignSearchError::NoSample)?,
+    };
+    let elite = ((settings.population as f64 * settings.elite).ceil() as usize).max(1);
+    let best = lowest_margin_records(trials, cell_index, elite)?;
+    let first = best.first().ok_or(CampaignSearchError::NoSample)?;
+    let space = search_space(plan);
+    let seeds: Vec<Vec<f64>> = best
+        .iter()
+        .map(|r| {
+            space
+                .iter()
+                .map(|(k, _)| r.drawn.get(k).copied().unwrap_or(0.0))
+                .collect()
+        })
+        .collect();
+    let objective = FlightObjective {
+        flight,
+        cell: plan.cells[cell_index].clone(),
+        seed: plan.seed,
+        stream: first.index,
+        space,
+    };
+    let result = cross_entropy(&objective, &seeds, &settings)?;
+    let replay = Replay {
+        fault: objective.cell.fault,
+        controller: objective.cell.controller.clone(),
+        stream: objective.stream,
+        values: objective.pins(&result.best_x),
+    };
+    Ok(CampaignSearch {
+        cell: objective.cell,
+        stream: objective.stream,
+        monte_carlo_worst_margin: first.verdict.margin,
+        result,
+        replay,
+    })
+}
+
+impl Replay {
+    /// The one-trial plan of this replay within the campaign's `plan`, after checking that
+    /// its cell is one of the plan's and its values are continuous draws in their intervals.
+    pub fn plan(&self, mut plan: CampaignPlan) -> Result<CampaignPlan, CampaignSearchError> {
+        let cell = plan
+            .cells
+            .iter()
+            .find(|c| c.fault.to_bits() == self.fault.to_bits() && c.controller == self.controller)
+            .cloned()
+            .ok_or(CampaignSearchError::NoSuchCell {
+                what: "replay",
+                fault: self.fault,
+                controller: self.controller.clone(),
+            })?;
+        let space = search_space(&plan);
+        for (name, &value) in &self.values {
+            let Some((_, [lo, hi])) = space.iter().find(|(k, _)| k == name) else {
+                return Err(CampaignSearchError::UnknownValue {
+                    name: name.clone(),
+                    known: space
+                        .iter()
+                        .map(|(k, _)| k.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                });
+            };
+            if !(value >= *lo && value <= *hi) {
+                return Err(CampaignSearchError::OutOfRange {
+                    name: name.clone(),
+                    value,
+                    lo: *lo,
+                    hi: *hi,
+                });
+            }
+        }
+        plan.cells = vec![cell];
+        plan.trials_per_cell = 1;
+        Ok(plan)
+    }
+
+    /// Flies the replay (its stream of `seed`, its pins).
+    pub fn fly(
+        &self,
+        flight: &SwitchingFlight,
+        seed: u64,
+        observe: &mut dyn FnMut(&crate::flight::FlightSample<'_>),
+    ) -> Result<TrialOutcome, FlightError> {
+        let cell = Cell {
+            fault: self.fault,
+            controller: self.controller.clone(),
+        };
+        flight.fly_pinned(
+            &cell,
+            &mut trial_rng(seed, self.stream),
+            &self.values,
+            observe,
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::judge::{JudgeSettings, TrialJudge};
+
+    /// A quadratic bowl with a rotated, badly scaled minimum inside the box: margin
+    /// `(x - c)' H (x - c) - 0.1`, minimum -0.1 at `c`.
+    struct Bowl;
+    const C: [f64; 4] = [0.3, -0.45, 0.8, 0.05];
+    impl Objective for Bowl {
+        type Outcome = ();
+        fn bounds(&self) -> Vec<[f64; 2]> {
+            vec![[-1.0, 1.0]; 4]
+        }
+        fn evaluate(&self, x: &[f64]) -> Result<(f64, ()), String> {
+            let d: Vec<f64> = x.iter().zip(C).map(|(x, c)| x - c).collect();
+            // H = L L' with L lower-triangular ones and a 10:1 scale: positive definite.
+            let mut q = 0.0;
+            for i in 0..4 {
+                let li: f64 = (0..=i).map(|j| d[j]).sum::<f64>() * if i == 0 { 3.0 } else { 1.0 };
+                q += li * li;
+            }
+            Ok((q - 0.1, ()))
+        }
+    }
+
+    #[test]
+    fn the_search_finds_the_minimum_of_a_rotated_bowl_and_is_deterministic() {
+        let settings = CemSettings::new(2000, 3);
+        let seeds = vec![vec![-0.5, 0.5, -0.5, 0.5]];
+        let r = cross_entropy(&Bowl, &seeds, &settings).unwrap();
+        assert_eq!(r.flights, 2000);
+        assert!(
+            (r.best_margin + 0.1).abs() < 1e-6,
+            "margin {}",
+            r.best_margin
+        );
+        for (x, c) in r.best_x.iter().zip(C) {
+            assert!((x - c).abs() < 2e-3, "{:?}", r.best_x);
+        }
+        // The progress only goes down, and ends at the best.
+        assert!(r.progress.windows(2).all(|w| w[1].1 <= w[0].1));
+        assert_eq!(r.progress.last().unwrap().1, r.best_margin);
+        // The same seed on one thread gives the same bits.
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let again = pool.install(|| cross_entropy(&Bowl, &seeds, &settings).unwrap());
+        assert_eq!(again.best_x, r.best_x);
+        assert_eq!(again.best_margin.to_bits(), r.best_margin.to_bits());
+    }
+
+    /// A judged toy flight with a closed-form worst case: the bank grows as
+    /// `phi0 e^{0.4 t}` until the "detection" at `d`, then decays; the pitch holds `theta0`.
+    /// The bank's margin `1 - |phi0| e^{0.4 d} / max_bank` is lowest at `|phi0| = 0.3`,
+    /// `d = 2`: `1 - 0.3 e^{0.8} / (35 deg)` = -0.0932.
+    struct ToyFlight;
+    impl Objective for ToyFlight {
+        type Outcome = crate::judge::TrialVerdict;
+        fn bounds(&self) -> Vec<[f64; 2]> {
+            vec![[-0.3, 0.3], [0.0, 2.0], [-0.05, 0.05]]
+        }
+        fn evaluate(&self, p: &[f64]) -> Result<(f64, Self::Outcome), String> {
+            let (phi0, d, theta0) = (p[0], p[1], p[2]);
+            let mut judge =
+                TrialJudge::new(JudgeSettings::default(), 30.0).map_err(|e| e.to_string())?;
+            for k in 0..=3000 {
+                let t = k as f64 * 0.01;
+                let mut x = [
+                    0.0,
+                    0.0,
+                    0.0,
+                    237.5,
+                    0.03,
+                    0.0,
+                    0.0,
+                    0.03 + theta0,
+                    0.0,
+                    8000.0,
+                ];
+                let peak = phi0 * (0.4 * d).exp();
+                x[6] = if t <= d {
+                    phi0 * (0.4 * t).exp()
+                } else {
+                    peak * (-(t - d)).exp()
+                };
+                judge
+                    .observe(t, &x, &[0.0; 10], 1.0)
+                    .map_err(|e| e.to_string())?;
+            }
+            let v = judge.verdict();
+            Ok((v.margin, v))
+        }
+    }
+
+    #[test]
+    fn the_search_finds_the_closed_form_worst_case_of_a_judged_toy_flight() {
+        let worst = 1.0 - 0.3 * 0.8f64.exp() / (35.0f64.to_radians());
+        // Seeds from a "Monte Carlo" that missed the corner.
+        let seeds = vec![vec![0.1, 1.0, 0.0], vec![-0.15, 0.5, 0.02]];
+        let r = cross_entropy(&ToyFlight, &seeds, &CemSettings::new(400, 1)).unwrap();
+        // The flight is sampled every 0.01 s: the peak at d = 2 is a sample.
+        assert!(
+            (r.best_margin - worst).abs() < 1e-6,
+            "{} vs {worst}",
+            r.best_margin
+        );
+        assert_eq!(r.best_outcome.margin_term, "bank");
+        assert_eq!(
+            r.best_outcome.indicator,
+            crate::judge::Indicator::StableUnsafe
+        );
+        assert!((r.best_x[0].abs() - 0.3).abs() < 1e-9 && (r.best_x[1] - 2.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn bad_settings_are_refused() {
+        let mut s = CemSettings::new(10, 0);
+        s.elite = 1.0;
+        assert!(matches!(
+            cross_entropy(&Bowl, &[], &s),
+            Err(SearchError::Invalid { what: "elite", .. })
+        ));
+        let s = CemSettings::new(0, 0);
+        assert!(cross_entropy(&Bowl, &[], &s).is_err());
+        assert!(matches!(
+            cross_entropy(&Bowl, &[vec![0.0]], &CemSettings::new(10, 0)),
+            Err(SearchError::SeedLength { .. })
+        ));
+    }
+}
