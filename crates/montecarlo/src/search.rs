@@ -4,7 +4,8 @@
 //! Monte Carlo says how often a cell fails at random; a search asks how bad a flight of the
 //! cell can get. [`cross_entropy`] minimizes any [`Objective`] over a box: each generation
 //! draws a population from a diagonal Gaussian (clamped to the box), flies it in parallel
-//! (rayon), and moves the Gaussian to the best `elite` share. The candidates of a generation
+//! (rayon), centres the next Gaussian on the best flight so far and refits its spread to the
+//! best `elite` share (the elitist variant of the method). The candidates of a generation
 //! are drawn in one thread from a ChaCha stream keyed by the seed and the generation, and the
 //! elite is chosen by (margin, candidate number), so the result is the same for any thread
 //! count. The first generation holds the seed points (the lowest-margin Monte Carlo trials).
@@ -120,7 +121,7 @@ pub struct CemSettings {
     pub budget: u64,
     pub population: usize,
     pub elite: f64,
-    /// Weight of the new elite's mean and spread against the old (1: no memory).
+    /// Weight of the new elite's spread against the old (1: no memory).
     pub smoothing: f64,
     /// The first generation's spread, as a share of each interval's width.
     pub initial_spread: f64,
