@@ -312,3 +312,21 @@ fn a_search_reports_its_worst_case_and_the_worst_case_file_flies_it_again() {
         "{files:?}"
     );
 }
+
+#[test]
+fn limits_without_a_scale_for_the_margin_are_refused_by_check() {
+    let base = fresh_dir("ftc-campaign", "limits");
+    let file = scenario(&base, 2, 12.0);
+    let mut text = std::fs::read_to_string(&file).unwrap();
+    text.push_str(
+        "\n[campaign.judge.safety]\nmax_bank = 0.0\nmin_pitch = -0.26\nmax_pitch = 0.43\nmax_alpha = 0.24\nmin_load_factor = 0.0\nmax_load_factor = 2.5\nmax_altitude_loss = 300.0\n",
+    );
+    std::fs::write(&file, text).unwrap();
+    let out = ftc(&["check", file.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("campaign.judge: safety.max_bank = 0: the safe set needs finite limits with a positive scale"),
+        "{err}"
+    );
+}

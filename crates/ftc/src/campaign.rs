@@ -219,6 +219,9 @@ pub fn check_campaign(scenario: &CampaignScenario) -> Result<SwitchingFlight, Ft
         }
         other => FtcError::Input(format!("campaign: {other}")),
     })?;
+    // The judge's settings are checked here, not at the first flight.
+    montecarlo::judge::TrialJudge::new(scenario.campaign.judge, scenario.campaign.flight.duration)
+        .map_err(|e| FtcError::Input(format!("campaign.judge: {e}")))?;
     let plan = || flight.plan(&scenario.scenario.name);
     if let Some(search) = &scenario.campaign.search {
         search
