@@ -10,7 +10,7 @@
 //! `summary.json` ([`ScenarioSummary`]) and an `index.html` for the whole scenario.
 
 use crate::analyze;
-use crate::campaign::{self, CampaignOutput};
+use crate::campaign::{self, CampaignReport};
 use crate::scenario::{self, Meta, Scenario, ScenarioParts};
 use crate::simulation::{self, SimulationSummary};
 use crate::study;
@@ -207,7 +207,7 @@ pub struct ScenarioSummary {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub simulation: Option<SimulationSummary>,
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub campaign: Option<CampaignOutput>,
+    pub campaign: Option<CampaignReport>,
     /// `[[analyses]]`: the certified robust margins.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub analyses: Vec<lmi_synthesis::MarginSummary>,
@@ -244,7 +244,7 @@ impl ScenarioSummary {
             v.extend(s.report.lines());
         }
         if let Some(c) = &self.campaign {
-            v.extend(crate::reproduce::campaign_numbers(c));
+            v.extend(c.lines());
         }
         v.extend(
             self.analyses

@@ -131,6 +131,9 @@ pub enum FtcError {
     /// An analysis spec was refused or its analysis failed.
     #[error(transparent)]
     Analysis(#[from] lmi_synthesis::analysis::AnalysisError),
+    /// `[campaign]`, `[report]` or `[[flights]]` was refused.
+    #[error(transparent)]
+    Campaign(#[from] montecarlo::study::StudyError),
     /// `[model]` gives no model.
     #[error(transparent)]
     ModelSpec(#[from] b747_dynamics::model_spec::ModelSpecError),

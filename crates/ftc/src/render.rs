@@ -44,7 +44,7 @@ report!(
     b747_dynamics::envelope::EnvelopeReport,
     lmi_synthesis::MarginReport,
     crate::check::CheckOutcome,
-    crate::campaign::CampaignOutput,
+    montecarlo::study::CampaignReport,
     crate::reproduce::ReproduceReport,
 );
 

@@ -8,7 +8,7 @@
 //! campaigns' sizes and the identification envelope between the parse and the check. No
 //! numerics here.
 
-use crate::campaign::{CampaignOutput, CampaignScenario};
+use crate::campaign::CampaignScenario;
 use crate::check;
 use crate::FtcError;
 use ftc_report::index::{index_html, index_markdown, sort_like_thesis, Index, QuickRun};
@@ -60,32 +60,6 @@ fn pngs(files: &[String], dir: &str) -> Vec<String> {
         .filter(|f| f.ends_with(".png"))
         .map(|f| format!("{dir}/{f}"))
         .collect()
-}
-
-/// The key numbers of a campaign, one line each.
-pub fn campaign_numbers(o: &CampaignOutput) -> Vec<String> {
-    let mut v = vec![];
-    if let Some(s) = &o.summary {
-        let sum = |f: fn(&montecarlo::campaign::CellSummary) -> u64| -> u64 {
-            s.profile.iter().map(f).sum()
-        };
-        v.push(format!(
-            "{} of {} flights, {} cells: stable and safe {}, stable but unsafe {}, unstable {}",
-            s.trials,
-            s.planned_trials,
-            s.profile.len(),
-            sum(|c| c.stable_safe),
-            sum(|c| c.stable_unsafe),
-            sum(|c| c.unstable)
-        ));
-    }
-    for f in &o.flights {
-        v.push(format!(
-            "flight `{}`: fault {}, controller `{}`, indicator {} (1 stable and safe, 2 stable but unsafe, 3 unstable)",
-            f.label, f.fault, f.controller, f.indicator
-        ));
-    }
-    v
 }
 
 /// Files only an `ftc run` output directory holds; a directory with none of them (and not

@@ -146,6 +146,7 @@ pub(crate) fn in_file(path: &Path, e: FtcError) -> FtcError {
         | FtcError::Identification(_)
         | FtcError::Design(_)
         | FtcError::Analysis(_)
+        | FtcError::Campaign(_)
         | FtcError::Value(_)
         | FtcError::Report(_)) => FtcError::InFile {
             path: path.to_owned(),

@@ -3,10 +3,13 @@
 //! builds the [`SwitchingFlight`] (trim and bank) that every trial flies; the caller runs it
 //! with [`crate::campaign::run_campaign`] and records the flights.
 
+use crate::campaign::CampaignSummary;
 use crate::flight::{FlightError, SwitchingCampaignSpec, SwitchingFlight};
+use crate::search::{CampaignSearch, SearchSpec};
 use ftc_core::values::in_range;
 use ftc_core::ValueError;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use thiserror::Error;
 
 /// `[report]` of a campaign.
@@ -73,9 +76,10 @@ fn invalid(key: String, message: String) -> StudyError {
 }
 
 impl CampaignStudy {
-    /// Checks `[report]` and `[campaign]`, trims the aircraft and designs the bank, then
-    /// checks every `[[flights]]` entry against that bank. Flies nothing.
-    pub fn check(&self) -> Result<SwitchingFlight, StudyError> {
+    /// Checks `[report]` and `[campaign]` (its judge, search and replay too), trims the
+    /// aircraft and designs the bank, then checks every `[[flights]]` entry against that
+    /// bank; `name` is the scenario's (the plan's name). Flies nothing.
+    pub fn check(&self, name: &str) -> Result<SwitchingFlight, StudyError> {
         let c = self.report.confidence;
         if !(c > 0.0 && c < 1.0) {
             return Err(invalid(
@@ -100,6 +104,31 @@ impl CampaignStudy {
                 source: Box::new(e),
             }
         })?;
+        // The judge's settings are checked here, not at the first flight.
+        crate::judge::TrialJudge::new(self.campaign.judge, self.campaign.flight.duration)
+            .map_err(|e| invalid("campaign.judge".into(), format!("campaign.judge: {e}")))?;
+        let in_campaign =
+            |e: &dyn std::fmt::Display| invalid("campaign".into(), format!("campaign: {e}"));
+        let plan = || flight.plan(name);
+        if let Some(search) = &self.campaign.search {
+            search.check().map_err(|e| in_campaign(&e))?;
+            search.cell(&plan()).map_err(|e| in_campaign(&e))?;
+            if !self.report.run_campaign {
+                return Err(invalid("campaign.search".into(),
+                    "campaign.search starts from the Monte Carlo sample: report.run_campaign must be true".into(),
+                ));
+            }
+            if self.campaign.replay.is_some() {
+                return Err(invalid(
+                    "campaign.search".into(),
+                    "campaign: search and replay do not go together (a replay is one flight)"
+                        .into(),
+                ));
+            }
+        }
+        if let Some(replay) = &self.campaign.replay {
+            replay.plan(plan()).map_err(|e| in_campaign(&e))?;
+        }
         for (i, f) in self.flights.iter().enumerate() {
             let key = format!("flights[{i}]");
             in_range(&format!("{key}.fault"), f.fault, 0.0, 1.0)?;
@@ -122,5 +151,191 @@ impl CampaignStudy {
             }
         }
         Ok(flight)
+    }
+}
+
+/// What a campaign study reports (`summary.json`'s `campaign`).
+#[derive(Debug, Serialize)]
+pub struct CampaignReport {
+    pub scenario: String,
+    pub thesis: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub summary: Option<CampaignSummary>,
+    pub flights: Vec<FlightReport>,
+    /// `[campaign] search`: the worst case found.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub search: Option<SearchReport>,
+    /// `[campaign] replay`: the replayed flight's margin.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub margin: Option<f64>,
+    pub files: Vec<String>,
+}
+
+/// A recorded flight's verdict.
+#[derive(Debug, Serialize)]
+pub struct FlightReport {
+    pub label: String,
+    pub fault: f64,
+    pub controller: String,
+    pub indicator: u8,
+}
+
+/// What a worst-case search reports.
+#[derive(Debug, Serialize)]
+pub struct SearchReport {
+    pub method: String,
+    pub budget: u64,
+    pub seed: u64,
+    /// Flights the search flew.
+    pub flights: u64,
+    pub generations: usize,
+    pub fault: f64,
+    pub controller: String,
+    /// The trial whose random stream every candidate flew on.
+    pub stream: u64,
+    /// The searched cell's lowest margin in the Monte Carlo sample.
+    pub monte_carlo_worst_margin: f64,
+    pub worst: WorstCase,
+    /// After each generation: [flights so far, lowest margin so far].
+    pub progress: Vec<[f64; 2]>,
+    pub seconds: f64,
+}
+
+/// The worst case a search found.
+#[derive(Debug, Serialize)]
+pub struct WorstCase {
+    pub margin: f64,
+    pub margin_term: String,
+    pub indicator: u8,
+    /// Every drawn value of the flight (the searched ones and the stream's).
+    pub parameters: BTreeMap<String, f64>,
+    /// The standalone scenario that flies it again, relative to the output directory.
+    pub scenario: String,
+}
+
+impl SearchReport {
+    /// The report of search `spec`, which found `found` in `seconds`; `scenario` is the
+    /// file its replay was written to.
+    pub fn new(spec: &SearchSpec, found: &CampaignSearch, scenario: &str, seconds: f64) -> Self {
+        let v = &found.result.best_outcome.verdict;
+        SearchReport {
+            method: spec.method.clone(),
+            budget: spec.budget,
+            seed: spec.seed,
+            flights: found.result.flights,
+            generations: found.result.generations,
+            fault: found.cell.fault,
+            controller: found.cell.controller.clone(),
+            stream: found.stream,
+            monte_carlo_worst_margin: found.monte_carlo_worst_margin,
+            worst: WorstCase {
+                margin: v.margin,
+                margin_term: v.margin_term.clone(),
+                indicator: v.indicator.value(),
+                parameters: found.result.best_outcome.drawn.clone(),
+                scenario: scenario.to_owned(),
+            },
+            progress: found
+                .result
+                .progress
+                .iter()
+                .map(|&(n, m)| [n as f64, m])
+                .collect(),
+            seconds,
+        }
+    }
+}
+
+impl CampaignReport {
+    /// The readable report: the profile table, the replay, the search, the flights.
+    pub fn to_text(&self) -> String {
+        let mut s = if self.thesis.is_empty() {
+            format!("{}\n", self.scenario)
+        } else {
+            format!("{} ({})\n", self.scenario, self.thesis)
+        };
+        if let Some(sum) = &self.summary {
+            s.push_str(&format!(
+                "{} of {} flights in {:.1} s; per cell N = {}, which at {:.0} % confidence bounds the error of each rate by {:.3} (Chernoff); 5 % would need N = {}\n",
+                sum.trials,
+                sum.planned_trials,
+                sum.seconds,
+                sum.profile.first().map_or(0, |c| c.n),
+                sum.confidence * 100.0,
+                sum.chernoff_accuracy,
+                sum.chernoff_trials_for_5_percent
+            ));
+            s.push_str(
+                "fault  controller        n  safe  unsafe  unstable  P(stable & safe) [CI]\n",
+            );
+            for c in &sum.profile {
+                s.push_str(&format!(
+                    "{:>5.0}%  {:<16} {:>3}  {:>4}  {:>6}  {:>8}  {:.2} [{:.2}, {:.2}]\n",
+                    c.fault * 100.0,
+                    c.controller,
+                    c.n,
+                    c.stable_safe,
+                    c.stable_unsafe,
+                    c.unstable,
+                    c.stable_safe_rate,
+                    c.interval.lower,
+                    c.interval.upper
+                ));
+            }
+        }
+        if let Some(m) = self.margin {
+            s.push_str(&format!("replayed flight: margin {m:e}\n"));
+        }
+        if let Some(r) = &self.search {
+            s.push_str(&format!(
+                "worst-case search ({}, {} flights) on fault {:.0} %, {}: margin {:e} ({}, indicator {}), Monte Carlo's worst {:e}; replay: {}\n",
+                r.method,
+                r.flights,
+                r.fault * 100.0,
+                r.controller,
+                r.worst.margin,
+                r.worst.margin_term,
+                r.worst.indicator,
+                r.monte_carlo_worst_margin,
+                r.worst.scenario
+            ));
+        }
+        for f in &self.flights {
+            s.push_str(&format!(
+                "flight {}: fault {:.0} %, controller {}, indicator {}\n",
+                f.label,
+                f.fault * 100.0,
+                f.controller,
+                f.indicator
+            ));
+        }
+        s.push_str(&format!("wrote {}\n", self.files.join(", ")));
+        s
+    }
+
+    /// The key numbers, one line each (a scenario's summary and its pages).
+    pub fn lines(&self) -> Vec<String> {
+        let mut v = vec![];
+        if let Some(s) = &self.summary {
+            let sum = |f: fn(&crate::campaign::CellSummary) -> u64| -> u64 {
+                s.profile.iter().map(f).sum()
+            };
+            v.push(format!(
+                "{} of {} flights, {} cells: stable and safe {}, stable but unsafe {}, unstable {}",
+                s.trials,
+                s.planned_trials,
+                s.profile.len(),
+                sum(|c| c.stable_safe),
+                sum(|c| c.stable_unsafe),
+                sum(|c| c.unstable)
+            ));
+        }
+        for f in &self.flights {
+            v.push(format!(
+                "flight `{}`: fault {}, controller `{}`, indicator {} (1 stable and safe, 2 stable but unsafe, 3 unstable)",
+                f.label, f.fault, f.controller, f.indicator
+            ));
+        }
+        v
     }
 }
