@@ -33,6 +33,8 @@ fn spec(fault_levels: Vec<f64>, controller_levels: Vec<f64>, trials: u64) -> Swi
         judge: Default::default(),
         plant: Default::default(),
         design_model: None,
+        fdi: Default::default(),
+        observer: None,
     }
 }
 

@@ -24,7 +24,9 @@
 //!   observer + supervisor + controller, with an optional outer-loop integrator for tracking
 //!   ([`Tracking`], Figure 4.1). Each sample goes to a [`Recorder`]: [`TimeSeries`] keeps
 //!   everything, `()` nothing; [`ClosedLoop::run`] returns the [`SimulationOutcome`]
-//!   (detections, switches, largest state excursion).
+//!   (detections, switches, largest state excursion). [`ClosedLoop::with_oracle`] flies an
+//!   [`OracleFdi`] instead of the observer (detection and isolation declared at given
+//!   times, Section 5.4's reading of the FDI); `montecarlo`'s campaign trials fly this loop.
 //! - [`simulation`]: the simulation study of a scenario file: its sections as written
 //!   ([`simulation::SimulationSpec`], serde), checked against a model with errors that carry
 //!   the key path ([`simulation::check_simulation`]), the bank designed and every run flown
@@ -73,6 +75,7 @@ pub mod design;
 pub mod detection;
 pub mod faults;
 pub mod linalg;
+pub mod oracle;
 pub mod residual;
 pub mod sensors;
 pub mod sim;
@@ -84,6 +87,7 @@ pub use detection::{
     IsolationVerdict, ThresholdLevels, ThresholdLogic,
 };
 pub use faults::FaultSequence;
+pub use oracle::{Declaration, OracleFdi};
 pub use residual::{InputInverse, ResidualDesign, ResidualGenerator, ResidualReport};
 pub use sensors::{SensorFault, SensorFaultKind, SensorModel};
 pub use sim::{

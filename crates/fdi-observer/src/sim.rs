@@ -11,10 +11,18 @@
 //!
 //! States, inputs and measurements are deviations from an [`OperatingPoint`] (zero for the
 //! linear model); a nonlinear plant receives `x_trim + x` and `u_trim + u`.
+//!
+//! The FDI of step 2 is either the observer ([`ClosedLoop::new`]: sensors, residual
+//! generator, detector) or an [`OracleFdi`] ([`ClosedLoop::with_oracle`]: detection and
+//! isolation declared at given times, the gains acting on the true state), the Monte Carlo
+//! reading of thesis Section 5.4. The gains and the observer act on the leading states of the
+//! plant, the ones the design model has: a plant may carry more after them (actuator and
+//! engine lags of `b747_dynamics::ActuatedB747`).
 
 use crate::detection::{Detection, DetectorEvents, FaultDetector, IsolationVerdict};
 use crate::faults::FaultSequence;
 use crate::linalg::{zoh, Dense};
+use crate::oracle::OracleFdi;
 use crate::residual::ResidualGenerator;
 use crate::sensors::SensorModel;
 use crate::supervisor::{ControllerBank, Supervisor, SupervisorConfig, SwitchEvent};
@@ -301,6 +309,11 @@ pub struct LoopSettings {
     /// Table A.1 for the surfaces). The command is clipped before it leaves the flight
     /// computer, so the observer sees the clipped command and saturation is not a fault.
     pub input_limits: Vec<Option<(f64, f64)>>,
+    /// Trim deflection of each input of a plant flown in deviation coordinates (empty: the
+    /// faults act on the deviation `u`). When given, the actuator faults act on the absolute
+    /// deflection `actuator_trim + u`: a loss of effectiveness scales the trim deflection
+    /// too, as it does on the aircraft.
+    pub actuator_trim: Vec<f64>,
 }
 
 impl Default for LoopSettings {
@@ -313,6 +326,7 @@ impl Default for LoopSettings {
             tracking: None,
             operating_point: None,
             input_limits: Vec::new(),
+            actuator_trim: Vec::new(),
         }
     }
 }
@@ -451,12 +465,23 @@ pub struct SimulationOutcome {
     pub samples: usize,
 }
 
-/// Plant, faults, sensors, observer, detector, supervisor and the bank, wired together.
+/// Where the loop's detections and isolation verdicts come from.
+enum Fdi {
+    /// Sensors, Theorem 1 residuals and the threshold logic.
+    Observer {
+        sensors: SensorModel,
+        residual: ResidualGenerator,
+        detector: FaultDetector,
+    },
+    /// Declared at given times; the gains see the true state.
+    Oracle(OracleFdi),
+}
+
+/// Plant, faults, FDI (sensors, observer, detector; or an oracle), supervisor and the bank,
+/// wired together.
 pub struct ClosedLoop<'a> {
     stepper: Box<dyn Stepper + 'a>,
-    sensors: SensorModel,
-    residual: ResidualGenerator,
-    detector: FaultDetector,
+    fdi: Fdi,
     bank: ControllerBank,
     supervisor: Supervisor,
     faults: FaultSequence,
@@ -476,28 +501,80 @@ impl<'a> ClosedLoop<'a> {
         faults: FaultSequence,
         settings: LoopSettings,
     ) -> Result<Self, FdiError> {
-        let n = stepper.state_dim();
-        let m = stepper.input_dim();
-        let dim = |what, found, expected| {
-            if found == expected {
-                Ok(())
-            } else {
-                Err(FdiError::Dimension {
-                    what,
-                    found,
-                    expected,
-                })
-            }
-        };
-        dim("observer states", residual.state_dim(), n)?;
-        dim("observer inputs", residual.input_dim(), m)?;
+        let nd = bank.dims().0;
+        dim("observer states", residual.state_dim(), nd)?;
+        dim("observer inputs", residual.input_dim(), bank.dims().1)?;
         dim(
             "sensor outputs",
             sensors.output_dim(),
             residual.output_dim(),
         )?;
-        dim("bank states", bank.dims().0, n)?;
+        Self::build(
+            stepper,
+            Fdi::Observer {
+                sensors,
+                residual,
+                detector,
+            },
+            bank,
+            supervisor,
+            faults,
+            settings,
+        )
+    }
+
+    /// The loop with an oracle FDI instead of the observer: the supervisor hears of each
+    /// declared fault at its time, and the gains act on the true (leading) states.
+    pub fn with_oracle(
+        stepper: Box<dyn Stepper + 'a>,
+        oracle: OracleFdi,
+        bank: ControllerBank,
+        supervisor: SupervisorConfig,
+        faults: FaultSequence,
+        settings: LoopSettings,
+    ) -> Result<Self, FdiError> {
+        if let Some(d) = oracle
+            .declarations()
+            .iter()
+            .find(|d| d.input >= bank.dims().1)
+        {
+            return Err(FdiError::NoSuchInput {
+                input: d.input,
+                inputs: bank.dims().1,
+            });
+        }
+        Self::build(
+            stepper,
+            Fdi::Oracle(oracle),
+            bank,
+            supervisor,
+            faults,
+            settings,
+        )
+    }
+
+    fn build(
+        stepper: Box<dyn Stepper + 'a>,
+        fdi: Fdi,
+        bank: ControllerBank,
+        supervisor: SupervisorConfig,
+        faults: FaultSequence,
+        settings: LoopSettings,
+    ) -> Result<Self, FdiError> {
+        let n = stepper.state_dim();
+        let m = stepper.input_dim();
+        // The gains act on the leading states; a plant may carry more after them.
+        if bank.dims().0 > n {
+            return Err(FdiError::Dimension {
+                what: "bank states",
+                found: bank.dims().0,
+                expected: n,
+            });
+        }
         dim("bank inputs", bank.dims().1, m)?;
+        if !settings.actuator_trim.is_empty() {
+            dim("actuator_trim entries", settings.actuator_trim.len(), m)?;
+        }
         dim("x0 entries", settings.x0.len(), n)?;
         if let Some(op) = &settings.operating_point {
             dim("operating point states", op.x.len(), n)?;
@@ -518,11 +595,11 @@ impl<'a> ClosedLoop<'a> {
             }
         }
         if let Some(tr) = &settings.tracking {
-            if tr.state >= n {
+            if tr.state >= bank.dims().0 {
                 return Err(FdiError::InvalidParameter {
                     name: "tracking.state".into(),
                     value: tr.state as f64,
-                    reason: format!("the plant has {n} states (0-based index)"),
+                    reason: format!("the gains act on {} states (0-based index)", bank.dims().0),
                 });
             }
         }
@@ -543,9 +620,7 @@ impl<'a> ClosedLoop<'a> {
         let supervisor = Supervisor::new(&bank, supervisor)?;
         Ok(Self {
             stepper,
-            sensors,
-            residual,
-            detector,
+            fdi,
             bank,
             supervisor,
             faults,
@@ -586,8 +661,12 @@ impl<'a> ClosedLoop<'a> {
         Ok(())
     }
 
-    pub fn residual_generator(&self) -> &ResidualGenerator {
-        &self.residual
+    /// The observer's residual generator (`None` with an oracle FDI).
+    pub fn residual_generator(&self) -> Option<&ResidualGenerator> {
+        match &self.fdi {
+            Fdi::Observer { residual, .. } => Some(residual),
+            Fdi::Oracle(_) => None,
+        }
     }
 
     /// Runs from `x0` for `duration`; every part is reset first, so a loop can run again.
@@ -596,15 +675,27 @@ impl<'a> ClosedLoop<'a> {
         rng: &mut R,
         recorder: &mut Rec,
     ) -> Result<SimulationOutcome, FdiError> {
-        self.residual.reset();
-        self.detector.reset();
+        let (p, k) = match &mut self.fdi {
+            Fdi::Observer {
+                sensors,
+                residual,
+                detector,
+            } => {
+                residual.reset();
+                detector.reset();
+                sensors.reset();
+                (sensors.output_dim(), residual.channels().len())
+            }
+            Fdi::Oracle(oracle) => {
+                oracle.reset();
+                (0, 0)
+            }
+        };
         self.supervisor.reset();
         self.faults.reset();
-        self.sensors.reset();
         let n = self.stepper.state_dim();
+        let nd = self.bank.dims().0;
         let m = self.stepper.input_dim();
-        let p = self.sensors.output_dim();
-        let k = self.residual.channels().len();
         let dt = self.settings.dt;
         let steps = (self.settings.duration / dt).round() as usize;
         let (x_trim, u_trim) = match &self.settings.operating_point {
@@ -620,8 +711,8 @@ impl<'a> ClosedLoop<'a> {
             .collect();
         let mut x = self.settings.x0.clone();
         let mut y = vec![0.0; p];
-        let mut x_meas = vec![0.0; n];
-        let mut x_err = vec![0.0; n];
+        let mut x_meas = vec![0.0; nd];
+        let mut x_err = vec![0.0; nd];
         let mut u_cmd = vec![0.0; m];
         let mut u_prev = vec![0.0; m];
         let mut u_app = vec![0.0; m];
@@ -661,13 +752,22 @@ impl<'a> ClosedLoop<'a> {
                 out.final_time = t;
                 break;
             }
-            self.sensors.measure(t, &x, rng, &mut y);
-            if step == 0 {
-                self.residual.start(&y, &mut r);
-            } else {
-                self.residual.update(dt, &u_prev, &y, &mut r);
+            match &mut self.fdi {
+                Fdi::Observer {
+                    sensors,
+                    residual,
+                    detector,
+                } => {
+                    sensors.measure(t, &x[..nd], rng, &mut y);
+                    if step == 0 {
+                        residual.start(&y, &mut r);
+                    } else {
+                        residual.update(dt, &u_prev, &y, &mut r);
+                    }
+                    detector.update(t, &r, &u_prev, &mut events);
+                }
+                Fdi::Oracle(oracle) => oracle.update(t, &mut events),
             }
-            self.detector.update(t, &r, &u_prev, &mut events);
             for d in &events.detections {
                 recorder.event(&LoopEvent::Detection(d));
                 out.threshold_crossings.push(*d);
@@ -700,8 +800,11 @@ impl<'a> ClosedLoop<'a> {
                 out.switches.push(sw);
             }
             let active = self.supervisor.active();
-            // Control: u = K (C⁺ y - x_cmd).
-            self.residual.measured_state(&y, &mut x_meas);
+            // Control: u = K (C⁺ y - x_cmd), the true state for an oracle.
+            match &self.fdi {
+                Fdi::Observer { residual, .. } => residual.measured_state(&y, &mut x_meas),
+                Fdi::Oracle(_) => x_meas.copy_from_slice(&x[..nd]),
+            }
             x_err.copy_from_slice(&x_meas);
             let reference = self.settings.tracking.as_ref().map(|tr| {
                 let rv = tr.reference.value(t);
@@ -716,13 +819,26 @@ impl<'a> ClosedLoop<'a> {
                 }
             }
             u_app.copy_from_slice(&u_cmd);
-            self.faults.apply(t, &mut u_app);
+            let trim = &self.settings.actuator_trim;
+            if trim.is_empty() {
+                self.faults.apply(t, &mut u_app);
+            } else {
+                for (u, tr) in u_app.iter_mut().zip(trim) {
+                    *u += tr;
+                }
+                self.faults.apply(t, &mut u_app);
+                for (u, tr) in u_app.iter_mut().zip(trim) {
+                    *u -= tr;
+                }
+            }
             for i in 0..m {
                 u_abs[i] = u_trim[i] + u_app[i];
             }
             self.stepper.derivative(t, &x_abs, &u_abs, &mut xdot);
-            self.detector.filtered_residuals(&mut r_f);
-            self.detector.estimates(&mut eps);
+            if let Fdi::Observer { detector, .. } = &self.fdi {
+                detector.filtered_residuals(&mut r_f);
+                detector.estimates(&mut eps);
+            }
             recorder.sample(&Sample {
                 t,
                 x: &x,
@@ -751,5 +867,17 @@ impl<'a> ClosedLoop<'a> {
         }
         out.final_state = x.clone();
         Ok(out)
+    }
+}
+
+fn dim(what: &'static str, found: usize, expected: usize) -> Result<(), FdiError> {
+    if found == expected {
+        Ok(())
+    } else {
+        Err(FdiError::Dimension {
+            what,
+            found,
+            expected,
+        })
     }
 }

@@ -11,8 +11,12 @@
 //! - it keeps, per actuator, the largest estimate heard so far and selects the gain whose
 //!   design covers every faulty actuator at the smallest bank level at or above its
 //!   estimate ([`ControllerBank::select`]);
-//! - the switch takes effect `switching_delay` seconds later (`S_d`, Definition 5.4), and
-//!   never sooner than `min_dwell` after the previous switch (Assumption 5.1);
+//! - the switch takes effect `switching_delay` seconds after the verdict reached it (`S_d`,
+//!   Definition 5.4), at the first sample at or after that time, and never sooner than
+//!   `min_dwell` after the previous switch (Assumption 5.1);
+//! - [`SupervisorConfig::fixed_target`] replaces the selection by one named controller, the
+//!   reading of the Monte Carlo of Section 5.5, where every fault level is flown with every
+//!   controller of the bank;
 //! - [`ImproperSwitch`] entries replace the target of chosen switches by another controller
 //!   (Definition 5.3), for robustness studies;
 //! - it never returns to a less capable controller by itself: the controller stays until
@@ -303,7 +307,16 @@ pub struct SupervisorConfig {
     /// Estimation-error allowance of [`ControllerBank::select`].
     pub level_tolerance: f64,
     pub improper: Vec<ImproperSwitch>,
+    /// The controller (bank index) every decision goes to instead of
+    /// [`ControllerBank::select`]'s choice. The first verdict always makes a decision, even
+    /// when the target is the gain in the loop, so that an [`ImproperSwitch`] can misroute
+    /// it (the Monte Carlo of Section 5.5 flies a cell's controller, the nominal one
+    /// included, and switches improperly with a given probability).
+    pub fixed_target: Option<usize>,
 }
+
+/// Sample times are `k dt`, rounded: a time within this of a sample counts as at it.
+pub const TIME_TOLERANCE: f64 = 1e-9;
 
 /// A switch that took effect.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -353,6 +366,14 @@ impl Supervisor {
                 });
             }
         }
+        if let Some(target) = config.fixed_target {
+            if target >= bank.len() {
+                return Err(FdiError::Bank(format!(
+                    "the fixed target is controller {target} but the bank has {}",
+                    bank.len()
+                )));
+            }
+        }
         for s in &config.improper {
             if s.controller >= bank.len() {
                 return Err(FdiError::Bank(format!(
@@ -396,11 +417,14 @@ impl Supervisor {
     /// Advances to time `t`; returns the switch that took effect at `t`, if any.
     pub fn update(&mut self, t: f64, bank: &ControllerBank) -> Option<SwitchEvent> {
         let mut changed = false;
+        // When the latest verdict taken reached the supervisor: the decision's time.
+        let mut decided_at = t;
         while let Some(&(avail, v)) = self.inbox.front() {
-            if avail > t + 1e-12 {
+            if avail > t + TIME_TOLERANCE {
                 break;
             }
             self.inbox.pop_front();
+            decided_at = avail;
             // A verdict without an estimate still says the actuator is faulty: assume the
             // worst the bank knows for it (ε = 1 is the safe reading).
             let eps = v.eps.unwrap_or(1.0).clamp(0.0, 1.0);
@@ -418,11 +442,18 @@ impl Supervisor {
             }
         }
         if changed {
-            let sel = bank.select(&self.known, self.config.level_tolerance);
+            let sel = match self.config.fixed_target {
+                Some(index) => Selection {
+                    index,
+                    covered: true,
+                },
+                None => bank.select(&self.known, self.config.level_tolerance),
+            };
             // Compare with what the logic last commanded, not with what an injected improper
             // switch put in the loop: the logic does not know it was misrouted.
             let current_target = self.pending.map_or(self.commanded, |p| p.2);
-            if sel.index != current_target {
+            let first_fixed = self.config.fixed_target.is_some() && self.switches_scheduled == 0;
+            if sel.index != current_target || first_fixed {
                 let mut target = sel.index;
                 if let Some(s) = self
                     .config
@@ -433,7 +464,7 @@ impl Supervisor {
                     target = s.controller;
                 }
                 self.switches_scheduled += 1;
-                let earliest = t + self.config.switching_delay;
+                let earliest = decided_at + self.config.switching_delay;
                 let dwell_ok = self
                     .last_switch
                     .map_or(earliest, |l| l + self.config.min_dwell);
@@ -443,11 +474,11 @@ impl Supervisor {
                     Some(p) => p.0.max(dwell_ok),
                     None => earliest.max(dwell_ok),
                 };
-                self.pending = Some((effective, target, sel.index, t, sel.covered));
+                self.pending = Some((effective, target, sel.index, decided_at, sel.covered));
             }
         }
         if let Some((effective, target, intended, decided_at, covered)) = self.pending {
-            if t + 1e-12 >= effective {
+            if t + TIME_TOLERANCE >= effective {
                 self.pending = None;
                 let from = self.active;
                 self.active = target;
@@ -562,6 +593,7 @@ mod tests {
                 switch_index: 1,
                 controller: 4,
             }],
+            fixed_target: None,
         };
         let mut s = Supervisor::new(&b, cfg).unwrap();
         s.notify(verdict(2, 10.0, 0.18));

@@ -555,6 +555,7 @@ fn delays_and_an_improper_switch_show_in_the_switch_record() {
             switch_index: 0,
             controller: wrong,
         }],
+        fixed_target: None,
     };
     let run = run_with(
         &m,

@@ -77,6 +77,28 @@ impl CampaignOutput {
                 ));
             }
         }
+        if let Some(cells) = self.summary.as_ref().and_then(|sum| sum.fdi.as_ref()) {
+            s.push_str("observer FDI: fault  controller        n  false alarms  detected  missed  delay median [min, max] s  isolated as\n");
+            for c in cells {
+                let delay = c.detection_delay.map_or("-".to_string(), |d| {
+                    format!("{:.2} [{:.2}, {:.2}]", d.median, d.min, d.max)
+                });
+                let isolated: Vec<String> =
+                    c.isolated.iter().map(|(k, v)| format!("{k} {v}")).collect();
+                s.push_str(&format!(
+                    "{:>5.0}%  {:<16} {:>3}  {:>12}  {:>8}  {:>6}  {:<26} {}\n",
+                    c.fault * 100.0,
+                    c.controller,
+                    c.flights,
+                    c.false_alarms,
+                    c.detected,
+                    c.missed,
+                    delay,
+                    isolated.join(", ")
+                ));
+            }
+            s.push_str("(a name a+b is a group the residuals cannot tell apart: their B0 columns are nearly parallel)\n");
+        }
         for f in &self.flights {
             s.push_str(&format!(
                 "flight {}: fault {:.0} %, controller {}, indicator {}\n",

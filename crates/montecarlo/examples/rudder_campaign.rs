@@ -43,6 +43,8 @@ fn main() -> Result<(), Box<dyn Error>> {
         judge: Default::default(),
         plant: PlantKind::NonlinearB747,
         design_model: None,
+        fdi: Default::default(),
+        observer: None,
     };
     // Trims the aircraft, designs the bank (nominal LQR + Theorem 2 for 90 %) and checks it.
     let flight = SwitchingFlight::new(spec)?;

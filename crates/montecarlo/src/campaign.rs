@@ -264,6 +264,28 @@ impl Shard {
 pub struct TrialOutcome {
     pub verdict: TrialVerdict,
     pub drawn: BTreeMap<String, f64>,
+    /// What the FDI did, for a campaign that flies one (none for the oracle).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fdi: Option<FdiRecord>,
+}
+
+/// What a flight's FDI did: detection, isolation, false alarm, the switch it led to.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FdiRecord {
+    /// The first threshold crossing at or after the fault's onset, s (none: missed, or no
+    /// fault).
+    pub detect_time: Option<f64>,
+    /// `detect_time` minus the onset, s.
+    pub detection_delay: Option<f64>,
+    /// The first isolation verdict at or after the onset, s.
+    pub isolate_time: Option<f64>,
+    /// The actuator it named, or the group it cannot be told apart from (`a+b`).
+    pub isolated: Option<String>,
+    /// A threshold crossed before the onset, or in a fault-free flight.
+    pub false_alarm: bool,
+    /// When the first switch took effect, s (none: the nominal gain flew throughout).
+    pub switch_time: Option<f64>,
 }
 
 /// One line of `trials.jsonl`.
@@ -279,6 +301,8 @@ pub struct TrialRecord {
     pub indicator: u8,
     pub verdict: TrialVerdict,
     pub drawn: BTreeMap<String, f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fdi: Option<FdiRecord>,
 }
 
 /// Counts and interval of one cell.
@@ -299,6 +323,60 @@ pub struct CellSummary {
     pub stable_interval: Interval,
 }
 
+/// What the FDI did over the flights of one cell.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CellFdi {
+    pub fault: f64,
+    pub controller: String,
+    pub flights: u64,
+    /// Flights with a threshold crossing before the onset (or any, without a fault).
+    pub false_alarms: u64,
+    /// Faulty flights detected at or after the onset, and those never detected.
+    pub detected: u64,
+    pub missed: u64,
+    /// Flights per actuator (or group) the first isolation after the onset named.
+    pub isolated: BTreeMap<String, u64>,
+    /// Detection delay over the detected flights, s.
+    pub detection_delay: Option<DelayStats>,
+}
+
+/// A distribution of delays: its range, quartiles, 90th percentile and mean.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DelayStats {
+    pub min: f64,
+    pub q1: f64,
+    pub median: f64,
+    pub q3: f64,
+    pub p90: f64,
+    pub max: f64,
+    pub mean: f64,
+}
+
+impl DelayStats {
+    /// Quantiles by linear interpolation between order statistics; none for no values.
+    pub fn of(values: &[f64]) -> Option<Self> {
+        if values.is_empty() {
+            return None;
+        }
+        let mut v = values.to_vec();
+        v.sort_by(f64::total_cmp);
+        let q = |p: f64| {
+            let pos = p * (v.len() - 1) as f64;
+            let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
+            v[lo] + (pos - lo as f64) * (v[hi] - v[lo])
+        };
+        Some(Self {
+            min: v[0],
+            q1: q(0.25),
+            median: q(0.5),
+            q3: q(0.75),
+            p90: q(0.9),
+            max: v[v.len() - 1],
+            mean: v.iter().sum::<f64>() / v.len() as f64,
+        })
+    }
+}
+
 /// `campaign.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CampaignSummary {
@@ -315,6 +393,10 @@ pub struct CampaignSummary {
     /// Trials per cell that 5 % accuracy at `confidence` would need, printed next to N.
     pub chernoff_trials_for_5_percent: u64,
     pub profile: Vec<CellSummary>,
+    /// What the FDI did, cell by cell, for a campaign that flies one (the cells it has
+    /// records of, in profile order).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fdi: Option<Vec<CellFdi>>,
     /// Wall-clock seconds of this run (the only field that differs between identical runs).
     pub seconds: f64,
 }
@@ -452,6 +534,7 @@ where
                 indicator: outcome.verdict.indicator.value(),
                 verdict: outcome.verdict,
                 drawn: outcome.drawn,
+                fdi: outcome.fdi,
             };
             // A record that could not be read back (a NaN is written as null) is refused
             // here rather than found on the next resume.
@@ -486,6 +569,7 @@ where
                     cell: id.cell as u32,
                     indicator: record.verdict.indicator,
                     hash: fnv1a(line.as_bytes()),
+                    fdi: record.fdi.map(Box::new),
                 });
                 *end += line.len() as u64;
             }
@@ -703,7 +787,7 @@ fn shard_of(plan: &CampaignPlan, dir: &Path) -> Result<Shard, CampaignError> {
 }
 
 /// Where one record is: which file, the byte range of its line, and what the summary needs.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 struct Entry {
     index: u64,
     source: usize,
@@ -713,6 +797,7 @@ struct Entry {
     cell: u32,
     indicator: Indicator,
     hash: u64,
+    fdi: Option<Box<FdiRecord>>,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -811,6 +896,7 @@ fn scan_records(
                 cell: record.cell as u32,
                 indicator: record.verdict.indicator,
                 hash: fnv1a(&buf),
+                fdi: record.fdi.map(Box::new),
             });
         }
         offset += len as u64;
@@ -887,7 +973,35 @@ fn summarize(
     seconds: f64,
 ) -> CampaignSummary {
     let mut counts = vec![[0u64; 3]; plan.cells.len()];
+    let mut fdi: Vec<Option<CellFdi>> = vec![None; plan.cells.len()];
+    let mut delays: Vec<Vec<f64>> = vec![Vec::new(); plan.cells.len()];
     for e in entries {
+        if let (Some(record), Some(cell)) = (&e.fdi, fdi.get_mut(e.cell as usize)) {
+            let c = cell.get_or_insert_with(|| CellFdi {
+                fault: plan.cells[e.cell as usize].fault,
+                controller: plan.cells[e.cell as usize].controller.clone(),
+                flights: 0,
+                false_alarms: 0,
+                detected: 0,
+                missed: 0,
+                isolated: BTreeMap::new(),
+                detection_delay: None,
+            });
+            c.flights += 1;
+            c.false_alarms += u64::from(record.false_alarm);
+            let faulty = plan.cells[e.cell as usize].fault > 0.0;
+            match record.detection_delay {
+                Some(d) => {
+                    c.detected += 1;
+                    delays[e.cell as usize].push(d);
+                }
+                None if faulty => c.missed += 1,
+                None => {}
+            }
+            if let Some(name) = &record.isolated {
+                *c.isolated.entry(name.clone()).or_insert(0) += 1;
+            }
+        }
         if let Some(c) = counts.get_mut(e.cell as usize) {
             let k = match e.indicator {
                 Indicator::StableSafe => 0,
@@ -895,6 +1009,11 @@ fn summarize(
                 Indicator::Unstable => 2,
             };
             c[k] += 1;
+        }
+    }
+    for (cell, d) in fdi.iter_mut().zip(&delays) {
+        if let Some(cell) = cell {
+            cell.detection_delay = DelayStats::of(d);
         }
     }
     let profile = plan
@@ -943,6 +1062,10 @@ fn summarize(
             .unwrap_or(f64::NAN),
         chernoff_trials_for_5_percent: chernoff_sample_size(0.05, confidence).unwrap_or(0),
         profile,
+        fdi: {
+            let cells: Vec<CellFdi> = fdi.into_iter().flatten().collect();
+            (!cells.is_empty()).then_some(cells)
+        },
         seconds,
     }
 }

@@ -9,20 +9,30 @@
 //! switching delay `S_d` (Definition 5.4) is fixed per campaign. The controller a cell names
 //! takes over at `t_F + t_d + S_d`.
 //!
-//! The fault detection itself is not simulated here: the thesis treats the FDI mechanism's
-//! delay as one of the uncertain parameters of the Monte Carlo (Section 5.4), and the
-//! observer of `fdi-observer` cannot tell the elevator from the stabilizer (the two B0
-//! columns are nearly parallel, condition number 2586), which is the actuator pair of
-//! Figures 5.7 and 5.8.
+//! Every trial flies `fdi-observer`'s [`ClosedLoop`]: the plant through its stepper, the
+//! actuator fault at the plant input, the supervisor and the bank; this module draws the
+//! trial, builds the loop and judges what the loop's [`Recorder`] hands it. The FDI of the
+//! loop is an oracle ([`OracleFdi`]): the thesis treats the FDI mechanism's delay as one of
+//! the uncertain parameters of the Monte Carlo (Section 5.4), so the failed actuator is
+//! declared found at `t_F + t_d` and the supervisor switches to the cell's controller
+//! ([`SupervisorConfig::fixed_target`]) `S_d` later, or improperly to another.
 
-use crate::campaign::{text_fingerprint, CampaignError, CampaignPlan, Cell, TrialOutcome};
+use crate::campaign::{
+    text_fingerprint, CampaignError, CampaignPlan, Cell, FdiRecord, TrialOutcome,
+};
 use crate::judge::{Continue, JudgeError, JudgeSettings, TrialJudge};
 use b747_dynamics::{state, trim, ActuatedB747, Aircraft, DeviationPlant, TrimRequest, N_STATES};
 use faer::Mat;
 use fdi_observer::design::{nominal_gain, reconfigurable_gain};
-use fdi_observer::{BankedGain, Rk4Stepper, Stepper, ZohStepper};
+use fdi_observer::simulation::spec::FdiSection;
+use fdi_observer::simulation::{fdi_from, SimulationError};
+use fdi_observer::{
+    BankedGain, ClosedLoop, ControllerBank, Declaration, FaultDetector, FaultSequence, FdiError,
+    ImproperSwitch, LoopSettings, OracleFdi, Recorder, ResidualGenerator, Rk4Stepper, Sample,
+    SensorModel, SimulationOutcome, Stepper, StopReason, SupervisorConfig, ZohStepper,
+};
 use ftc_core::fault::ActuatorFault;
-use ftc_core::injection::{ActuatorFaultKind, FaultSchedule, ScheduledFault};
+use ftc_core::injection::{ActuatorFaultKind, ScheduledFault};
 use ftc_core::model::LinearModel;
 use ftc_core::plant::Plant;
 use lft_uncertainty::NormBoundedModel;
@@ -77,7 +87,51 @@ pub struct SwitchingCampaignSpec {
     /// plant, [`DesignModel::for_plant`]).
     #[serde(default)]
     pub design_model: Option<DesignModel>,
+    /// Which FDI flies (default: the oracle of Section 5.4, `t_d` drawn in
+    /// `detection_delay`). Left out of the plan when it is the default, so the oracle
+    /// campaigns keep their fingerprints.
+    #[serde(default, skip_serializing_if = "FdiMode::is_oracle")]
+    pub fdi: FdiMode,
+    /// The observer's residual generator and thresholds for `fdi = "observer"`: the keys of
+    /// a simulation's `[fdi]` section, designed on the design model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub observer: Option<FdiSection>,
 }
+
+/// The FDI of a campaign's flights.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FdiMode {
+    /// Thesis Section 5.4: the failed actuator is declared found at `t_F + t_d`, `t_d`
+    /// drawn per flight ([`OracleFdi`]).
+    #[default]
+    Oracle,
+    /// `fdi-observer`'s Theorem 1 residuals and threshold logic on the flown aircraft, all
+    /// ten thesis states measured: the switch to the cell's controller happens when (and
+    /// if) the observer isolates a fault, false alarms included.
+    Observer,
+}
+
+impl FdiMode {
+    pub fn is_oracle(&self) -> bool {
+        *self == FdiMode::Oracle
+    }
+}
+
+/// The observer of an `fdi = "observer"` campaign, built once and cloned per flight.
+struct Observer {
+    sensors: SensorModel,
+    residual: ResidualGenerator,
+    detector: FaultDetector,
+    /// Per input, the inputs whose B0 columns it cannot be told apart from (itself
+    /// included), for naming what an isolation found.
+    groups: Vec<Vec<usize>>,
+    input_names: Vec<String>,
+}
+
+/// Two B0 columns whose 2-column condition number is above this are one group: the residual
+/// of one answers the other's fault (elevator and stabilizer on Appendix B: 2586).
+pub const GROUP_CONDITION: f64 = 100.0;
 
 /// The linear model a campaign's bank is designed on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -181,6 +235,11 @@ pub enum FlightError {
     Judge(#[from] JudgeError),
     #[error(transparent)]
     Plan(#[from] CampaignError),
+    /// `fdi = "observer"` without `[campaign.observer]`, or a section that does not fit.
+    #[error("campaign.observer: {0}")]
+    Observer(String),
+    #[error("campaign.observer: {0}")]
+    ObserverSection(#[source] SimulationError),
     #[error("{what}: {estimate} is more than the {limit} a campaign may take")]
     TooMuchWork {
         what: &'static str,
@@ -189,6 +248,9 @@ pub enum FlightError {
     },
     #[error("{0}")]
     Model(String),
+    /// The closed loop refused its parts.
+    #[error("the closed loop: {0}")]
+    Loop(#[from] FdiError),
 }
 
 /// Everything a trial needs that does not change between trials.
@@ -198,6 +260,9 @@ pub struct SwitchingFlight {
     /// The nominal LQR first, then one Theorem 2 gain per design level (`u = K x` on the ten
     /// thesis states, deviations from trim).
     pub bank: Vec<BankedGain>,
+    /// The same gains as the loop's bank (checked once).
+    controllers: ControllerBank,
+    observer: Option<Observer>,
     plant: DeviationPlant<ActuatedB747>,
     /// The Appendix B uncertainty model, for [`PlantKind::LinearUncertain`].
     uncertain: Option<NormBoundedModel>,
@@ -216,6 +281,8 @@ pub struct FlightSample<'a> {
     pub u_applied: &'a [f64],
     pub controller: usize,
     pub load_factor: f64,
+    /// The observer's filtered residuals, one per monitored actuator (empty for the oracle).
+    pub residual_filtered: &'a [f64],
 }
 
 impl SwitchingFlight {
@@ -296,10 +363,17 @@ impl SwitchingFlight {
             PlantKind::NonlinearB747 => point.u.to_vec(),
             PlantKind::LinearUncertain => vec![0.0; point.u.len()],
         };
+        let controllers = ControllerBank::new(bank.clone(), N_STATES, plant.input_dim())?;
+        let observer = match spec.fdi {
+            FdiMode::Oracle => None,
+            FdiMode::Observer => Some(observer(&spec, &model)?),
+        };
         Ok(Self {
             spec,
             actuator_index,
             bank,
+            controllers,
+            observer,
             plant,
             uncertain,
             x_trim: point.x.to_vec(),
@@ -361,15 +435,17 @@ impl SwitchingFlight {
             ranges.insert(format!("x0_{}", state::NAMES[i]), [-half, half]);
         }
         let [td_min, td_max] = spec.detection_delay;
-        ranges.insert("detection_delay".into(), [td_min, td_max]);
-        // Rounded additions are monotone: the ends bound every drawn switch time.
-        ranges.insert(
-            "switch_time".into(),
-            [
-                spec.flight.fault_time + td_min + spec.switching_delay,
-                spec.flight.fault_time + td_max + spec.switching_delay,
-            ],
-        );
+        if self.observer.is_none() {
+            ranges.insert("detection_delay".into(), [td_min, td_max]);
+            // Rounded additions are monotone: the ends bound every drawn switch time.
+            ranges.insert(
+                "switch_time".into(),
+                [
+                    spec.flight.fault_time + td_min + spec.switching_delay,
+                    spec.flight.fault_time + td_max + spec.switching_delay,
+                ],
+            );
+        }
         ranges.insert("improper".into(), [0.0, 1.0]);
         ranges.insert(
             "switched_to".into(),
@@ -435,101 +511,246 @@ impl SwitchingFlight {
         };
         let switch_time = spec.flight.fault_time + detection_delay + spec.switching_delay;
 
-        let mut faults = if cell.fault > 0.0 {
-            FaultSchedule::new(
+        let inputs = self.plant.input_dim();
+        let faults = if cell.fault > 0.0 {
+            FaultSequence::new(
                 vec![ScheduledFault {
                     input: self.actuator_index,
                     start_time: spec.flight.fault_time,
                     kind: ActuatorFaultKind::LossOfEffectiveness { eps: cell.fault },
                 }],
-                self.plant.input_dim(),
-            )
-            .map_err(|e| FlightError::Model(e.to_string()))?
+                inputs,
+            )?
         } else {
-            FaultSchedule::healthy()
+            FaultSequence::healthy(inputs)
         };
-        let mut stepper: Box<dyn Stepper + '_> = match &self.uncertain {
-            None => Box::new(
-                Rk4Stepper::new(&self.plant, spec.flight.dt, 1)
-                    .map_err(|e| FlightError::Model(e.to_string()))?,
-            ),
+        let stepper: Box<dyn Stepper + '_> = match &self.uncertain {
+            None => Box::new(Rk4Stepper::new(&self.plant, spec.flight.dt, 1)?),
             Some(model) => {
                 let sample = model
                     .sample(rng)
                     .map_err(|e| FlightError::Model(e.to_string()))?;
                 drawn.insert("delta1_max_abs".to_string(), sample.delta1.norm_max());
                 drawn.insert("delta2_max_abs".to_string(), sample.delta2.norm_max());
-                Box::new(
-                    ZohStepper::new(sample.a.as_ref(), sample.b.as_ref(), spec.flight.dt)
-                        .map_err(|e| FlightError::Model(e.to_string()))?,
-                )
+                Box::new(ZohStepper::new(
+                    sample.a.as_ref(),
+                    sample.b.as_ref(),
+                    spec.flight.dt,
+                )?)
             }
         };
         // The nonlinear plant carries actuator and engine states after the ten thesis states.
         x.resize(stepper.state_dim(), 0.0);
+        let supervisor = SupervisorConfig {
+            switching_delay: spec.switching_delay,
+            fixed_target: Some(target),
+            improper: if improper {
+                vec![ImproperSwitch {
+                    switch_index: 0,
+                    controller: switched_to,
+                }]
+            } else {
+                Vec::new()
+            },
+            ..SupervisorConfig::default()
+        };
+        let settings = LoopSettings {
+            dt: spec.flight.dt,
+            duration: spec.flight.duration,
+            x0: x,
+            // The judge stops a diverging flight; the loop stops only at a NaN.
+            divergence_limit: f64::INFINITY,
+            tracking: None,
+            operating_point: None,
+            input_limits: Vec::new(),
+            // Faults act on the surface deflection the actuator is asked for (absolute), so
+            // a loss of effectiveness scales the whole deflection, trim included.
+            actuator_trim: self.u_trim.clone(),
+        };
+        let mut cl = match &self.observer {
+            // The oracle FDI: the failed actuator found at t_F + t_d (the supervisor adds S_d).
+            None => ClosedLoop::with_oracle(
+                stepper,
+                OracleFdi::new(
+                    vec![Declaration {
+                        input: self.actuator_index,
+                        time: spec.flight.fault_time + detection_delay,
+                        eps: Some(cell.fault),
+                    }],
+                    inputs,
+                )?,
+                self.controllers.clone(),
+                supervisor,
+                faults,
+                settings,
+            )?,
+            Some(o) => ClosedLoop::new(
+                stepper,
+                o.sensors.clone(),
+                o.residual.clone(),
+                o.detector.clone(),
+                self.controllers.clone(),
+                supervisor,
+                faults,
+                settings,
+            )?,
+        };
         let weights: [f64; N_STATES] = std::array::from_fn(|i| spec.q_diag[i]);
         let reference: [f64; N_STATES] = std::array::from_fn(|i| self.x_trim[i]);
-        let mut judge = TrialJudge::new(spec.judge, spec.flight.duration)?.with_reference(
+        let judge = TrialJudge::new(spec.judge, spec.flight.duration)?.with_reference(
             reference,
             weights,
             spec.flight.duration,
         )?;
-        let steps = (spec.flight.duration / spec.flight.dt).round() as usize;
-        let mut u = vec![0.0; stepper.input_dim()];
-        let mut xdot = vec![0.0; stepper.state_dim()];
-        let mut absolute = [0.0; N_STATES];
-        let mut active = 0usize;
-        for step in 0..=steps {
-            let t = step as f64 * spec.flight.dt;
-            if t >= switch_time - 1e-9 {
-                active = switched_to;
-            }
-            // u = K x on the thesis states (deviations), the fault at the plant input.
-            let k = &self.bank[active].k;
-            for (i, ui) in u.iter_mut().enumerate() {
-                let mut s = 0.0;
-                for j in 0..N_STATES {
-                    s += k[(i, j)] * x[j];
-                }
-                *ui = s;
-            }
-            // Faults act on the surface deflection the actuator is asked for (absolute), so a
-            // loss of effectiveness scales the whole deflection, trim included.
-            for (ui, trim) in u.iter_mut().zip(&self.u_trim) {
-                *ui += trim;
-            }
-            faults.apply(t, &mut u);
-            for (ui, trim) in u.iter_mut().zip(&self.u_trim) {
-                *ui -= trim;
-            }
-            stepper.derivative(t, &x, &u, &mut xdot);
-            for i in 0..N_STATES {
-                absolute[i] = self.x_trim[i] + x[i];
-            }
-            let load_factor = load_factor(&absolute, &xdot[..N_STATES]);
-            observe(&FlightSample {
-                t,
-                x: &absolute,
-                xdot: &xdot[..N_STATES],
-                u_applied: &u,
-                controller: active,
-                load_factor,
-            });
-            if judge.observe(t, &absolute, &xdot[..N_STATES], load_factor)? == Continue::Stop {
-                break;
-            }
-            if step < steps {
-                stepper.step(t, &mut x, &u);
-            }
+        let mut judged = Judged {
+            judge,
+            x_trim: &self.x_trim,
+            observe,
+            absolute: [0.0; N_STATES],
+            error: None,
+            stop: false,
+        };
+        let outcome = cl.run(rng, &mut judged)?;
+        if let Some(e) = judged.error {
+            return Err(e.into());
         }
-        drawn.insert("detection_delay".to_string(), detection_delay);
-        drawn.insert("switch_time".to_string(), switch_time);
+        let mut judge = judged.judge;
+        // A state that became NaN ends the loop before the sample: the judge sees it so.
+        if let StopReason::Diverged { time, .. } = outcome.stop {
+            judge.observe(time, &[f64::NAN; N_STATES], &[f64::NAN; N_STATES], f64::NAN)?;
+        }
+        // The observer finds the fault itself: the drawn delay is not flown (it is still
+        // drawn, so that both modes give a trial the same initial condition).
+        if self.observer.is_none() {
+            drawn.insert("detection_delay".to_string(), detection_delay);
+            drawn.insert("switch_time".to_string(), switch_time);
+        }
         drawn.insert("improper".to_string(), if improper { 1.0 } else { 0.0 });
         drawn.insert("switched_to".to_string(), switched_to as f64);
+        let fdi = self
+            .observer
+            .as_ref()
+            .map(|o| o.record(&outcome, spec.flight.fault_time, cell.fault > 0.0));
         Ok(TrialOutcome {
             verdict: judge.verdict(),
             drawn,
+            fdi,
         })
+    }
+}
+
+/// Builds the observer of `spec.observer` on the design model: all ten states measured,
+/// the residual generator and thresholds of the section.
+fn observer(spec: &SwitchingCampaignSpec, model: &LinearModel) -> Result<Observer, FlightError> {
+    let section = spec.observer.as_ref().ok_or_else(|| {
+        FlightError::Observer(
+            "fdi = \"observer\" needs a [campaign.observer] section (the keys of a simulation's [fdi]: alpha, channels, thresholds, ...)".into(),
+        )
+    })?;
+    let (design, detector) =
+        fdi_from(section, model, spec.flight.dt).map_err(FlightError::ObserverSection)?;
+    let n = model.n_states();
+    let c = Mat::<f64>::identity(n, n);
+    let residual = ResidualGenerator::new(model.a.as_ref(), model.b.as_ref(), c.as_ref(), &design)?;
+    let sensors = SensorModel::new(c.as_ref(), Vec::new(), Vec::new())?;
+    let b = &model.b;
+    let m = b.ncols();
+    let column = |j: usize| (0..n).map(move |i| b[(i, j)]);
+    let dot = |i: usize, j: usize| column(i).zip(column(j)).map(|(x, y)| x * y).sum::<f64>();
+    // cond([b_i b_j]) from the 2x2 Gram matrix's eigenvalues.
+    let condition = |i: usize, j: usize| {
+        let (a, d, o) = (dot(i, i), dot(j, j), dot(i, j));
+        let (tr, det) = (a + d, a * d - o * o);
+        let disc = (tr * tr - 4.0 * det).max(0.0).sqrt();
+        let (hi, lo) = ((tr + disc) / 2.0, ((tr - disc) / 2.0).max(0.0));
+        if lo > 0.0 {
+            (hi / lo).sqrt()
+        } else {
+            f64::INFINITY
+        }
+    };
+    let groups = (0..m)
+        .map(|i| {
+            (0..m)
+                .filter(|&j| j == i || (dot(j, j) > 0.0 && condition(i, j) > GROUP_CONDITION))
+                .collect()
+        })
+        .collect();
+    Ok(Observer {
+        sensors,
+        residual,
+        detector,
+        groups,
+        input_names: model.inputs.iter().map(|i| i.name.clone()).collect(),
+    })
+}
+
+impl Observer {
+    /// The actuator an isolation named, or its group (`elevator+stabilizer`).
+    fn name(&self, input: usize) -> String {
+        self.groups[input]
+            .iter()
+            .map(|&j| self.input_names[j].as_str())
+            .collect::<Vec<_>>()
+            .join("+")
+    }
+
+    /// Detection, isolation, false alarm and switch of one flown loop with a fault at
+    /// `onset` (or none).
+    fn record(&self, out: &SimulationOutcome, onset: f64, faulty: bool) -> FdiRecord {
+        let after = |t: f64| faulty && t >= onset - fdi_observer::supervisor::TIME_TOLERANCE;
+        let detected = out.threshold_crossings.iter().find(|d| after(d.time));
+        let isolated = out.verdicts.iter().find(|v| after(v.time));
+        FdiRecord {
+            detect_time: detected.map(|d| d.time),
+            detection_delay: detected.map(|d| d.time - onset),
+            isolate_time: isolated.map(|v| v.time),
+            isolated: isolated.map(|v| self.name(v.input)),
+            false_alarm: out.threshold_crossings.iter().any(|d| !after(d.time)),
+            switch_time: out.switches.first().map(|s| s.time),
+        }
+    }
+}
+
+/// The judge as the loop's recorder: absolute thesis states, load factor, the figure's
+/// observer, and a stop when the judge has seen enough.
+struct Judged<'a, 'o> {
+    judge: TrialJudge,
+    x_trim: &'a [f64],
+    observe: &'a mut (dyn FnMut(&FlightSample<'_>) + 'o),
+    absolute: [f64; N_STATES],
+    error: Option<JudgeError>,
+    stop: bool,
+}
+
+impl Recorder for Judged<'_, '_> {
+    fn sample(&mut self, s: &Sample<'_>) {
+        for i in 0..N_STATES {
+            self.absolute[i] = self.x_trim[i] + s.x[i];
+        }
+        let xdot = &s.xdot[..N_STATES];
+        let load_factor = load_factor(&self.absolute, xdot);
+        (self.observe)(&FlightSample {
+            t: s.t,
+            x: &self.absolute,
+            xdot,
+            u_applied: s.u_applied,
+            controller: s.controller,
+            load_factor,
+            residual_filtered: s.residual_filtered,
+        });
+        match self.judge.observe(s.t, &self.absolute, xdot, load_factor) {
+            Ok(Continue::Stop) => self.stop = true,
+            Ok(Continue::Yes) => {}
+            Err(e) => {
+                self.error = Some(e);
+                self.stop = true;
+            }
+        }
+    }
+
+    fn keep_going(&self) -> bool {
+        !self.stop
     }
 }
 

@@ -45,7 +45,7 @@
 //!         xdot[6] = -0.5 * x[6];
 //!         judge.observe(t, &x, &xdot, 1.0).map_err(|e| e.to_string())?;
 //!     }
-//!     Ok(TrialOutcome { verdict: judge.verdict(), drawn: [("phi0".to_string(), phi0)].into() })
+//!     Ok(TrialOutcome { verdict: judge.verdict(), drawn: [("phi0".to_string(), phi0)].into(), fdi: None })
 //! };
 //! let dir = std::env::temp_dir().join(format!("montecarlo-doc-{}", std::process::id()));
 //! let summary = run_campaign(&plan, Shard::ALL, &dir, 0.95, trial, &|_, _| {}).unwrap();

@@ -32,6 +32,8 @@ fn spec() -> SwitchingCampaignSpec {
         judge: Default::default(),
         plant: Default::default(),
         design_model: None,
+        fdi: Default::default(),
+        observer: None,
     }
 }
 
@@ -260,6 +262,42 @@ fn the_growth_test_catches_the_slow_heading_mode_that_table_5_1_passes() {
                 );
                 assert!(rate < -0.01, "{rate}");
             }
+        }
+    }
+}
+
+/// The oracle FDI of the loop: the cell's controller enters at the first sample at or after
+/// `t_F + t_d + S_d`, and an improper switch misroutes even the nominal cell's decision.
+#[test]
+fn the_oracle_switches_at_the_drawn_time_and_improperly_from_the_nominal_cell() {
+    for (cell, improper, expected) in [
+        (cell(0.9, "elevator_90"), 0.0, 1usize),
+        (cell(0.0, "nominal"), 1.0, 1),
+        (cell(0.9, "nominal"), 0.0, 0),
+    ] {
+        let mut s = spec();
+        s.improper_switching_probability = improper;
+        let flight = SwitchingFlight::new(s).unwrap();
+        let mut first: Option<(f64, usize)> = None;
+        let out = flight
+            .fly(&cell, &mut trial_rng(11, 3), &mut |sample| {
+                if sample.controller != 0 && first.is_none() {
+                    first = Some((sample.t, sample.controller));
+                }
+            })
+            .unwrap();
+        assert!(out.fdi.is_none(), "the oracle keeps no FDI record");
+        let switch_time = out.drawn["switch_time"];
+        assert_eq!(out.drawn["switched_to"], expected as f64);
+        match first {
+            Some((t, to)) => {
+                assert_eq!(to, expected);
+                assert!(
+                    t >= switch_time - 1e-9 && t - 0.02 < switch_time,
+                    "switched at {t} s for {switch_time} s"
+                );
+            }
+            None => assert_eq!(expected, 0, "{} never switched", cell.controller),
         }
     }
 }

@@ -723,6 +723,7 @@ pub fn check_simulation(
         tracking,
         operating_point: None,
         input_limits,
+        actuator_trim: Vec::new(),
     };
 
     // Weights and the bank.
@@ -815,73 +816,8 @@ pub fn check_simulation(
         .map_err(|e| invalid(format!("sensors: {e}")))?;
 
     // FDI.
-    let f = &s.fdi;
-    positive("fdi.alpha", f.alpha, true, " 1/s")?;
-    let channels = f
-        .channels
-        .iter()
-        .enumerate()
-        .map(|(i, a)| input_index(&model, a, &format!("fdi.channels[{i}]")))
-        .collect::<Result<Vec<_>, _>>()?;
-    let inverse = match f.inverse.as_str() {
-        "exact" => InputInverse::Exact {
-            max_condition: f.max_condition.unwrap_or(1e6),
-        },
-        "truncated" => InputInverse::Truncated {
-            relative_tolerance: f.truncation_tolerance.unwrap_or(1e-6),
-        },
-        other => {
-            return Err(invalid(format!(
-                "fdi.inverse: `{other}` is not an inverse; use exact or truncated"
-            )))
-        }
-    };
-    let residual_design = ResidualDesign {
-        alpha: f.alpha,
-        channels: channels.clone(),
-        inverse,
-    };
-    let defaults = DetectorSettings::default();
-    let settings = DetectorSettings {
-        filter_time_constant: f
-            .filter_time_constant
-            .unwrap_or(defaults.filter_time_constant),
-        window: f.window.unwrap_or(defaults.window),
-        min_input: f.min_input.unwrap_or(defaults.min_input),
-        min_informative_fraction: f
-            .min_informative_fraction
-            .unwrap_or(defaults.min_informative_fraction),
-        settle_time: f.settle_time.unwrap_or(defaults.settle_time),
-        max_isolation_wait: f.max_isolation_wait.unwrap_or(defaults.max_isolation_wait),
-        escalation_margin: f.escalation_margin.unwrap_or(defaults.escalation_margin),
-    };
-    for name in f.channel_thresholds.keys() {
-        let i = input_index(&model, name, "fdi.channel_thresholds")?;
-        if !channels.contains(&i) {
-            return Err(invalid(format!(
-                "fdi.channel_thresholds.{name}: `{name}` is not in fdi.channels"
-            )));
-        }
-    }
-    let channel_thresholds: Vec<ThresholdLevels> = f
-        .channels
-        .iter()
-        .map(|name| {
-            let levels = f
-                .channel_thresholds
-                .iter()
-                .find(|(k, _)| k.eq_ignore_ascii_case(name))
-                .map(|(_, v)| v.clone())
-                .unwrap_or_else(|| f.thresholds.clone());
-            ThresholdLevels {
-                levels,
-                release_ratio: f.release_ratio,
-                persistence: f.persistence,
-            }
-        })
-        .collect();
-    let detector = FaultDetector::new(&channels, channel_thresholds, settings, f.alpha, sim.dt)
-        .map_err(|e| invalid(format!("fdi: {e}")))?;
+    let (residual_design, detector) = fdi_from(&s.fdi, &model, sim.dt)?;
+    let channels = residual_design.channels.clone();
 
     // Supervisor.
     let sup = &s.supervisor;
@@ -987,6 +923,83 @@ pub fn check_simulation(
     })
 }
 
+/// The residual design and the threshold logic of an `[fdi]` section on `model`, sampled at
+/// `dt`: what a simulation flies and what a campaign with `fdi = "observer"` flies. Errors
+/// name the key path (`fdi.channels[1]`, ...).
+pub fn fdi_from(
+    f: &spec::FdiSection,
+    model: &LinearModel,
+    dt: f64,
+) -> Result<(ResidualDesign, FaultDetector), SimulationError> {
+    positive("fdi.alpha", f.alpha, true, " 1/s")?;
+    let channels = f
+        .channels
+        .iter()
+        .enumerate()
+        .map(|(i, a)| input_index(&model, a, &format!("fdi.channels[{i}]")))
+        .collect::<Result<Vec<_>, _>>()?;
+    let inverse = match f.inverse.as_str() {
+        "exact" => InputInverse::Exact {
+            max_condition: f.max_condition.unwrap_or(1e6),
+        },
+        "truncated" => InputInverse::Truncated {
+            relative_tolerance: f.truncation_tolerance.unwrap_or(1e-6),
+        },
+        other => {
+            return Err(invalid(format!(
+                "fdi.inverse: `{other}` is not an inverse; use exact or truncated"
+            )))
+        }
+    };
+    let residual_design = ResidualDesign {
+        alpha: f.alpha,
+        channels: channels.clone(),
+        inverse,
+    };
+    let defaults = DetectorSettings::default();
+    let settings = DetectorSettings {
+        filter_time_constant: f
+            .filter_time_constant
+            .unwrap_or(defaults.filter_time_constant),
+        window: f.window.unwrap_or(defaults.window),
+        min_input: f.min_input.unwrap_or(defaults.min_input),
+        min_informative_fraction: f
+            .min_informative_fraction
+            .unwrap_or(defaults.min_informative_fraction),
+        settle_time: f.settle_time.unwrap_or(defaults.settle_time),
+        max_isolation_wait: f.max_isolation_wait.unwrap_or(defaults.max_isolation_wait),
+        escalation_margin: f.escalation_margin.unwrap_or(defaults.escalation_margin),
+    };
+    for name in f.channel_thresholds.keys() {
+        let i = input_index(&model, name, "fdi.channel_thresholds")?;
+        if !channels.contains(&i) {
+            return Err(invalid(format!(
+                "fdi.channel_thresholds.{name}: `{name}` is not in fdi.channels"
+            )));
+        }
+    }
+    let channel_thresholds: Vec<ThresholdLevels> = f
+        .channels
+        .iter()
+        .map(|name| {
+            let levels = f
+                .channel_thresholds
+                .iter()
+                .find(|(k, _)| k.eq_ignore_ascii_case(name))
+                .map(|(_, v)| v.clone())
+                .unwrap_or_else(|| f.thresholds.clone());
+            ThresholdLevels {
+                levels,
+                release_ratio: f.release_ratio,
+                persistence: f.persistence,
+            }
+        })
+        .collect();
+    let detector = FaultDetector::new(&channels, channel_thresholds, settings, f.alpha, dt)
+        .map_err(|e| invalid(format!("fdi: {e}")))?;
+    Ok((residual_design, detector))
+}
+
 impl CheckedSimulation {
     /// Designs the bank (gains of another crate through `designer`) and flies every run:
     /// on `plant` if given (RK4, e.g. the nonlinear aircraft in deviation coordinates),
@@ -1044,6 +1057,7 @@ impl CheckedSimulation {
                 min_dwell: s.supervisor.min_dwell,
                 level_tolerance: s.supervisor.level_tolerance,
                 improper,
+                fixed_target: None,
             };
             let residual = ResidualGenerator::new(
                 model.a.as_ref(),

@@ -3,7 +3,7 @@
 //! Parsing is strict (`deny_unknown_fields`); [`super::check_simulation`] checks every value
 //! against the model.
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 /// The sections a simulation reads, as the scenario file wrote them.
 #[derive(Debug, Clone)]
@@ -86,7 +86,7 @@ pub struct GainSpec {
 }
 
 /// `[fdi]`: Theorem 1 and the threshold logic.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FdiSection {
     pub alpha: f64,

@@ -172,5 +172,6 @@ pub fn supervisor() -> SupervisorConfig {
         min_dwell: 5.0,
         level_tolerance: 0.05,
         improper: vec![],
+        fixed_target: None,
     }
 }
