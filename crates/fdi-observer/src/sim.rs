@@ -465,7 +465,9 @@ pub struct SimulationOutcome {
     pub samples: usize,
 }
 
-/// Where the loop's detections and isolation verdicts come from.
+/// Where the loop's detections and isolation verdicts come from. One per loop, so the size
+/// of the observer variant does not matter.
+#[allow(clippy::large_enum_variant)]
 enum Fdi {
     /// Sensors, Theorem 1 residuals and the threshold logic.
     Observer {

@@ -129,8 +129,9 @@ struct Observer {
     input_names: Vec<String>,
 }
 
-/// Two B0 columns whose 2-column condition number is above this are one group: the residual
-/// of one answers the other's fault (elevator and stabilizer on Appendix B: 2586).
+/// Two B0 columns whose 2-column condition number (of the columns scaled to unit length)
+/// is above this are one group: the residual of one answers the other's fault (the
+/// elevator and the stabilizer on Appendix B).
 pub const GROUP_CONDITION: f64 = 100.0;
 
 /// The linear model a campaign's bank is designed on.
@@ -657,14 +658,12 @@ fn observer(spec: &SwitchingCampaignSpec, model: &LinearModel) -> Result<Observe
     let m = b.ncols();
     let column = |j: usize| (0..n).map(move |i| b[(i, j)]);
     let dot = |i: usize, j: usize| column(i).zip(column(j)).map(|(x, y)| x * y).sum::<f64>();
-    // cond([b_i b_j]) from the 2x2 Gram matrix's eigenvalues.
+    // cond([b_i b_j]) of the unit columns (scale-free: the engine columns are 1e-10 of the
+    // surfaces'), sqrt((1 + |cos|) / (1 - |cos|)) from the angle between them.
     let condition = |i: usize, j: usize| {
-        let (a, d, o) = (dot(i, i), dot(j, j), dot(i, j));
-        let (tr, det) = (a + d, a * d - o * o);
-        let disc = (tr * tr - 4.0 * det).max(0.0).sqrt();
-        let (hi, lo) = ((tr + disc) / 2.0, ((tr - disc) / 2.0).max(0.0));
-        if lo > 0.0 {
-            (hi / lo).sqrt()
+        let cos = (dot(i, j) / (dot(i, i) * dot(j, j)).sqrt()).abs().min(1.0);
+        if cos < 1.0 {
+            ((1.0 + cos) / (1.0 - cos)).sqrt()
         } else {
             f64::INFINITY
         }

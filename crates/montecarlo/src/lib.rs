@@ -16,6 +16,11 @@
 //!   bytes for any thread count, shard or order. Records stream to `trials.jsonl`; a killed
 //!   run resumes; [`merge_shards`](campaign::merge_shards) joins the shards of a cluster run.
 //! - [`stats`]: Clopper-Pearson intervals and the Chernoff sample size.
+//! - [`flight`]: the switching flights of Section 5.5.1 on the nonlinear B747, each trial
+//!   flown through `fdi_observer::ClosedLoop` with the judge as its `Recorder`: an oracle
+//!   FDI (the thesis's drawn detection delay) or the observer (`FdiMode::Observer`, with
+//!   per-trial detection, isolation and false-alarm records). This crate has no stepping
+//!   loop of its own.
 //!
 //! ## Examples
 //! - `cargo run --release -p montecarlo --example rudder_campaign`: a 2 x 2-cell switching

@@ -4,7 +4,7 @@
 
 use montecarlo::campaign::{trial_rng, Cell};
 use montecarlo::flight::{
-    load_factor, FlightSpec, PlantKind, SwitchingCampaignSpec, SwitchingFlight,
+    load_factor, FdiMode, FlightSpec, PlantKind, SwitchingCampaignSpec, SwitchingFlight,
 };
 use montecarlo::judge::Indicator;
 
@@ -300,4 +300,59 @@ fn the_oracle_switches_at_the_drawn_time_and_improperly_from_the_nominal_cell() 
             None => assert_eq!(expected, 0, "{} never switched", cell.controller),
         }
     }
+}
+
+fn observer_spec(threshold: f64) -> SwitchingCampaignSpec {
+    let mut s = spec();
+    // The fault from the start, as in the thesis campaigns: every crossing is a detection.
+    s.flight.fault_time = 0.0;
+    s.fdi = FdiMode::Observer;
+    s.observer = Some(
+        serde_json::from_value(serde_json::json!({
+            "alpha": 10.0,
+            "channels": ["elevator"],
+            "thresholds": [threshold],
+            "persistence": 0.1,
+            "filter_time_constant": 0.5,
+            "window": 2.0,
+        }))
+        .unwrap(),
+    );
+    s
+}
+
+/// The observer in the loop: no alarm from trim without a fault; with the thesis's initial
+/// deviations a total elevator loss is found, named as the elevator and
+/// stabilizer group (their B0 columns are nearly parallel), and the cell's controller
+/// enters at the isolation (S_d = 5 s later).
+#[test]
+fn the_observer_finds_the_elevator_group_and_the_switch_follows_its_isolation() {
+    let mut quiet = observer_spec(1e-3);
+    quiet.initial_deviation = [0.0; 10];
+    let flight = SwitchingFlight::new(quiet).unwrap();
+    let out = flight
+        .trial(&cell(0.0, "elevator_90"), &mut trial_rng(11, 0))
+        .unwrap();
+    let fdi = out.fdi.expect("observer flights keep an FDI record");
+    assert!(!fdi.false_alarm && fdi.detect_time.is_none() && fdi.switch_time.is_none());
+    assert!(!out.drawn.contains_key("detection_delay"));
+
+    let flight = SwitchingFlight::new(observer_spec(1e-3)).unwrap();
+    let out = flight
+        .trial(&cell(1.0, "elevator_90"), &mut trial_rng(11, 0))
+        .unwrap();
+    let fdi = out.fdi.unwrap();
+    let detect = fdi.detect_time.expect("detected");
+    assert_eq!(fdi.detection_delay, Some(detect));
+    assert!(
+        !fdi.false_alarm,
+        "a crossing after the onset is a detection"
+    );
+    assert_eq!(fdi.isolated.as_deref(), Some("elevator+stabilizer"));
+    let isolate = fdi.isolate_time.unwrap();
+    let switch = fdi.switch_time.expect("switched");
+    assert!(
+        isolate >= detect && (switch - (isolate + 5.0)).abs() < 0.02 + 1e-9,
+        "detected {detect}, isolated {isolate}, switched {switch}"
+    );
 }

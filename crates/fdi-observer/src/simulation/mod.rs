@@ -936,7 +936,7 @@ pub fn fdi_from(
         .channels
         .iter()
         .enumerate()
-        .map(|(i, a)| input_index(&model, a, &format!("fdi.channels[{i}]")))
+        .map(|(i, a)| input_index(model, a, &format!("fdi.channels[{i}]")))
         .collect::<Result<Vec<_>, _>>()?;
     let inverse = match f.inverse.as_str() {
         "exact" => InputInverse::Exact {
@@ -971,7 +971,7 @@ pub fn fdi_from(
         escalation_margin: f.escalation_margin.unwrap_or(defaults.escalation_margin),
     };
     for name in f.channel_thresholds.keys() {
-        let i = input_index(&model, name, "fdi.channel_thresholds")?;
+        let i = input_index(model, name, "fdi.channel_thresholds")?;
         if !channels.contains(&i) {
             return Err(invalid(format!(
                 "fdi.channel_thresholds.{name}: `{name}` is not in fdi.channels"
