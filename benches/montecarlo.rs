@@ -41,6 +41,8 @@ fn spec(fault_levels: Vec<f64>, controller_levels: Vec<f64>, trials: u64) -> Swi
         design_model: None,
         search: None,
         replay: None,
+        fdi: Default::default(),
+        observer: None,
     }
 }
 

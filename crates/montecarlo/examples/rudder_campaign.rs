@@ -45,6 +45,8 @@ fn main() -> Result<(), Box<dyn Error>> {
         design_model: None,
         search: None,
         replay: None,
+        fdi: Default::default(),
+        observer: None,
     };
     // Trims the aircraft, designs the bank (nominal LQR + Theorem 2 for 90 %) and checks it.
     let flight = SwitchingFlight::new(spec)?;

@@ -23,6 +23,11 @@
 //!   candidates), and the pinned [`Replay`](search::Replay) of what it finds.
 //! - [`rare_event`]: importance-sampling estimates of a failure probability too small for
 //!   plain Monte Carlo to count (cross-entropy adapted proposals), with an interval.
+//! - [`flight`]: the switching flights of Section 5.5.1 on the nonlinear B747, each trial
+//!   flown through `fdi_observer::ClosedLoop` with the judge as its `Recorder`: an oracle
+//!   FDI (the thesis's drawn detection delay) or the observer (`FdiMode::Observer`, with
+//!   per-trial detection, isolation and false-alarm records). This crate has no stepping
+//!   loop of its own.
 //!
 //! ## Examples
 //! - `cargo run --release -p montecarlo --example rudder_campaign`: a 2 x 2-cell switching
@@ -52,7 +57,7 @@
 //!         xdot[6] = -0.5 * x[6];
 //!         judge.observe(t, &x, &xdot, 1.0).map_err(|e| e.to_string())?;
 //!     }
-//!     Ok(TrialOutcome { verdict: judge.verdict(), drawn: [("phi0".to_string(), phi0)].into() })
+//!     Ok(TrialOutcome { verdict: judge.verdict(), drawn: [("phi0".to_string(), phi0)].into(), fdi: None })
 //! };
 //! let dir = std::env::temp_dir().join(format!("montecarlo-doc-{}", std::process::id()));
 //! let summary = run_campaign(&plan, Shard::ALL, &dir, 0.95, trial, &|_, _| {}).unwrap();

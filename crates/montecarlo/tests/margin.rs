@@ -33,6 +33,8 @@ fn spec() -> SwitchingCampaignSpec {
         design_model: None,
         search: None,
         replay: None,
+        fdi: Default::default(),
+        observer: None,
     }
 }
 
