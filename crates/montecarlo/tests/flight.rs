@@ -358,3 +358,63 @@ fn the_observer_finds_the_elevator_group_and_the_switch_follows_its_isolation() 
         "detected {detect}, isolated {isolate}, switched {switch}"
     );
 }
+
+/// The slow divergence of a gain designed on the printed engine columns is gone for good:
+/// with Figure 5.7's weights, initial-deviation box and step, the nominal gain designed on
+/// the physical engine columns flies 4000 s fault-free (the printed-engine design's heading
+/// mode would have grown by exp(0.0017 * 4000) = 900 by then) and ends at trim, in two
+/// trials of the box.
+#[test]
+fn a_4000_second_fault_free_flight_ends_at_trim() {
+    let mut s = spec();
+    s.flight.duration = 4000.0;
+    s.flight.dt = 0.01;
+    s.fault_levels = vec![0.0];
+    let flight = SwitchingFlight::new(s).unwrap();
+    for trial in 0..2 {
+        let mut first = [0.0f64; 10];
+        let mut last = [0.0f64; 10];
+        let mut end = 0.0f64;
+        let outcome = flight
+            .fly(
+                &cell(0.0, "nominal"),
+                &mut trial_rng(11, trial),
+                &mut |sample| {
+                    let d = |i: usize| (sample.x[i] - flight.x_trim[i]).abs();
+                    end = end.max(sample.t);
+                    for (i, f) in first.iter_mut().enumerate() {
+                        if sample.t < 10.0 {
+                            *f = f.max(d(i));
+                        }
+                    }
+                    if sample.t >= 3900.0 {
+                        for (i, l) in last.iter_mut().enumerate() {
+                            *l = l.max(d(i));
+                        }
+                    }
+                },
+            )
+            .unwrap();
+        assert_eq!(
+            outcome.verdict.indicator,
+            Indicator::StableSafe,
+            "trial {trial}: {:?}",
+            outcome.verdict
+        );
+        assert!(end > 3999.0, "trial {trial}: the flight ended at {end} s");
+        // The initial deviation is there, and over the last 100 s every state is within
+        // 1e-9 of trim (SI units and radians) and a millionth of where it started.
+        assert!(
+            first[9] > 1.0,
+            "trial {trial}: altitude deviation {first:?}"
+        );
+        for i in 0..10 {
+            assert!(
+                last[i] < 1e-9 && last[i] <= 1e-6 * first[i].max(1e-3),
+                "trial {trial}, state {i}: {:e} over the last 100 s (start {:e})",
+                last[i],
+                first[i]
+            );
+        }
+    }
+}
