@@ -424,6 +424,7 @@ impl Recorder for TimeSeries {
 /// Why the run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum StopReason {
     Completed,
     /// `|x_state|` exceeded the divergence limit (or became NaN) at `time`.

@@ -160,7 +160,8 @@ pub struct JudgeSettings {
     pub growth: GrowthTest,
 }
 
-/// Table 5.2.
+/// Table 5.2: the three classes of a flight (complete by definition, so not
+/// `#[non_exhaustive]`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Indicator {
