@@ -7,8 +7,8 @@ use crate::FtcError;
 use faer::Mat;
 use ftc_core::LinearModel;
 use lft_uncertainty::RobustProblem;
+pub use lmi_synthesis::analysis::AnalysisSpec;
 use lmi_synthesis::analysis::{analyze_problem, ModelSource};
-pub use lmi_synthesis::analysis::{AnalysisSpec, FaultBox};
 use lmi_synthesis::{AnalyzeOptions, MarginReport, MarginSummary};
 use std::path::Path;
 

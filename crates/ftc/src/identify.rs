@@ -13,7 +13,9 @@
 
 use crate::FtcError;
 use lft_uncertainty::report::IdentificationReport;
-use lft_uncertainty::study::{grouping_named, identify_models, models_from_tables, ModelMatrices};
+use lft_uncertainty::study::{
+    grouping_named, identify_models, models_from_tables, Linearizations, ModelMatrices,
+};
 use lft_uncertainty::{Grouping, IdentifyOptions};
 use serde::Deserialize;
 use std::path::Path;
@@ -32,11 +34,8 @@ struct IdentifyFile {
     model: Vec<ModelMatrices>,
 }
 
-/// Linearized models `(A_i, B_i)`, in file order.
-pub type Models = lft_uncertainty::study::Linearizations;
-
 /// The models of an identification file, in file order, `B` with 0 columns when absent.
-pub fn load_models(path: &Path) -> Result<Models, FtcError> {
+pub fn load_models(path: &Path) -> Result<Linearizations, FtcError> {
     let text = crate::scenario::read_text(path)?;
     let file: IdentifyFile = toml::from_str(&text)
         .map_err(|e| FtcError::Input(format!("{}: {}", path.display(), e.message())))?;

@@ -438,6 +438,9 @@ impl DesignStudy {
             polytope,
             designs: Vec::with_capacity(entries.len()),
         };
+        let known = (norm_bounded != NormBoundedSource::Identification)
+            .then(|| study.design_model(None))
+            .transpose()?;
         for (i, d) in entries.iter().enumerate() {
             let key = design_key(i, d);
             if entries[..i].iter().any(|o| o.name == d.name) {
@@ -463,20 +466,28 @@ impl DesignStudy {
                     format!("{key}: bound and check_P belong to method = \"lyapunov_inequality\""),
                 ));
             }
-            study.check_entry(&key, d, kind)?;
+            study.check_entry(&key, d, kind, known.as_ref())?;
             study.designs.push((d.clone(), kind));
         }
         Ok(study)
     }
 
-    fn check_entry(&self, key: &str, d: &DesignSpec, kind: MethodKind) -> Result<(), StudyError> {
+    /// `known` is the model the designs will see, when it is known before the
+    /// identification runs (every source but `identification`).
+    fn check_entry(
+        &self,
+        key: &str,
+        d: &DesignSpec,
+        kind: MethodKind,
+        known: Option<&LinearModel>,
+    ) -> Result<(), StudyError> {
         let identified = self.norm_bounded == NormBoundedSource::Identification;
         let box_polytope = matches!(self.polytope, PolytopeSource::DeltaBox);
         match kind {
             MethodKind::LyapunovInequality => {
                 check_lyapunov_keys(key, d)?;
-                if box_polytope && !identified {
-                    box_vertices(key, &self.design_model(None)?)?;
+                if let (true, Some(model)) = (box_polytope, known) {
+                    box_vertices(key, model)?;
                 }
                 Ok(())
             }
@@ -493,12 +504,11 @@ impl DesignStudy {
                 // Actuator names, weights and fault counts are checked against the model
                 // the design will see; an identified model exists only after the
                 // identification, so those checks happen in `run`.
-                if !identified {
-                    let model = self.design_model(None)?;
-                    check_design_inputs(key, d, &model)?;
+                if let Some(model) = known {
+                    check_design_inputs(key, d, model)?;
                     // The Δ box must be small enough to enumerate before the first design.
                     if method == DesignMethod::Polytopic && box_polytope {
-                        box_vertices(key, &model)?;
+                        box_vertices(key, model)?;
                     }
                 }
                 Ok(())
