@@ -341,7 +341,7 @@ pub fn run_parsed(
             files.extend(o.files.iter().cloned());
             if bank.is_none() {
                 let model = ftc_core::LinearModel::from_toml_str(flight.design_model().toml())?;
-                bank = Some(analyze::GainSet::of_bank(&model, &flight.bank));
+                bank = Some(analyze::gain_set(&model, &flight.bank));
             }
             Some(o)
         }

@@ -102,13 +102,6 @@ pub enum FtcError {
     /// The envelope sweep or its identification failed.
     #[error(transparent)]
     Envelope(Box<b747_dynamics::envelope::EnvelopeError>),
-    /// The margin of gain `name` of a scenario's bank could not be computed.
-    #[error("analysis of `{name}`: {source}")]
-    BankAnalysis {
-        name: String,
-        #[source]
-        source: Box<lmi_synthesis::LmiError>,
-    },
     /// A number of a file or flag out of its range.
     #[error(transparent)]
     Value(#[from] ftc_core::ValueError),

@@ -178,7 +178,7 @@ pub fn run_checked(
     }
     let report = result.report(&files);
     files.extend(ftc_report::simulation::render(&plots, &result, out)?);
-    let bank = crate::analyze::GainSet::of_bank(&model, &result.bank);
+    let bank = crate::analyze::gain_set(&model, &result.bank);
     Ok((
         SimulationSummary {
             scenario: meta.name,

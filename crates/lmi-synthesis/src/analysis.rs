@@ -4,7 +4,10 @@
 //! scenario's bank by name, or the whole bank. This module checks the spec and builds the
 //! [`RobustProblem`]; [`crate::analyze`] computes the margin.
 
-use crate::{analyze, AnalyzeOptions, CertificateChoice, LmiCertificate, LmiError, MarginReport};
+use crate::{
+    analyze, gain_margin, AnalyzeOptions, CertificateChoice, LmiCertificate, LmiError,
+    MarginReport, MarginSummary,
+};
 use faer::Mat;
 use ftc_core::matrix::from_rows;
 use ftc_core::LinearModel;
@@ -86,6 +89,27 @@ pub enum AnalysisError {
     /// The analysis itself failed.
     #[error("{0}")]
     Analysis(#[from] LmiError),
+    /// The model file of a model-and-gain spec could not be read.
+    #[error("{0}")]
+    Model(#[from] ftc_core::ModelError),
+    /// Entry `key` (`analyses[i]`) of a scenario was refused.
+    #[error("{key}: {source}")]
+    Entry {
+        /// Where the entry is: `analyses[i]`.
+        key: String,
+        /// Why it was refused.
+        #[source]
+        source: Box<AnalysisError>,
+    },
+    /// The margin of gain `name` of a scenario's bank could not be computed.
+    #[error("analysis of `{name}`: {source}")]
+    Gain {
+        /// The gain's name in the bank.
+        name: String,
+        /// What the margin computation reported.
+        #[source]
+        source: Box<LmiError>,
+    },
 }
 
 fn invalid(message: impl Into<String>) -> AnalysisError {
@@ -248,4 +272,111 @@ pub fn analyze_problem(
         &r,
         started.elapsed().as_secs_f64(),
     ))
+}
+
+/// A gain of a scenario's bank, with the faults it was designed for (input index and largest
+/// loss of effectiveness): the fault box its margin is certified over.
+#[derive(Debug, Clone)]
+pub struct NamedGain {
+    /// Its name in the bank (what `gain = "..."` refers to).
+    pub name: String,
+    /// The state feedback `u = K x`, inputs x states of the set's model.
+    pub k: Mat<f64>,
+    /// `(input, eps_max)` of each actuator it was designed to lose.
+    pub faults: Vec<(usize, f64)>,
+}
+
+/// The bank of a simulation or a campaign, on the model its gains were designed on.
+#[derive(Debug, Clone)]
+pub struct GainSet {
+    /// The design model (its Δ box is the uncertainty the margins are certified over).
+    pub model: LinearModel,
+    /// The gains, in bank order.
+    pub gains: Vec<NamedGain>,
+}
+
+/// Checks a scenario's `[[analyses]]` before anything runs: each entry is a closed loop of its
+/// own (`A E F` or a model with `K`, built by `problem_of`, which loads the model), or names a
+/// gain of the bank (`gain`), or asks for all of them (`bank`); `bank_names` are the gains of
+/// the scenario's bank (`None`: it has none). Errors carry the entry's key `analyses[i]`.
+pub fn check_analyses(
+    specs: &[AnalysisSpec],
+    bank_names: Option<&[String]>,
+    problem_of: impl Fn(&AnalysisSpec) -> Result<RobustProblem, AnalysisError>,
+) -> Result<(), AnalysisError> {
+    for (i, spec) in specs.iter().enumerate() {
+        let key = format!("analyses[{i}]");
+        let at = |source| AnalysisError::Entry {
+            key: key.clone(),
+            source: Box::new(source),
+        };
+        spec.certificate_choice().map_err(at)?;
+        if spec.by_bank() {
+            // Its errors name the entry already.
+            spec.check_bank_entry(&key, bank_names)?;
+        } else {
+            problem_of(spec).map_err(at)?;
+        }
+    }
+    Ok(())
+}
+
+/// One margin to compute.
+enum Job<'a> {
+    Spec(&'a AnalysisSpec),
+    Gain(&'a LinearModel, &'a NamedGain),
+}
+
+/// Runs `[[analyses]]` (checked by [`check_analyses`]), the gains of the bank from `bank`,
+/// in parallel with rayon: each takes seconds on the B747. Returns one summary per margin, in
+/// the order of the entries (a `bank = true` entry gives one per gain, in bank order).
+pub fn run_analyses(
+    specs: &[AnalysisSpec],
+    bank: Option<&GainSet>,
+    problem_of: impl Fn(&AnalysisSpec) -> Result<RobustProblem, AnalysisError> + Sync,
+) -> Result<Vec<MarginSummary>, AnalysisError> {
+    use rayon::prelude::*;
+    let mut jobs: Vec<(String, Job)> = vec![];
+    for spec in specs {
+        match (&spec.gain, spec.bank, bank) {
+            (Some(g), _, Some(set)) => {
+                let gain =
+                    set.gains.iter().find(|x| &x.name == g).ok_or_else(|| {
+                        invalid(format!("analyses: `{g}` is not a gain of the bank"))
+                    })?;
+                let name = spec.name.clone().unwrap_or_else(|| g.clone());
+                jobs.push((name, Job::Gain(&set.model, gain)));
+            }
+            (None, true, Some(set)) => jobs.extend(
+                set.gains
+                    .iter()
+                    .map(|gain| (gain.name.clone(), Job::Gain(&set.model, gain))),
+            ),
+            _ => jobs.push((
+                spec.name.clone().unwrap_or_else(|| "analysis".into()),
+                Job::Spec(spec),
+            )),
+        }
+    }
+    jobs.par_iter()
+        .map(|(name, job)| {
+            let report = match job {
+                Job::Spec(spec) => {
+                    analyze_problem(name, &problem_of(spec)?, spec.certificate_choice()?)?
+                }
+                Job::Gain(model, gain) => gain_margin(
+                    name,
+                    model,
+                    gain.k.as_ref(),
+                    &gain.faults,
+                    &AnalyzeOptions::default(),
+                )
+                .map_err(|source| AnalysisError::Gain {
+                    name: name.clone(),
+                    source: Box::new(source),
+                })?,
+            };
+            Ok(MarginSummary::from(&report))
+        })
+        .collect()
 }
