@@ -106,6 +106,23 @@ impl ModelSpec {
     }
 }
 
+impl ModelSpec {
+    /// The nonlinear B747 this section trims (`aircraft = "b747"` with `trim`), linearized
+    /// there, and the aircraft about that trim ([`trimmed_b747`]), for a simulation that flies
+    /// the aircraft itself; `flown_by` names that simulation in the error.
+    pub fn flown_aircraft(
+        &self,
+        flown_by: &str,
+    ) -> Result<(LinearModel, TrimmedB747), ModelSpecError> {
+        match self.aircraft_trim()? {
+            Some(t) => trimmed_b747(t),
+            None => Err(ModelSpecError::Invalid(format!(
+                "{flown_by} flies the aircraft of [model] aircraft = \"b747\" with trim = {{ speed, altitude, gamma_deg }}; give that [model]"
+            ))),
+        }
+    }
+}
+
 /// The nonlinear B747 trimmed at `t` and linearized there (a model with the thesis's states
 /// and inputs, in the Appendix B order and units, without norm-bounded uncertainty), and the
 /// aircraft about the same trim point.

@@ -18,6 +18,8 @@
 //! - [`simulation`]: the `[[plots]]` of a simulation (its spec, checked against the model
 //!   before the flight, and drawn from `fdi_observer`'s result).
 //! - [`index`]: the `index.html` and `index.md` over many scenarios (`ftc reproduce`).
+//! - [`summary`]: one scenario's `summary.json`, text report and `index.html`, holding the
+//!   reports of every study it ran.
 //!
 //! ```
 //! use ftc_report::{write_figure, Figure, Line, LineColor, Panel};
@@ -53,6 +55,7 @@ pub mod figure;
 pub mod html;
 pub mod index;
 pub mod simulation;
+pub mod summary;
 
 pub use eigenvalues::SpectrumPoint;
 pub use figure::{write_figure, Figure, Line, LineColor, Panel};

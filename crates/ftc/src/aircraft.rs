@@ -10,8 +10,11 @@ use b747_dynamics::{linearize, trim, Aircraft, TrimRequest};
 /// The flight condition given on the command line.
 #[derive(Debug, Clone, Copy)]
 pub struct Condition {
+    /// True airspeed, m/s.
     pub speed: f64,
+    /// Altitude, m.
     pub altitude: f64,
+    /// Flight-path angle, degrees (positive climbing).
     pub gamma_deg: f64,
     /// Stabilizer setting held in trim, degrees (default: the data file's reference, 0).
     pub stabilizer_deg: Option<f64>,

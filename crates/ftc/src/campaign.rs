@@ -17,8 +17,11 @@ use std::path::{Path, PathBuf};
 /// (split off by [`crate::scenario::Scenario::into_parts`]).
 #[derive(Debug, Clone)]
 pub struct CampaignScenario {
+    /// `[scenario]`.
     pub scenario: Meta,
+    /// `[campaign]`: the experiment, checked and flown by `montecarlo`.
     pub campaign: SwitchingCampaignSpec,
+    /// `[report]`: the confidence level of the profile's bounds.
     pub report: ReportSpec,
     /// Single flights to record and plot (Figures 5.5 and 5.6).
     pub flights: Vec<RecordedFlight>,

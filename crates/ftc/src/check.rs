@@ -7,44 +7,17 @@
 //! `montecarlo` checks the spec), but flies nothing.
 //!
 //! `ftc run` then runs the studies in that order into one directory and writes one
-//! `summary.json` ([`ScenarioSummary`]) and an `index.html` for the whole scenario.
+//! `summary.json` (`ftc_report::summary::ScenarioSummary`) and an `index.html` for the whole scenario.
 
 use crate::analyze;
-use crate::campaign::{self, CampaignReport};
-use crate::scenario::{self, Meta, Scenario, ScenarioParts};
-use crate::simulation::{self, SimulationSummary};
+use crate::campaign;
+use crate::scenario::{self, Scenario, ScenarioParts};
+use crate::simulation;
 use crate::study;
 use crate::FtcError;
+pub use ftc_report::summary::{ScenarioSummary, Study};
 use serde::Serialize;
 use std::path::Path;
-
-/// The studies a scenario can hold, in the order `ftc run` runs them.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Study {
-    /// `[identification]`: Section 2.3.1.
-    Identification,
-    /// `[[designs]]`: controller designs and Example 3's inequality.
-    Designs,
-    /// `[simulation]`: the FDI and switching loop on the linear model.
-    Simulation,
-    /// `[campaign]`: Monte Carlo on the nonlinear B747.
-    Campaign,
-    /// `[[analyses]]`: certified robust stability margins.
-    Analyses,
-}
-
-impl Study {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Study::Identification => "identification",
-            Study::Designs => "designs",
-            Study::Simulation => "simulation",
-            Study::Campaign => "campaign",
-            Study::Analyses => "analyses",
-        }
-    }
-}
 
 impl ScenarioParts {
     /// The studies present, in run order.
@@ -70,7 +43,9 @@ impl ScenarioParts {
 /// What `ftc check` says about a valid file.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 pub struct CheckOutcome {
+    /// `[scenario] name`.
     pub scenario: String,
+    /// The studies the file holds, in run order.
     pub studies: Vec<Study>,
 }
 
@@ -189,109 +164,6 @@ pub fn check_file(path: &Path) -> Result<CheckOutcome, FtcError> {
     check_parsed(&parse_file(path)?, Some(path))
 }
 
-/// `DIR/summary.json`: the whole scenario's results, one key per study it holds
-/// (documented in `docs/scenarios.md`).
-#[derive(Debug, Serialize)]
-pub struct ScenarioSummary {
-    pub scenario: String,
-    pub title: String,
-    pub thesis: String,
-    pub description: String,
-    /// What the thesis reports (from the scenario file), shown beside this run's numbers.
-    pub thesis_reports: Vec<String>,
-    pub studies: Vec<Study>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub identification: Option<study::IdentificationOutput>,
-    #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub designs: Vec<lmi_synthesis::study::DesignResult>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub simulation: Option<SimulationSummary>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub campaign: Option<CampaignReport>,
-    /// `[[analyses]]`: the certified robust margins.
-    #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub analyses: Vec<lmi_synthesis::MarginSummary>,
-    /// Every file written, relative to the output directory.
-    pub files: Vec<String>,
-}
-
-impl ScenarioSummary {
-    /// A summary of `meta` with no results yet; `files` are the studies' files, to which
-    /// `summary.json` and `index.html` are added.
-    fn empty(meta: Meta, studies: Vec<Study>, mut files: Vec<String>) -> Self {
-        files.push("summary.json".into());
-        files.push("index.html".into());
-        Self {
-            scenario: meta.name,
-            title: meta.title,
-            thesis: meta.thesis,
-            description: meta.description,
-            thesis_reports: meta.thesis_reports,
-            studies,
-            identification: None,
-            designs: vec![],
-            simulation: None,
-            campaign: None,
-            analyses: vec![],
-            files,
-        }
-    }
-
-    /// The key numbers of every study, one line each.
-    pub fn numbers(&self) -> Vec<String> {
-        let mut v = study::numbers(self.identification.as_ref(), &self.designs);
-        if let Some(s) = &self.simulation {
-            v.extend(s.report.lines());
-        }
-        if let Some(c) = &self.campaign {
-            v.extend(c.lines());
-        }
-        v.extend(
-            self.analyses
-                .iter()
-                .map(|m| format!("{}: {}", m.name, m.to_line())),
-        );
-        v
-    }
-
-    /// The readable report of `ftc run`.
-    pub fn to_text(&self) -> String {
-        let mut s = String::new();
-        let study = study::numbers(self.identification.as_ref(), &self.designs);
-        if !study.is_empty() {
-            if self.simulation.is_none() && self.campaign.is_none() {
-                s.push_str(&format!("scenario {}", self.scenario));
-                if !self.thesis.is_empty() {
-                    s.push_str(&format!(" ({})", self.thesis));
-                }
-                s.push('\n');
-            }
-            for line in study {
-                s.push_str(&format!("  {line}\n"));
-            }
-        }
-        if let Some(f) = &self.simulation {
-            s.push_str(&f.to_text());
-            if !s.ends_with('\n') {
-                s.push('\n');
-            }
-        }
-        if let Some(c) = &self.campaign {
-            s.push_str(&c.to_text());
-        }
-        for m in &self.analyses {
-            s.push_str(&format!("{}: {}\n", m.name, m.to_line()));
-        }
-        s.push_str(&format!("wrote {}", self.files.join(", ")));
-        s
-    }
-
-    /// Whether every design and every design's verification passed.
-    pub fn all_verified(&self) -> bool {
-        self.designs.iter().all(|r| r.passed)
-    }
-}
-
 /// Checks and runs a parsed scenario into `out` (`shard`: campaigns only), the path of
 /// `ftc run` and `ftc reproduce`; `path` names the file in errors. Writes `summary.json`
 /// and `index.html`.
@@ -363,30 +235,8 @@ pub fn run_parsed(
         analyses,
         ..ScenarioSummary::empty(parts.meta, studies, files)
     };
-    write_summary(&summary, out)?;
+    summary.write(out)?;
     Ok(summary)
-}
-
-/// Writes `summary.json` and `index.html` of a scenario run into `out`.
-pub fn write_summary(summary: &ScenarioSummary, out: &Path) -> Result<(), FtcError> {
-    let json = serde_json::to_string_pretty(summary).map_err(|e| FtcError::Input(e.to_string()))?;
-    let write = |name: &str, text: String| {
-        let p = out.join(name);
-        std::fs::write(&p, text).map_err(FtcError::io("write", &p))
-    };
-    write("summary.json", json)?;
-    let studies: Vec<&str> = summary.studies.iter().map(|s| s.as_str()).collect();
-    let page = ftc_report::html::ScenarioPage {
-        scenario: &summary.scenario,
-        title: &summary.title,
-        thesis: &summary.thesis,
-        description: &summary.description,
-        thesis_reports: &summary.thesis_reports,
-        studies: &studies,
-        numbers: &summary.numbers(),
-        files: &summary.files,
-    };
-    write("index.html", ftc_report::html::scenario_page(&page))
 }
 
 /// `ftc run FILE --out DIR [--shard i/n]`.
@@ -409,6 +259,6 @@ pub fn merge_file(
         campaign: Some(o),
         ..ScenarioSummary::empty(parsed.meta, vec![Study::Campaign], files)
     };
-    write_summary(&summary, out)?;
+    summary.write(out)?;
     Ok(summary)
 }

@@ -13,9 +13,13 @@ pub const APPENDIX_B_MODEL: &str = b747_dynamics::calibration::APPENDIX_B_TOML;
 
 /// A CARE problem `A'X + XA - XBR⁻¹B'X + Q = 0` read from TOML.
 pub struct CareProblem {
+    /// `A`, n x n.
     pub a: Mat<f64>,
+    /// `B`, n x m.
     pub b: Mat<f64>,
+    /// `Q`, n x n, symmetric positive semidefinite.
     pub q: Mat<f64>,
+    /// `R`, m x m, symmetric positive definite.
     pub r: Mat<f64>,
 }
 

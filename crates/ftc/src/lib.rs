@@ -48,6 +48,8 @@
 //! assert_eq!(model.input_index("rudder"), Some(2));
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod aircraft;
 pub mod analyze;
 pub mod campaign;
@@ -77,7 +79,9 @@ pub enum FtcError {
     Io {
         /// What was being done: read, write, create, remove.
         action: &'static str,
+        /// The file or directory.
         path: std::path::PathBuf,
+        /// What the file system said.
         #[source]
         source: std::io::Error,
     },
@@ -111,7 +115,9 @@ pub enum FtcError {
     /// An error about the scenario file `path`.
     #[error("{}: {source}", path.display())]
     InFile {
+        /// The scenario file.
         path: std::path::PathBuf,
+        /// What is wrong in it.
         #[source]
         source: Box<FtcError>,
     },

@@ -27,53 +27,52 @@ use fdi_observer::simulation::spec::{
 };
 use fdi_observer::simulation::SimulationSpec;
 pub use ftc_report::simulation::{PanelSpec, PlotSpec};
+pub use ftc_report::summary::Meta;
 use lft_uncertainty::study::IdentificationSpec;
 use lmi_synthesis::study::{DesignSpec, UncertaintySpec};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
-/// `[scenario]`: what this file reproduces.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Meta {
-    pub name: String,
-    #[serde(default)]
-    pub title: String,
-    /// The thesis figure or table it reproduces, e.g. "Figure 3.4".
-    #[serde(default)]
-    pub thesis: String,
-    #[serde(default)]
-    pub description: String,
-    /// What the thesis reports for it, one line each (shown beside this run's numbers in
-    /// the reports).
-    #[serde(default)]
-    pub thesis_reports: Vec<String>,
-}
-
 /// A whole scenario file, every section optional but `[scenario]`.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
+    /// `[scenario]`: name, title, thesis reference.
     pub scenario: Meta,
+    /// `[model]`: the linear model of the designs and the simulation (default Appendix B).
     #[serde(default)]
     pub model: ModelSpec,
+    /// `[uncertainty]`: the norm-bounded model the robust designs use.
     pub uncertainty: Option<UncertaintySpec>,
+    /// `[identification]`: Section 2.3.1's black-box identification.
     pub identification: Option<IdentificationSpec>,
+    /// `[[designs]]`: controller designs, each verified.
     #[serde(default)]
     pub designs: Vec<DesignSpec>,
+    /// `[sensors]`: the simulation's measured outputs, noise and sensor faults.
     pub sensors: Option<SensorsSection>,
+    /// `[controllers]`: the simulation's bank.
     pub controllers: Option<ControllersSection>,
+    /// `[fdi]`: the residual generator and thresholds.
     pub fdi: Option<FdiSection>,
+    /// `[supervisor]`: switching delay and logic.
     pub supervisor: Option<SupervisorSection>,
+    /// `[[faults]]`: the actuator faults of the simulation.
     #[serde(default)]
     pub faults: Vec<FaultSpec>,
+    /// `[simulation]`: step, duration, plant.
     pub simulation: Option<SimulationSection>,
+    /// `[[runs]]`: the simulation's runs (one flight each).
     #[serde(default)]
     pub runs: Vec<RunSpec>,
+    /// `[[plots]]`: the simulation's figures.
     #[serde(default)]
     pub plots: Vec<PlotSpec>,
+    /// `[campaign]`: Monte Carlo on the nonlinear B747.
     pub campaign: Option<montecarlo::flight::SwitchingCampaignSpec>,
+    /// `[report]`: the campaign profile's confidence level.
     pub report: Option<montecarlo::study::ReportSpec>,
+    /// `[[flights]]`: single campaign flights to record and plot.
     #[serde(default)]
     pub flights: Vec<montecarlo::study::RecordedFlight>,
     /// Robust stability margins: of closed loops given here, or of the bank's gains.
@@ -87,10 +86,13 @@ pub struct Scenario {
 /// The studies of a scenario, each with the sections it reads.
 #[derive(Debug, Clone)]
 pub struct ScenarioParts {
+    /// `[scenario]`.
     pub meta: Meta,
     /// `[identification]` and `[[designs]]` over `[model]` and `[uncertainty]`.
     pub study: Option<crate::study::StudyScenario>,
+    /// `[simulation]` with its sections.
     pub simulation: Option<SimulationScenario>,
+    /// `[campaign]` with `[report]` and `[[flights]]`.
     pub campaign: Option<crate::campaign::CampaignScenario>,
     /// `[[analyses]]`, run last (they may name the bank's gains).
     pub analyses: Vec<crate::analyze::AnalysisSpec>,
@@ -156,6 +158,8 @@ impl Scenario {
         Ok(())
     }
 
+    /// Splits the file into its studies ([`ScenarioParts`]); a section without its study,
+    /// or a file without any study, is an error that says what to add.
     pub fn into_parts(mut self) -> Result<ScenarioParts, FtcError> {
         self.check_output_names()?;
         let simulation = self.simulation_part()?;
@@ -286,11 +290,15 @@ fn base_dir_of(path: &Path) -> PathBuf {
 /// The flight-simulation part of a scenario (`[simulation]` and the sections it reads).
 #[derive(Debug, Clone)]
 pub struct SimulationScenario {
+    /// `[scenario]`.
     pub scenario: Meta,
+    /// `[model]`: the linear model, or the aircraft `plant = "nonlinear_b747"` flies.
     pub model: ModelSpec,
     /// The sections `fdi_observer::simulation` checks and flies.
     pub spec: SimulationSpec,
+    /// `[[plots]]`, drawn by `ftc-report` after the runs.
     pub plots: Vec<PlotSpec>,
+    /// The scenario file (model paths are relative to its directory).
     pub path: PathBuf,
 }
 

@@ -4,42 +4,21 @@
 
 use crate::scenario::SimulationScenario;
 use crate::FtcError;
+use fdi_observer::simulation::spec::FlownPlant;
 use fdi_observer::simulation::{
-    check_simulation, CheckedSimulation, GainDesigner, SimulationReport, SimulationResult,
+    check_simulation, CheckedSimulation, GainDesigner, SimulationResult,
 };
 use fdi_observer::{BankedGain, DesignedFor};
 use ftc_core::{ActuatorFault, LinearModel};
-use serde::Serialize;
+pub use ftc_report::summary::SimulationSummary;
 use std::path::Path;
-
-/// `DIR/summary.json`'s `simulation` (documented in `docs/cli.md`).
-#[derive(Debug, Serialize)]
-pub struct SimulationSummary {
-    pub scenario: String,
-    pub title: String,
-    pub thesis: String,
-    #[serde(flatten)]
-    pub report: SimulationReport,
-    pub files: Vec<String>,
-}
-
-impl SimulationSummary {
-    pub fn to_text(&self) -> String {
-        format!(
-            "scenario {} ({}): {}\n{}files: {}",
-            self.scenario,
-            self.thesis,
-            self.title,
-            self.report.to_text(),
-            self.files.join(", ")
-        )
-    }
-}
 
 /// A scenario's simulation checked against its model before anything is computed, with the
 /// aircraft it flies when that is not the linear model.
 pub struct CheckedScenario {
+    /// The sections as read.
     pub scenario: SimulationScenario,
+    /// The simulation checked against its model by `fdi_observer::simulation`.
     pub simulation: CheckedSimulation,
     /// `plant = "nonlinear_b747"`: the aircraft flown instead of the linear model.
     nonlinear: Option<b747_dynamics::model_spec::TrimmedB747>,
@@ -48,24 +27,13 @@ pub struct CheckedScenario {
 /// Checks a parsed scenario's simulation against its model (the one validation of `ftc run`
 /// and `ftc check`). Reads the model file if the scenario names one; designs nothing.
 pub fn check_scenario(scenario: SimulationScenario) -> Result<CheckedScenario, FtcError> {
-    let (model, nonlinear) = match scenario.spec.simulation.plant.as_str() {
-        "linear" => (scenario.model.linear_model(&scenario.base_dir())?, None),
-        "nonlinear_b747" => {
-            let trim = match (&scenario.model.aircraft, &scenario.model.trim) {
-                (Some(a), Some(t)) if a == "b747" => *t,
-                _ => {
-                    return Err(FtcError::Input(
-                        "simulation.plant = \"nonlinear_b747\" flies the aircraft of [model] aircraft = \"b747\" with trim = { speed, altitude, gamma_deg }; give that [model]".into(),
-                    ))
-                }
-            };
-            let (model, plant) = b747_dynamics::model_spec::trimmed_b747(trim)?;
+    let (model, nonlinear) = match scenario.spec.simulation.plant {
+        FlownPlant::Linear => (scenario.model.linear_model(&scenario.base_dir())?, None),
+        FlownPlant::NonlinearB747 => {
+            let (model, plant) = scenario
+                .model
+                .flown_aircraft("simulation.plant = \"nonlinear_b747\"")?;
             (model, Some(plant))
-        }
-        other => {
-            return Err(FtcError::Input(format!(
-                "simulation.plant = \"{other}\": use linear or nonlinear_b747"
-            )))
         }
     };
     let simulation = check_simulation(scenario.spec.clone(), model)?;
@@ -138,7 +106,8 @@ pub fn fly_checked(checked: CheckedScenario) -> Result<SimulationResult, FtcErro
 }
 
 /// An error about the scenario file `path` (its keys, or a study of it that failed), named
-/// after it; errors of the model file and of the aircraft's trim stay as they are.
+/// after it; errors of the model file and of the aircraft's trim name their own file or
+/// point, and stay as they are.
 pub(crate) fn in_file(path: &Path, e: FtcError) -> FtcError {
     match e {
         e @ (FtcError::Input(_)
@@ -148,10 +117,13 @@ pub(crate) fn in_file(path: &Path, e: FtcError) -> FtcError {
         | FtcError::Analysis(_)
         | FtcError::Campaign(_)
         | FtcError::Value(_)
-        | FtcError::Report(_)) => FtcError::InFile {
-            path: path.to_owned(),
-            source: Box::new(e),
-        },
+        | FtcError::Report(_)
+        | FtcError::ModelSpec(b747_dynamics::model_spec::ModelSpecError::Invalid(_))) => {
+            FtcError::InFile {
+                path: path.to_owned(),
+                source: Box::new(e),
+            }
+        }
         other => other,
     }
 }

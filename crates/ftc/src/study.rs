@@ -5,52 +5,39 @@
 //! `ftc-report`. This module reads the `file` an identification names and writes the files.
 
 use crate::FtcError;
-use b747_dynamics::envelope::{identify_envelope, EnvelopeReport};
+use b747_dynamics::envelope::identify_envelope;
 use ftc_core::LinearModel;
-use lft_uncertainty::report::IdentificationReport;
+pub use ftc_report::summary::IdentificationOutput;
 use lft_uncertainty::study::{identify_models, IdentificationSpec, Linearizations, Source};
 use lft_uncertainty::{IdentifyOptions, NormBoundedModel};
 use lmi_synthesis::study::{
     DesignResult, DesignSpec, DesignStudy, IdentificationFacts, Identified, UncertaintySpec,
 };
-use serde::Serialize;
 use std::path::{Path, PathBuf};
-
-/// What the identification found.
-#[derive(Debug, Serialize)]
-#[serde(tag = "source", rename_all = "snake_case")]
-pub enum IdentificationOutput {
-    /// Listed linearizations (`models` or `file`).
-    Models(Box<IdentificationReport>),
-    /// The nonlinear B747's envelope, trimmed and linearized on a grid.
-    Envelope(Box<EnvelopeReport>),
-}
-
-impl IdentificationOutput {
-    /// The key numbers, one line each.
-    pub fn lines(&self) -> Vec<String> {
-        match self {
-            IdentificationOutput::Models(r) => r.lines(),
-            IdentificationOutput::Envelope(r) => r.lines(),
-        }
-    }
-}
 
 /// The identification and design part of a scenario.
 #[derive(Debug, Clone)]
 pub struct StudyScenario {
+    /// `[model]`: the model the designs are checked against.
     pub model: b747_dynamics::model_spec::ModelSpec,
+    /// `[uncertainty]`: the norm-bounded model of the robust designs.
     pub uncertainty: UncertaintySpec,
+    /// `[identification]`, if any.
     pub identification: Option<IdentificationSpec>,
+    /// `[[designs]]`.
     pub designs: Vec<DesignSpec>,
+    /// The directory model and linearization files are relative to.
     pub base_dir: PathBuf,
 }
 
 /// What the study part of a scenario produced (its parts go into `summary.json`).
 #[derive(Debug)]
 pub struct StudyReport {
+    /// What the identification found.
     pub identification: Option<IdentificationOutput>,
+    /// Each design with its verification.
     pub designs: Vec<DesignResult>,
+    /// The eigenvalue maps written, relative to the output directory.
     pub files: Vec<String>,
 }
 
@@ -178,15 +165,4 @@ pub fn run_study(checked: &CheckedStudy, out: &Path) -> Result<StudyReport, FtcE
         designs,
         files,
     })
-}
-
-/// The key numbers of an identification and designs, one line each (text report and the
-/// reports).
-pub fn numbers(
-    identification: Option<&IdentificationOutput>,
-    designs: &[DesignResult],
-) -> Vec<String> {
-    let mut v = identification.map_or_else(Vec::new, IdentificationOutput::lines);
-    v.extend(designs.iter().flat_map(DesignResult::lines));
-    v
 }

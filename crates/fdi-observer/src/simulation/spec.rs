@@ -193,12 +193,19 @@ pub struct SimulationSection {
     /// `"linear"` (default): fly `[model]`'s linear model (exact zero-order hold);
     /// `"nonlinear_b747"`: fly the nonlinear B747 of `[model] aircraft = "b747"` about its
     /// trim (RK4), with the bank and the residual generator designed on its linearization.
-    #[serde(default = "linear")]
-    pub plant: String,
+    #[serde(default)]
+    pub plant: FlownPlant,
 }
 
-fn linear() -> String {
-    "linear".into()
+/// `[simulation] plant`: which plant the runs fly.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FlownPlant {
+    /// `[model]`'s linear model, exact zero-order hold.
+    #[default]
+    Linear,
+    /// The nonlinear B747 of `[model] aircraft = "b747"` about its trim (RK4).
+    NonlinearB747,
 }
 
 fn one() -> usize {
