@@ -23,6 +23,8 @@
 //!   candidates), and the pinned [`Replay`](search::Replay) of what it finds.
 //! - [`rare_event`]: importance-sampling estimates of a failure probability too small for
 //!   plain Monte Carlo to count (cross-entropy adapted proposals), with an interval.
+//! - [`spectrum`]: the linearized closed loop of the flown aircraft with each gain of the
+//!   bank at the trim point (eigenvalues, the slowest mode), which no finite flight can show.
 //! - [`flight`]: the switching flights of Section 5.5.1 on the nonlinear B747, each trial
 //!   flown through `fdi_observer::ClosedLoop` with the judge as its `Recorder`: an oracle
 //!   FDI (the thesis's drawn detection delay) or the observer (`FdiMode::Observer`, with
@@ -74,5 +76,6 @@ pub mod flight;
 pub mod judge;
 pub mod rare_event;
 pub mod search;
+pub mod spectrum;
 pub mod stats;
 pub mod study;
