@@ -81,6 +81,8 @@ pub struct ThresholdLogic {
 }
 
 impl ThresholdLogic {
+    /// Checks the levels (at least one, positive, strictly increasing), `release_ratio` in
+    /// `(0, 1]` and `persistence >= 0` s; the logic starts at level 0 (no fault).
     pub fn new(cfg: ThresholdLevels) -> Result<Self, FdiError> {
         if cfg.levels.is_empty() {
             return Err(FdiError::InvalidParameter {
@@ -151,6 +153,7 @@ impl ThresholdLogic {
         self.level
     }
 
+    /// Back to level 0 with no pending crossing.
     pub fn reset(&mut self) {
         self.level = 0;
         self.above_since.iter_mut().for_each(|s| *s = None);
@@ -167,6 +170,8 @@ pub struct IntensityEstimator {
 }
 
 impl IntensityEstimator {
+    /// A window of `window_samples` samples (at least 1); an estimate needs at least
+    /// `ceil(min_fraction * window_samples)` samples with `|ū| >= min_input`.
     pub fn new(window_samples: usize, min_input: f64, min_fraction: f64) -> Self {
         let capacity = window_samples.max(1);
         Self {
@@ -177,6 +182,8 @@ impl IntensityEstimator {
         }
     }
 
+    /// Adds one sample: the raw residual `r` and the filtered input `ū` (both in the input's
+    /// unit), dropping the oldest once the window is full.
     pub fn push(&mut self, residual: f64, u_alpha: f64) {
         if self.samples.len() == self.capacity {
             self.samples.pop_front();
@@ -197,6 +204,7 @@ impl IntensityEstimator {
         (count >= self.min_count && den > 0.0).then(|| -num / den)
     }
 
+    /// Empties the window (the estimate restarts from the next sample).
     pub fn clear(&mut self) {
         self.samples.clear();
     }
@@ -205,8 +213,13 @@ impl IntensityEstimator {
 /// A threshold crossing (3.8): actuator `input` reached `level` at `time`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Detection {
+    /// The actuator (input index, 0-based).
     pub input: usize,
+    /// When, s: the sample at which the level was raised, or for an escalation the time
+    /// since which the estimate has stayed above the last verdict's.
     pub time: f64,
+    /// The threshold level `j` (1-based, `T_j` exceeded) reached; for an escalation, the
+    /// level the threshold logic is at.
     pub level: usize,
     /// True when it came from the estimate rising (worsening fault), not a threshold.
     pub escalation: bool,
@@ -216,17 +229,25 @@ pub struct Detection {
 /// estimated intensity `eps` (None when the input never became large enough to tell).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct IsolationVerdict {
+    /// The faulty actuator (input index, 0-based).
     pub input: usize,
+    /// Time of the detection the verdict answers, s.
     pub detect_time: f64,
+    /// When the verdict was issued, s (the supervisor's delays count from it).
     pub time: f64,
+    /// Highest threshold level reached while the verdict was pending (1-based).
     pub level: usize,
+    /// `ε̂` of `f_a = -ε u`, the least-squares estimate over the window after the settle
+    /// time; `None` when too few informative samples came before `max_isolation_wait`.
     pub eps: Option<f64>,
 }
 
 /// What the detector said at one sample.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct DetectorEvents {
+    /// Threshold crossings and escalations at this sample.
     pub detections: Vec<Detection>,
+    /// Isolation verdicts issued at this sample.
     pub verdicts: Vec<IsolationVerdict>,
 }
 
@@ -467,6 +488,8 @@ impl FaultDetector {
         }
     }
 
+    /// Forgets every level, filter state, estimate and pending verdict; the next
+    /// [`Self::update`] starts the residual filters from its residual, as the first one did.
     pub fn reset(&mut self) {
         self.started = false;
         for c in &mut self.channels {

@@ -105,65 +105,129 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum FdiError {
+    /// A matrix argument has the wrong dimensions.
     #[error("matrix `{what}` is {rows}x{cols} but must be {expected_rows}x{expected_cols}")]
     Shape {
+        /// Which matrix (`"A"`, `"B"`, `"C"`, ...).
         what: &'static str,
+        /// Rows of the matrix given.
         rows: usize,
+        /// Columns of the matrix given.
         cols: usize,
+        /// Rows it must have.
         expected_rows: usize,
+        /// Columns it must have.
         expected_cols: usize,
     },
+    /// A matrix argument holds a NaN or an infinity.
     #[error("matrix `{what}` has a non-finite entry at row {row}, column {col}")]
     NonFinite {
+        /// Which matrix.
         what: &'static str,
+        /// Row of the first non-finite entry found (1-based).
         row: usize,
+        /// Its column (1-based).
         col: usize,
     },
+    /// `C` (`p x n`) does not have full column rank, so `C⁺C = I` fails and Theorem 1's
+    /// observer (3.6) does not exist.
     #[error("C is {rows}x{cols} with rank {rank} (σ_min = {sigma_min:e}, σ_max = {sigma_max:e}); Theorem 1 needs full column rank {cols} (Assumption 3.1: every state measured)")]
     CNotFullColumnRank {
+        /// Outputs `p`.
         rows: usize,
+        /// States `n`, the rank Theorem 1 needs.
         cols: usize,
+        /// Numerical rank: singular values above `1e-12 max(p, n) σ_max`.
         rank: usize,
+        /// The `n`-th singular value of `C` (0 when `p < n`).
         sigma_min: f64,
+        /// The largest singular value of `C`.
         sigma_max: f64,
     },
+    /// The selected columns `B_S` of `B` are too close to rank-deficient for the exact left
+    /// inverse `B_S⁺` of the residual (3.7) ([`InputInverse::Exact`]).
     #[error("the input columns {channels:?} of B have condition number {condition:e} (singular values {singular_values:?}), above the limit {limit:e}; monitor fewer or better separated actuators, or use a truncated pseudo-inverse")]
     InputsIllConditioned {
+        /// The selected input indices `S` (0-based).
         channels: Vec<usize>,
+        /// `σ_max / σ_min` of `B_S` (infinite or NaN when a singular value is zero).
         condition: f64,
+        /// The `max_condition` it exceeded.
         limit: f64,
+        /// Singular values of `B_S`, largest first.
         singular_values: Vec<f64>,
     },
+    /// A scalar setting outside its range.
     #[error("{name} = {value}: {reason}")]
     InvalidParameter {
+        /// The setting (`"alpha"`, `"window"`, `"thresholds[1]"`, ...).
         name: String,
+        /// The value given.
         value: f64,
+        /// The range it must lie in.
         reason: String,
     },
+    /// [`ResidualDesign::channels`] is empty.
     #[error("no residual channels selected; name at least one actuator")]
     NoChannels,
+    /// An input index beyond the plant's inputs.
     #[error("input {input} does not exist, the plant has {inputs} inputs (0-based index)")]
-    NoSuchInput { input: usize, inputs: usize },
+    NoSuchInput {
+        /// The index given (0-based).
+        input: usize,
+        /// The plant's number of inputs `m`.
+        inputs: usize,
+    },
+    /// The same input appears twice in [`ResidualDesign::channels`].
     #[error("input {input} is selected twice as a residual channel")]
-    DuplicateChannel { input: usize },
+    DuplicateChannel {
+        /// The repeated input index (0-based).
+        input: usize,
+    },
+    /// [`FaultDetector::new`] needs one [`ThresholdLevels`] per residual channel.
     #[error("{channels} residual channels but {thresholds} threshold sets; give one per channel")]
-    ThresholdCount { channels: usize, thresholds: usize },
+    ThresholdCount {
+        /// Residual channels (monitored inputs).
+        channels: usize,
+        /// Threshold sets given.
+        thresholds: usize,
+    },
+    /// An SVD or eigenvalue computation of `faer` failed.
     #[error("{what} failed (non-finite entries?)")]
-    NumericalFailure { what: &'static str },
+    NumericalFailure {
+        /// The computation, e.g. `"the SVD of C"`.
+        what: &'static str,
+    },
+    /// An actuator fault of a [`FaultSequence`] is invalid or collides with another.
     #[error("fault {index}: {message}")]
-    Fault { index: usize, message: String },
+    Fault {
+        /// Position of the fault in the list given (0-based).
+        index: usize,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// The [`ControllerBank`] or a bank index of the [`SupervisorConfig`] is invalid (empty
+    /// bank, wrong gain shape, two nominal gains, a target beyond the bank, ...); the text
+    /// names the gain and the numbers.
     #[error("{0}")]
     Bank(String),
+    /// A gain of the bank could not be designed ([`design`]).
     #[error("design of `{name}` failed: {source}")]
     Design {
+        /// The gain's name in the bank.
         name: String,
+        /// Why the design failed.
         #[source]
         source: Box<DesignFailure>,
     },
+    /// Parts of the closed loop disagree on a dimension (bank states, `x0` entries, ...).
     #[error("{what}: {found} but the loop needs {expected}")]
     Dimension {
+        /// What was counted.
         what: &'static str,
+        /// The count found.
         found: usize,
+        /// The count the loop needs.
         expected: usize,
     },
 }
@@ -178,7 +242,11 @@ pub enum DesignFailure {
     /// Theorem 2/3's sweep over the fault box did not verify the gain.
     #[error("the fault sweep did not verify the design (max real part {max_real_part:e}, Lemma 2 eigenvalue {max_lemma2_eigenvalue:e})")]
     NotVerified {
+        /// Largest real part of the closed-loop eigenvalues over the swept fault box
+        /// (negative when stable).
         max_real_part: f64,
+        /// Largest eigenvalue of Lemma 2's matrix (4.13) `X(A + B̂K) + (A + B̂K)'X + Q + K'RK`
+        /// over the sweep (the theorem needs it `<= 0`).
         max_lemma2_eigenvalue: f64,
     },
     /// The fault the gain is designed for is not a loss in `[0, 1]`.

@@ -9,12 +9,16 @@ use faer::{Mat, MatRef};
 /// A dense row-major matrix.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Dense {
+    /// Number of rows.
     pub rows: usize,
+    /// Number of columns.
     pub cols: usize,
+    /// `rows * cols` entries, row after row: entry `(i, j)` is `data[i * cols + j]`.
     pub data: Vec<f64>,
 }
 
 impl Dense {
+    /// The `rows x cols` zero matrix.
     pub fn zeros(rows: usize, cols: usize) -> Self {
         Self {
             rows,
@@ -23,6 +27,7 @@ impl Dense {
         }
     }
 
+    /// The `n x n` identity.
     pub fn identity(n: usize) -> Self {
         let mut m = Self::zeros(n, n);
         for i in 0..n {
@@ -31,6 +36,7 @@ impl Dense {
         m
     }
 
+    /// The `rows x cols` matrix with entry `(i, j)` = `f(i, j)` (0-based).
     pub fn from_fn(rows: usize, cols: usize, f: impl Fn(usize, usize) -> f64) -> Self {
         let mut data = Vec::with_capacity(rows * cols);
         for i in 0..rows {
@@ -41,19 +47,23 @@ impl Dense {
         Self { rows, cols, data }
     }
 
+    /// A row-major copy of a faer matrix.
     pub fn from_faer(m: MatRef<'_, f64>) -> Self {
         Self::from_fn(m.nrows(), m.ncols(), |i, j| m[(i, j)])
     }
 
+    /// A faer copy, for the factorizations faer does (SVD).
     pub fn to_faer(&self) -> Mat<f64> {
         Mat::from_fn(self.rows, self.cols, |i, j| self.at(i, j))
     }
 
+    /// Entry `(i, j)` (0-based); panics out of range, like slice indexing.
     #[inline]
     pub fn at(&self, i: usize, j: usize) -> f64 {
         self.data[i * self.cols + j]
     }
 
+    /// Sets entry `(i, j)` (0-based) to `v`; panics out of range.
     #[inline]
     pub fn set(&mut self, i: usize, j: usize, v: f64) {
         self.data[i * self.cols + j] = v;
@@ -77,6 +87,7 @@ impl Dense {
         }
     }
 
+    /// `self * other` (`rows x other.cols`; `self.cols` must equal `other.rows`).
     pub fn matmul(&self, other: &Dense) -> Dense {
         let mut out = Dense::zeros(self.rows, other.cols);
         for i in 0..self.rows {
@@ -95,6 +106,7 @@ impl Dense {
         out
     }
 
+    /// `s * self`.
     pub fn scaled(&self, s: f64) -> Dense {
         Dense {
             rows: self.rows,

@@ -19,8 +19,13 @@ pub const TIME_TOLERANCE: f64 = 1e-9;
 /// "Actuator `input` is faulty", declared at `time` with the intensity `eps` (if known).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Declaration {
+    /// The actuator found faulty (input index, 0-based).
     pub input: usize,
+    /// When detection and isolation are declared, s: the fault time `t_F` plus the
+    /// detection-and-isolation delay `t_d` of Definition 5.2.
     pub time: f64,
+    /// The loss of effectiveness `ε` in `[0, 1]` the FDI reports, handed to the supervisor's
+    /// selection; `None` makes the supervisor assume the worst (`ε = 1`).
     pub eps: Option<f64>,
 }
 
@@ -66,10 +71,12 @@ impl OracleFdi {
         })
     }
 
+    /// The declarations, in time order.
     pub fn declarations(&self) -> &[Declaration] {
         &self.declarations
     }
 
+    /// Rewinds to the start of a flight: every declaration is due again.
     pub fn reset(&mut self) {
         self.next = 0;
     }

@@ -38,9 +38,15 @@ use serde::Serialize;
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum InputInverse {
     /// The exact left inverse; refused when `cond(B_S) > max_condition`.
-    Exact { max_condition: f64 },
+    Exact {
+        /// Largest `σ_max / σ_min` of `B_S` accepted (default 1e6).
+        max_condition: f64,
+    },
     /// SVD pseudo-inverse dropping singular values below `relative_tolerance * σ_max`.
-    Truncated { relative_tolerance: f64 },
+    Truncated {
+        /// Relative cut-off in `[0, 1)`.
+        relative_tolerance: f64,
+    },
 }
 
 impl Default for InputInverse {
@@ -56,16 +62,20 @@ pub struct ResidualDesign {
     pub alpha: f64,
     /// Input indices (0-based) that get a residual, e.g. `[1, 2]` for aileron and rudder.
     pub channels: Vec<usize>,
+    /// How `B_S⁺` of (3.7) is formed.
     pub inverse: InputInverse,
 }
 
 /// The numbers behind the design, for the report and the docs.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ResidualReport {
+    /// `α` of (3.6)-(3.7), rad/s.
     pub alpha: f64,
+    /// Monitored input indices `S` (0-based), in residual order.
     pub channels: Vec<usize>,
     /// Singular values of `C`, largest first.
     pub c_singular_values: Vec<f64>,
+    /// `cond(C) = σ_max / σ_min`.
     pub c_condition: f64,
     /// Singular values of the whole `B` (all inputs), largest first.
     pub b_singular_values: Vec<f64>,
@@ -73,9 +83,12 @@ pub struct ResidualReport {
     pub b_condition: f64,
     /// Singular values of `B_S` (selected columns).
     pub selected_singular_values: Vec<f64>,
+    /// `cond(B_S)` over all its singular values.
     pub selected_condition: f64,
     /// Singular values actually inverted, and the condition number of that inverse.
     pub rank_used: usize,
+    /// `σ_max / σ_rank_used` of `B_S`: the condition of the inverse in use (equal to
+    /// `selected_condition` for [`InputInverse::Exact`]).
     pub condition_used: f64,
     /// `‖α B_S⁺ C⁺‖₂`-like noise gain: the largest row 2-norm of the map `e -> r`.
     pub noise_gain: f64,
@@ -294,10 +307,12 @@ impl ResidualGenerator {
         })
     }
 
+    /// The singular values, condition numbers and noise gain of this design.
     pub fn report(&self) -> &ResidualReport {
         &self.report
     }
 
+    /// `α` of (3.6)-(3.7), rad/s.
     pub fn alpha(&self) -> f64 {
         self.alpha
     }
@@ -307,14 +322,17 @@ impl ResidualGenerator {
         &self.channels
     }
 
+    /// Measured outputs `p` (rows of `C`).
     pub fn output_dim(&self) -> usize {
         self.p
     }
 
+    /// Plant inputs `m` (columns of `B`).
     pub fn input_dim(&self) -> usize {
         self.m
     }
 
+    /// States `n`.
     pub fn state_dim(&self) -> usize {
         self.n
     }

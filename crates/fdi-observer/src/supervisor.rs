@@ -32,14 +32,19 @@ use std::collections::VecDeque;
 /// One actuator a gain was designed to tolerate, and the worst loss it was designed for.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct DesignedFor {
+    /// The actuator (input index, 0-based).
     pub input: usize,
+    /// The largest loss of effectiveness `ε_imax` in `[0, 1]` the gain was designed for on
+    /// it (Theorems 2/3: every `ε_i` in `[0, ε_imax]`).
     pub eps_max: f64,
 }
 
 /// A gain `K` (`m x n`, `u = K x`) with its design metadata.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BankedGain {
+    /// Unique name in the bank (the scenario's `controllers.bank` name).
     pub name: String,
+    /// The gain `K`, `m x n` (inputs x states), `u = K x`.
     pub k: Mat<f64>,
     /// Empty for a nominal controller.
     pub designed_for: Vec<DesignedFor>,
@@ -78,6 +83,7 @@ impl BankedGain {
 /// Which gain [`ControllerBank::select`] chose, and whether it covers the estimates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub struct Selection {
+    /// The chosen gain's index in the bank.
     pub index: usize,
     /// False when no gain's design covers every estimate (best effort chosen).
     pub covered: bool,
@@ -177,26 +183,33 @@ impl ControllerBank {
         })
     }
 
+    /// The gains, in bank order (the order indices refer to).
     pub fn gains(&self) -> &[BankedGain] {
         &self.gains
     }
 
+    /// Index of the nominal gain (the one with no designed-for fault), which the loop
+    /// starts with.
     pub fn nominal(&self) -> usize {
         self.nominal
     }
 
+    /// Number of gains.
     pub fn len(&self) -> usize {
         self.gains.len()
     }
 
+    /// Always false for a bank [`Self::new`] accepted (it has a nominal gain).
     pub fn is_empty(&self) -> bool {
         self.gains.is_empty()
     }
 
+    /// `(n, m)`: the states and inputs every gain is sized for.
     pub fn dims(&self) -> (usize, usize) {
         (self.n, self.m)
     }
 
+    /// The index of the gain called `name` (exact match), if any.
     pub fn index_of(&self, name: &str) -> Option<usize> {
         self.gains.iter().position(|g| g.name == name)
     }
@@ -291,7 +304,10 @@ impl ControllerBank {
 /// to `controller` (a bank index) instead of the one the logic chose.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ImproperSwitch {
+    /// Which switch the logic schedules (0 = the first), counting every change of its
+    /// target.
     pub switch_index: usize,
+    /// The bank index that switch goes to.
     pub controller: usize,
 }
 
@@ -306,6 +322,7 @@ pub struct SupervisorConfig {
     pub min_dwell: f64,
     /// Estimation-error allowance of [`ControllerBank::select`].
     pub level_tolerance: f64,
+    /// Switches to misroute (Definition 5.3).
     pub improper: Vec<ImproperSwitch>,
     /// The controller (bank index) every decision goes to instead of
     /// [`ControllerBank::select`]'s choice. The first verdict always makes a decision, even
@@ -325,10 +342,14 @@ pub struct SwitchEvent {
     pub time: f64,
     /// When the supervisor decided (verdict time + detection delay).
     pub decided_at: f64,
+    /// Bank index of the gain that left the loop.
     pub from: usize,
+    /// Bank index of the gain that entered it.
     pub to: usize,
     /// What the logic chose (differs from `to` for an injected improper switch).
     pub intended: usize,
+    /// Whether the logic's choice covers every estimated fault ([`Selection::covered`];
+    /// always true with [`SupervisorConfig::fixed_target`]).
     pub covered: bool,
 }
 
@@ -351,6 +372,8 @@ pub struct Supervisor {
 }
 
 impl Supervisor {
+    /// Checks the delays, dwell and tolerance (finite, `>= 0`) and that every bank index of
+    /// `config` exists in `bank`; starts on the nominal gain with no fault known.
     pub fn new(bank: &ControllerBank, config: SupervisorConfig) -> Result<Self, FdiError> {
         for (name, v) in [
             ("detection_delay", config.detection_delay),
@@ -510,6 +533,7 @@ impl Supervisor {
         self.switches_scheduled = 0;
     }
 
+    /// Size of the bank the supervisor was built for.
     pub fn bank_len(&self) -> usize {
         self.bank_len
     }
