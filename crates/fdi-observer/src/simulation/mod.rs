@@ -41,7 +41,12 @@ pub enum SimulationError {
     /// A value that does not fit the model or the other sections; `key` is the key path the
     /// message starts with.
     #[error("{message}")]
-    Invalid { key: String, message: String },
+    Invalid {
+        /// Key path, e.g. `fdi.channels[1]` or `runs[0].controllers`.
+        key: String,
+        /// The whole message, starting with the key path: what was found and what fits.
+        message: String,
+    },
     /// A number out of its range.
     #[error(transparent)]
     Value(#[from] ValueError),
@@ -51,14 +56,19 @@ pub enum SimulationError {
     /// A gain of the bank, the residual generator or the loop could not be built.
     #[error("{key}: {source}")]
     Fdi {
+        /// Key path of the section or entry: `fdi`, `runs[1]`, or a bank entry with its
+        /// name, e.g. ``controllers.bank[0] (`nominal`)``.
         key: String,
+        /// What this crate refused.
         #[source]
         source: FdiError,
     },
     /// A gain designed by another crate through [`GainDesigner`] failed.
     #[error("{key}: {source}")]
     Design {
+        /// Key path of the bank entry.
         key: String,
+        /// The designer's own error.
         #[source]
         source: Box<dyn std::error::Error + Send + Sync>,
     },
@@ -109,6 +119,9 @@ fn fdi_error(key: &str) -> impl Fn(FdiError) -> SimulationError + '_ {
 /// `grid` fault levels per actuator in its verification. The gain must have passed its
 /// verification; an error says why not.
 pub trait GainDesigner {
+    /// The Theorem 5 gain `name` for `model` with weights `q` (`n x n`) and `r` (`m x m`),
+    /// tolerating every `faults` entry (actuator and `ε_max`), verified on `grid` levels per
+    /// actuator; the returned gain carries its [`BankedGain::designed_for`].
     fn reliable(
         &self,
         name: &str,
@@ -122,6 +135,7 @@ pub trait GainDesigner {
 
 /// One flown run: its time series and outcome, with what the plots need to draw it.
 pub struct RunResult {
+    /// `runs[i].label` (`"run"` for the default run).
     pub label: String,
     /// `"solid"` or `"dashed"` in plots.
     pub line: String,
@@ -129,7 +143,9 @@ pub struct RunResult {
     pub color: usize,
     /// Names of the gains of this run's bank, by bank index.
     pub controllers: Vec<String>,
+    /// Detections, switches, largest excursions and how the run ended.
     pub outcome: SimulationOutcome,
+    /// Every `simulation.record_every`-th sample.
     pub series: TimeSeries,
 }
 
@@ -141,62 +157,93 @@ pub struct SimulationResult {
     pub channels: Vec<usize>,
     /// `fdi.thresholds`, the levels drawn on residual plots.
     pub thresholds: Vec<f64>,
+    /// Index of the state the outer loop tracks (`simulation.tracking.state`), if any.
     pub tracked_state: Option<usize>,
     /// The simulated time, s.
     pub duration: f64,
+    /// The residual generator's singular values, condition numbers and noise gain.
     pub residual: ResidualReport,
+    /// Every gain of `controllers.bank`, designed, in bank order.
     pub bank: Vec<BankedGain>,
+    /// The runs, in `[[runs]]` order.
     pub runs: Vec<RunResult>,
 }
 
 /// A detection of one run, with the actuator by name.
 #[derive(Debug, Clone, Serialize)]
 pub struct DetectionReport {
+    /// The run's label.
     pub run: String,
+    /// Input name of the actuator found faulty.
     pub actuator: String,
+    /// Onset, s, of the fault active on that actuator at the detection; `None` for a false
+    /// alarm.
     pub fault_time: Option<f64>,
+    /// Threshold crossing (or escalation), s.
     pub detect_time: f64,
+    /// Isolation verdict, s.
     pub isolate_time: f64,
+    /// `ε̂` of the verdict; `None` when the input was too small to tell.
     pub estimated_eps: Option<f64>,
+    /// The detection came from the estimate rising (a worsening fault), not a threshold.
     pub escalation: bool,
 }
 
 /// A switch of one run, with the gains by name.
 #[derive(Debug, Clone, Serialize)]
 pub struct SwitchReport {
+    /// The run's label.
     pub run: String,
+    /// When the new gain entered the loop, s.
     pub time: f64,
+    /// The gain that entered the loop.
     pub controller: String,
+    /// The gain that left it.
     pub from: String,
+    /// The gain the logic chose (differs from `controller` for an improper switch).
     pub intended: String,
+    /// When the supervisor decided, s (verdict time + detection delay).
     pub decided_at: f64,
+    /// Whether the chosen gain's design covers every estimated fault.
     pub covered: bool,
 }
 
 /// A gain of the bank and what it was designed for.
 #[derive(Debug, Clone, Serialize)]
 pub struct GainReport {
+    /// The gain's name in the bank.
     pub name: String,
+    /// Who designed it and how (e.g. `riccati::reconfigurable_design (Theorem 2)`).
     pub origin: String,
+    /// The actuators and losses it was designed for; empty for the nominal gain.
     pub designed_for: Vec<DesignedForReport>,
+    /// Largest closed-loop real part its designer verified over its fault box, 1/s.
     pub verified_max_real_part: Option<f64>,
 }
 
 /// An actuator and the largest loss a gain was designed for.
 #[derive(Debug, Clone, Serialize)]
 pub struct DesignedForReport {
+    /// Input name.
     pub actuator: String,
+    /// Largest loss of effectiveness `ε_imax` in `[0, 1]`.
     pub eps_max: f64,
 }
 
 /// How one run ended.
 #[derive(Debug, Clone, Serialize)]
 pub struct RunReport {
+    /// The run's label.
     pub label: String,
+    /// Names of the gains of its bank, by bank index.
     pub controllers: Vec<String>,
+    /// Completed, or diverged (time and state) or stopped by the recorder.
     pub stop: StopReason,
+    /// Time of the last sample flown, s.
     pub final_time: f64,
+    /// The gain in the loop at the end.
     pub final_controller: String,
+    /// Largest `|x_i|` over the run, per state name (deviation from trim, SI units).
     pub max_abs_state: BTreeMap<String, f64>,
     /// The file the run's time series was written to.
     pub csv: String,
@@ -206,13 +253,19 @@ pub struct RunReport {
 /// `docs/cli.md`): signals by name, not index.
 #[derive(Debug, Clone, Serialize)]
 pub struct SimulationReport {
+    /// The design model's name.
     pub model: String,
+    /// Every isolation verdict of every run, in run order then time order.
     pub detections: Vec<DetectionReport>,
+    /// Every switch of every run, in run order then time order.
     pub switches: Vec<SwitchReport>,
     /// Largest `|x_i|` over all runs, per state (deviation from trim, SI units).
     pub max_abs_state: BTreeMap<String, f64>,
+    /// How each run ended.
     pub runs: Vec<RunReport>,
+    /// The residual generator's numbers ([`ResidualReport`]).
     pub residual: ResidualReport,
+    /// The designed bank.
     pub bank: Vec<GainReport>,
 }
 

@@ -8,13 +8,19 @@ use serde::{Deserialize, Serialize};
 /// The sections a simulation reads, as the scenario file wrote them.
 #[derive(Debug, Clone)]
 pub struct SimulationSpec {
+    /// `[sensors]`.
     pub sensors: SensorsSection,
+    /// `[controllers]`.
     pub controllers: ControllersSection,
+    /// `[fdi]`.
     pub fdi: FdiSection,
+    /// `[supervisor]`.
     pub supervisor: SupervisorSection,
     /// `[[faults]]`: the actuator faults of every run without its own.
     pub faults: Vec<FaultSpec>,
+    /// `[simulation]`.
     pub simulation: SimulationSection,
+    /// `[[runs]]`; empty: one run of the whole bank with `[[faults]]`.
     pub runs: Vec<RunSpec>,
 }
 
@@ -23,11 +29,13 @@ pub struct SimulationSpec {
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SensorsSection {
+    /// `C` by rows (`p x n`, outputs x states); it must have full column rank (Theorem 1).
     #[serde(rename = "C")]
     pub c: Option<Vec<Vec<f64>>>,
     /// Standard deviation per output (or one for all); empty: no noise.
     #[serde(default)]
     pub noise_std: Vec<f64>,
+    /// `[[sensors.faults]]`.
     #[serde(default)]
     pub faults: Vec<SensorFaultSpec>,
 }
@@ -36,12 +44,17 @@ pub struct SensorsSection {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SensorFaultSpec {
+    /// The faulty output (row of `C`, 0-based).
     pub output: usize,
+    /// Onset `t_F`, s, within `[0, simulation.duration]`.
     pub start_time: f64,
     /// `bias` (`value`), `drift` (`rate`), `loss_of_accuracy` (`bound`), `freezing`.
     pub kind: String,
+    /// `bias`: the constant offset `d`, in the output's unit.
     pub value: Option<f64>,
+    /// `drift`: `λ` of `d = λ (t - t_F)`, output units per second.
     pub rate: Option<f64>,
+    /// `loss_of_accuracy`: the bound of the uniform error `|d(t)| <= bound`, output units.
     pub bound: Option<f64>,
 }
 
@@ -58,6 +71,7 @@ pub struct ControllersSection {
     /// Grid points per actuator of the Theorem 2/3 verification sweep.
     #[serde(default = "default_grid")]
     pub sweep_grid: usize,
+    /// `[[controllers.bank]]`: the gains, exactly one of them nominal (no `actuators`).
     pub bank: Vec<GainSpec>,
 }
 
@@ -74,14 +88,22 @@ fn default_grid() -> usize {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GainSpec {
+    /// Unique name in the bank (runs, improper switches and reports refer to it).
     pub name: String,
+    /// `"lqr"`, `"reconfigurable"`, `"reliable"` or `"gain"`.
     pub method: String,
+    /// Input names of the actuators the gain is designed to tolerate; empty for the nominal
+    /// gain.
     #[serde(default)]
     pub actuators: Vec<String>,
+    /// Largest loss `ε_imax` in `[0, 1]` per actuator (or one for all).
     #[serde(default)]
     pub eps_max: Vec<f64>,
+    /// `method = "gain"`: `K` by rows, `m x n` (inputs x states), `u = K x`.
     #[serde(rename = "K")]
     pub k: Option<Vec<Vec<f64>>>,
+    /// `method = "gain"`: where `K` came from, for the report (default "given in the
+    /// scenario").
     pub origin: Option<String>,
 }
 
@@ -89,6 +111,7 @@ pub struct GainSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FdiSection {
+    /// `α > 0` of (3.6)-(3.7), rad/s (the thesis flies 10).
     pub alpha: f64,
     /// Actuators that get a residual (input names).
     pub channels: Vec<String>,
@@ -98,23 +121,35 @@ pub struct FdiSection {
     /// `channel_thresholds = { rudder = [0.004, 0.02] }`.
     #[serde(default)]
     pub channel_thresholds: std::collections::BTreeMap<String, Vec<f64>>,
+    /// A raised level is released below `release_ratio * T`, in `(0, 1]` (default 0.5).
     #[serde(default = "default_release")]
     pub release_ratio: f64,
+    /// How long, s, `|r̄| >= T` must hold before a level is raised (default 0.1).
     #[serde(default = "default_persistence")]
     pub persistence: f64,
+    /// Time constant, s, of the residual filter; 0 = none (default 0.2).
     #[serde(default)]
     pub filter_time_constant: Option<f64>,
+    /// Least-squares window, s, of the `ε` estimate (default 1).
     pub window: Option<f64>,
+    /// Time, s, after a detection before the estimate starts collecting (default 0.6).
     pub settle_time: Option<f64>,
+    /// Samples with `|ū|` below this (input units) are ignored by the estimate (default
+    /// 1e-3).
     pub min_input: Option<f64>,
+    /// Fraction of the window in `(0, 1]` that must be informative (default 0.5).
     pub min_informative_fraction: Option<f64>,
+    /// Longest wait, s, from a detection to its verdict (default 10; at least
+    /// `settle_time + window`).
     pub max_isolation_wait: Option<f64>,
+    /// Rise of the estimate above the last verdict that is a worsening fault (default 0.1).
     pub escalation_margin: Option<f64>,
     /// `"exact"` (default) or `"truncated"`.
     #[serde(default = "default_inverse")]
     pub inverse: String,
     /// Exact: refuse `cond(B_S)` above this. Truncated: drop `σ < tol σ_max`.
     pub max_condition: Option<f64>,
+    /// `inverse = "truncated"`: the relative cut-off `tol` in `[0, 1)` (default 1e-6).
     pub truncation_tolerance: Option<f64>,
 }
 
@@ -132,14 +167,19 @@ fn default_inverse() -> String {
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SupervisorSection {
+    /// Extra detection-and-isolation delay `T_d`, s (Definition 5.2; default 0).
     #[serde(default)]
     pub detection_delay: f64,
+    /// Switching delay `S_d`, s (Definition 5.4; default 0).
     #[serde(default)]
     pub switching_delay: f64,
+    /// Minimum time between two switches, s (Assumption 5.1; default 0).
     #[serde(default)]
     pub min_dwell: f64,
+    /// Allowance on `ε̂` when matching a bank level (default 0).
     #[serde(default)]
     pub level_tolerance: f64,
+    /// `[[supervisor.improper]]`.
     #[serde(default)]
     pub improper: Vec<ImproperSpec>,
 }
@@ -148,7 +188,9 @@ pub struct SupervisorSection {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ImproperSpec {
+    /// Which switch of the logic (0 = the first).
     pub switch_index: usize,
+    /// The name of the gain it goes to instead (in the run's bank).
     pub controller: String,
 }
 
@@ -159,11 +201,17 @@ pub struct ImproperSpec {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FaultSpec {
+    /// The input name of the faulty actuator.
     pub actuator: String,
+    /// Onset, s, within `[0, simulation.duration]`.
     pub start_time: f64,
+    /// The fault kind (see above).
     pub kind: String,
+    /// `loss_of_effectiveness` and `abrupt`: the intensity `ε`.
     pub eps: Option<f64>,
+    /// `drift`: the rate, input units per second.
     pub rate: Option<f64>,
+    /// `hard_over`: the position the actuator goes to, input units.
     pub position: Option<f64>,
 }
 
@@ -171,16 +219,21 @@ pub struct FaultSpec {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SimulationSection {
+    /// Sample time, s (at most `duration`).
     pub dt: f64,
+    /// Simulated time, s (at most 10⁸ steps of `dt`).
     pub duration: f64,
     /// Initial state (default zeros).
     #[serde(default)]
     pub x0: Vec<f64>,
+    /// Seed of the ChaCha8 stream the sensors draw from (noise, loss-of-accuracy errors;
+    /// default 0).
     #[serde(default)]
     pub seed: u64,
     /// Keep every n-th sample in the CSV and plots.
     #[serde(default = "one")]
     pub record_every: usize,
+    /// A run stops as diverged when some `|x_i|` exceeds this (default 1e6).
     #[serde(default = "default_divergence")]
     pub divergence_limit: f64,
     /// Travel limits by input name, `[min, max]` (input units), e.g. from thesis Table A.1.
@@ -189,6 +242,7 @@ pub struct SimulationSection {
     /// The same in degrees.
     #[serde(default)]
     pub input_limits_deg: std::collections::BTreeMap<String, [f64; 2]>,
+    /// `[simulation.tracking]`; without it the loop regulates to zero.
     pub tracking: Option<TrackingSpec>,
     /// `"linear"` (default): fly `[model]`'s linear model (exact zero-order hold);
     /// `"nonlinear_b747"`: fly the nonlinear B747 of `[model] aircraft = "b747"` about its
@@ -214,8 +268,10 @@ fn default_divergence() -> f64 {
 pub struct TrackingSpec {
     /// State name, e.g. "phi".
     pub state: String,
+    /// `k_i` of the outer-loop integrator, 1/s; 0 (default) = none.
     #[serde(default)]
     pub integral_gain: f64,
+    /// `[simulation.tracking.reference]`: what the state follows.
     pub reference: ReferenceSpec,
 }
 
@@ -223,13 +279,21 @@ pub struct TrackingSpec {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ReferenceSpec {
+    /// `"constant"`, `"step"`, `"square"` or `"sine"`.
     pub kind: String,
+    /// `constant` and `step`: the level, in the state's unit.
     pub value: Option<f64>,
+    /// The same in degrees (give one of the two).
     pub value_deg: Option<f64>,
+    /// `square` and `sine`: the amplitude, in the state's unit.
     pub amplitude: Option<f64>,
+    /// The same in degrees.
     pub amplitude_deg: Option<f64>,
+    /// `square` and `sine`: the period, s.
     pub period: Option<f64>,
+    /// `square` and `sine`: when the signal starts, s (0 before; default 0).
     pub start: Option<f64>,
+    /// `step`: when the step happens, s (0 before).
     pub time: Option<f64>,
 }
 
@@ -238,11 +302,13 @@ pub struct ReferenceSpec {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RunSpec {
+    /// Unique label (plots, CSV file and report).
     pub label: String,
     /// Bank subset by name (must contain the nominal gain); default: the whole bank.
     pub controllers: Option<Vec<String>>,
     /// Replaces `[[faults]]` for this run.
     pub faults: Option<Vec<FaultSpec>>,
+    /// Replaces `simulation.seed` for this run's sensors.
     pub seed: Option<u64>,
     /// `"solid"` (default) or `"dashed"` in plots.
     #[serde(default = "solid")]
