@@ -103,6 +103,7 @@ pub struct DivergenceLimits {
     pub max_attitude: f64,
     /// Airspeed range, m/s (default 60..400).
     pub min_speed: f64,
+    /// Its upper end, m/s (default 400).
     pub max_speed: f64,
     /// Altitude below which the flight has hit the ground, m (default 0).
     pub min_altitude: f64,
@@ -154,9 +155,13 @@ impl Default for GrowthTest {
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct JudgeSettings {
+    /// Table 5.1's bounds on the averaged derivatives (5.4).
     pub stability: StabilityBounds,
+    /// The safe set of Definition 5.1.
     pub safety: SafetyLimits,
+    /// Where a flight is declared diverged and stopped.
     pub divergence: DivergenceLimits,
+    /// The growth-rate test of slowly unstable modes.
     pub growth: GrowthTest,
 }
 
@@ -165,8 +170,12 @@ pub struct JudgeSettings {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Indicator {
+    /// 1: stable by (5.4) and Table 5.1 (and the growth test), never outside the safe set.
     StableSafe = 1,
+    /// 2: stable, but the safe set of Definition 5.1 was left at some time.
     StableUnsafe = 2,
+    /// 3: unstable: a derivative beyond its bound, growth, divergence, or a flight that
+    /// stopped before its averaging window.
     Unstable = 3,
 }
 
@@ -181,24 +190,53 @@ impl Indicator {
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum JudgeError {
+    /// The flight ends before the averaging window of (5.4) could start.
     #[error(
         "the flight lasts {final_time} s, shorter than the {window} s averaging window of (5.4)"
     )]
-    FlightShorterThanWindow { final_time: f64, window: f64 },
+    FlightShorterThanWindow {
+        /// The flight's length, s.
+        final_time: f64,
+        /// `stability.window`, s.
+        window: f64,
+    },
+    /// A window, floor or Table 5.1 bound that must be positive and finite.
     #[error("{what} = {value} is not a positive finite number")]
-    NotPositive { what: &'static str, value: f64 },
+    NotPositive {
+        /// The setting (`"stability.window"`, `"derivative_q"`, `"growth.floor"`, ...).
+        what: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// `growth.max_rate` or a growth-test weight that is not finite (or a negative weight).
     #[error("{what} = {value} is not a finite number (a weight must be >= 0)")]
-    NotFinite { what: &'static str, value: f64 },
+    NotFinite {
+        /// `"growth.max_rate"`, or the state name of the weight.
+        what: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// A sample whose state or derivative vector is not the thesis's ten states.
     #[error("a sample has {found} states, the judge needs the thesis's 10 (p q r V alpha beta phi theta psi h)")]
-    StateCount { found: usize },
+    StateCount {
+        /// The shorter of the two lengths given.
+        found: usize,
+    },
+    /// A safety limit that is not finite or leaves a range without positive width.
     #[error("safety.{what} = {value}: the safe set needs finite limits with a positive scale (max_bank, max_alpha, max_altitude_loss > 0; min_pitch < max_pitch; min_load_factor < max_load_factor)")]
-    BadLimit { what: &'static str, value: f64 },
+    BadLimit {
+        /// The limit, or the half-width (`"max_pitch - min_pitch"`) that is not positive.
+        what: &'static str,
+        /// Its value (for a range, the half-width).
+        value: f64,
+    },
 }
 
 /// What a judge concluded about one flight; every number needed to recompute the verdict
 /// with other limits is kept (extremes, window means).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrialVerdict {
+    /// Table 5.2's class of the flight.
     pub indicator: Indicator,
     /// Mean of each state derivative over the final window (SI units), Table 5.1 order;
     /// `None` when the flight stopped before the window.
@@ -230,18 +268,26 @@ pub struct TrialVerdict {
 /// Extremes of the safety quantities over a flight (radians, g, metres).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Extremes {
+    /// `max |phi|`, rad.
     pub max_abs_bank: f64,
+    /// `min theta`, rad.
     pub min_pitch: f64,
+    /// `max theta`, rad.
     pub max_pitch: f64,
+    /// `max alpha`, rad.
     pub max_alpha: f64,
+    /// Smallest load factor `n_z`, g.
     pub min_load_factor: f64,
+    /// Largest load factor `n_z`, g.
     pub max_load_factor: f64,
+    /// Largest drop below the first sample's altitude, m (0 if it never went below).
     pub max_altitude_loss: f64,
 }
 
 /// Whether a flight should go on after a sample.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Continue {
+    /// Not diverged: feed the next sample.
     Yes,
     /// Diverged: stop the simulation, the verdict is already [`Indicator::Unstable`].
     Stop,

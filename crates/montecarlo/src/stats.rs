@@ -12,18 +12,32 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum StatsError {
+    /// No trials, or more successes than trials.
     #[error(
         "{successes} successes out of {trials} trials: need successes <= trials and trials >= 1"
     )]
-    Counts { successes: u64, trials: u64 },
+    Counts {
+        /// The successes `k` given.
+        successes: u64,
+        /// The trials `N` given.
+        trials: u64,
+    },
+    /// A confidence level or an accuracy outside `(0, 1)`.
     #[error("{what} = {value} must lie strictly between 0 and 1")]
-    Probability { what: &'static str, value: f64 },
+    Probability {
+        /// `"confidence"` or `"accuracy"`.
+        what: &'static str,
+        /// The value given.
+        value: f64,
+    },
 }
 
 /// A two-sided confidence interval for a Bernoulli rate.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Interval {
+    /// Lower end in `[0, 1]` (0 when there is no success).
     pub lower: f64,
+    /// Upper end in `[0, 1]` (1 when every trial succeeded).
     pub upper: f64,
     /// Nominal coverage, e.g. 0.95.
     pub confidence: f64,
