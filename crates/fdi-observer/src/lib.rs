@@ -150,7 +150,7 @@ pub enum FdiError {
     InputsIllConditioned {
         /// The selected input indices `S` (0-based).
         channels: Vec<usize>,
-        /// `σ_max / σ_min` of `B_S` (infinite or NaN when a singular value is zero).
+        /// `σ_max / σ_min` of `B_S` (infinite when a singular value is zero).
         condition: f64,
         /// The `max_condition` it exceeded.
         limit: f64,

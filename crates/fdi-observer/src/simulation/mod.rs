@@ -121,7 +121,8 @@ fn fdi_error(key: &str) -> impl Fn(FdiError) -> SimulationError + '_ {
 pub trait GainDesigner {
     /// The Theorem 5 gain `name` for `model` with weights `q` (`n x n`) and `r` (`m x m`),
     /// tolerating every `faults` entry (actuator and `ε_max`), verified on `grid` levels per
-    /// actuator; the returned gain carries its [`BankedGain::designed_for`].
+    /// actuator. The gain returned must carry its [`BankedGain::designed_for`]: the
+    /// supervisor selects on it.
     fn reliable(
         &self,
         name: &str,
