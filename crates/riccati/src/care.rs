@@ -47,10 +47,14 @@ pub struct CareReport {
     pub relative_residual: f64,
     /// Largest real part of the closed-loop eigenvalues (negative: stabilizing).
     pub max_closed_loop_real_part: f64,
+    /// Matrix-sign-function iterations on the Hamiltonian before the refinement took over.
     pub sign_iterations: usize,
+    /// Newton-Kleinman refinement steps (one Lyapunov solve each) taken after the sign function.
     pub newton_steps: usize,
     /// Whether balancing changed the problem (some scaling factor differed from 1).
     pub balanced: bool,
+    /// The algorithm used, as a human-readable name (today always the sign function followed by
+    /// Newton-Kleinman refinement).
     pub method: &'static str,
 }
 
@@ -61,16 +65,20 @@ pub struct CareSolution {
     pub x: Mat<f64>,
     /// Eigenvalues of `A - BR⁻¹B'X`, sorted by real then imaginary part.
     pub closed_loop_poles: Vec<c64>,
+    /// How it was computed and how good it is (residual checked on the original data).
     pub report: CareReport,
 }
 
 /// An LQR design: `u = Kx`, `K = -R⁻¹B'X` (thesis (4.4)).
 #[derive(Debug, Clone, PartialEq)]
 pub struct LqrSolution {
+    /// Gain `K = -R⁻¹B'X`, `m x n` (inputs by states).
     pub k: Mat<f64>,
+    /// Symmetric stabilizing CARE solution `X`, `n x n`.
     pub x: Mat<f64>,
     /// Eigenvalues of `A + BK`, sorted by real then imaginary part.
     pub closed_loop_poles: Vec<c64>,
+    /// How `X` was computed and how good it is.
     pub report: CareReport,
 }
 

@@ -65,6 +65,8 @@
 //! assert!(lqr.report.max_closed_loop_real_part < 0.0);
 //! ```
 
+#![warn(missing_docs)]
+
 // The intrinsics and `target_feature` kernels: the one module with unsafe code (besides the
 // calls into the compiled-per-path copies that `simd::compiled_for_paths!` writes).
 #[cfg(target_arch = "x86_64")]
@@ -105,61 +107,131 @@ pub enum RiccatiError {
     /// Fault set problems (index, range, duplicates).
     #[error(transparent)]
     Fault(#[from] FaultError),
+    /// `R` is not symmetric positive definite, so `R⁻¹` in `BR⁻¹B'` does not exist.
     #[error(
         "R must be symmetric positive definite, but its smallest eigenvalue is {min_eigenvalue:e}"
     )]
-    RNotPositiveDefinite { min_eigenvalue: f64 },
+    RNotPositiveDefinite {
+        /// Smallest eigenvalue of the symmetric part of `R` (its Cholesky factorization failed).
+        min_eigenvalue: f64,
+    },
+    /// Theorems 2 and 3 need a diagonal `R` (Assumption 4.2); an off-diagonal entry is not 0.
     #[error("Theorems 2 and 3 need a diagonal R (Assumption 4.2), but R({row},{col}) = {value:e}")]
-    RNotDiagonal { row: usize, col: usize, value: f64 },
+    RNotDiagonal {
+        /// 0-based row of the offending entry.
+        row: usize,
+        /// 0-based column of the offending entry.
+        col: usize,
+        /// The entry `R(row, col)`.
+        value: f64,
+    },
+    /// An unstable mode of `A` is not reached by `B` (PBH test), so no gain stabilizes it.
     #[error("(A, B) is not stabilizable: the mode at λ = {re:.6e} {im:+.6e}i (largest in state {dominant_state}) is not reached by B (σ_min[A - λI, B] / √2‖A‖ with B scaled to ‖A‖ = {relative_sigma_min:.1e})", re = eigenvalue.re, im = eigenvalue.im)]
     NotStabilizable {
+        /// The uncontrollable eigenvalue `λ` of `A`.
         eigenvalue: c64,
         /// 1-based index of the state with the largest weight in the uncontrollable direction.
         dominant_state: usize,
+        /// `σ_min[A - λI, B] / (√2 ‖A‖_F)` with `B` scaled to `‖A‖`: below the rank tolerance.
         relative_sigma_min: f64,
     },
+    /// A mode of `A` on or right of the imaginary axis is not seen by `Q` (Assumption 4.3).
     #[error("(Q, A) is not detectable (Assumption 4.3): the mode at λ = {re:.6e} {im:+.6e}i (largest in state {dominant_state}) is not seen by Q (σ_min[A - λI; Q] / √2‖A‖ with Q scaled to ‖A‖ = {relative_sigma_min:.1e})", re = eigenvalue.re, im = eigenvalue.im)]
     NotDetectable {
+        /// The unobservable eigenvalue `λ` of `A`.
         eigenvalue: c64,
         /// 1-based index of the state with the largest weight in the unobservable mode.
         dominant_state: usize,
+        /// `σ_min[A - λI; Q] / (√2 ‖A‖_F)` with `Q` scaled to `‖A‖`: below the rank tolerance.
         relative_sigma_min: f64,
     },
+    /// The Hamiltonian has an eigenvalue on (or within `1e-6 ‖H‖` of) the imaginary axis,
+    /// so no stabilizing solution exists.
     #[error("no stabilizing solution: the Hamiltonian has an eigenvalue on or too near the imaginary axis, λ = {re:.6e} {im:+.6e}i (|Re λ| / ‖H‖ = {relative_distance:.1e}); typically a lightly damped or marginal mode that Q does not weight", re = eigenvalue.re, im = eigenvalue.im)]
     HamiltonianImaginaryAxis {
+        /// The Hamiltonian eigenvalue nearest the imaginary axis.
         eigenvalue: c64,
+        /// `|Re λ| / ‖H‖`.
         relative_distance: f64,
     },
+    /// The matrix-sign-function iteration stopped without converging (or its limit gave
+    /// no finite `X`).
     #[error("the sign-function iteration did not converge in {iterations} iterations (last relative change {last_change:.1e}); the Hamiltonian's eigenvalue nearest the imaginary axis is {re:.3e} {im:+.3e}i", re = nearest.re, im = nearest.im)]
     NotConverged {
+        /// Sign iterations performed.
         iterations: usize,
+        /// Relative 1-norm change `‖Z_{k+1} - Z_k‖₁ / ‖Z_{k+1}‖₁` of the last iteration.
         last_change: f64,
+        /// The Hamiltonian eigenvalue nearest the imaginary axis (NaN when it could not be
+        /// computed).
         nearest: c64,
     },
+    /// The computed `X` does not make `A - BR⁻¹B'X` stable, and no cause was diagnosed.
     #[error("the computed solution does not stabilize: the closed loop has an eigenvalue with real part {max_real_part:e}")]
-    NotStabilizing { max_real_part: f64 },
+    NotStabilizing {
+        /// Largest real part of the closed-loop eigenvalues (`>= 0`).
+        max_real_part: f64,
+    },
+    /// `A'X + XA + Q = 0` has no unique solution: two eigenvalues of `A` sum to about 0.
     #[error("the Lyapunov equation is singular: eigenvalues λ = {l_re:.6e} {l_im:+.6e}i and μ = {m_re:.6e} {m_im:+.6e}i of A satisfy λ + μ ≈ 0 (|Re(λ + μ)| / ‖A‖ = {relative_gap:.1e})", l_re = lambda.0, l_im = lambda.1, m_re = mu.0, m_im = mu.1)]
     LyapunovSingular {
+        /// `(Re, Im)` of the first eigenvalue `λ` of `A`.
         lambda: (f64, f64),
+        /// `(Re, Im)` of the second eigenvalue `μ` of `A`.
         mu: (f64, f64),
+        /// `|Re(λ + μ)| / ‖A‖_F` (the Frobenius norm of the real Schur form, equal to `A`'s).
         relative_gap: f64,
     },
+    /// The QR iteration of the real Schur decomposition did not converge.
     #[error("the real Schur QR iteration did not converge on a {n}x{n} matrix")]
-    SchurFailed { n: usize },
+    SchurFailed {
+        /// Order of the matrix.
+        n: usize,
+    },
+    /// The fault sweep grid (`grid_points ^ actuators` cases) exceeds
+    /// [`SweepOptions::max_cases`].
     #[error("the fault sweep would check {cases} cases, more than the limit of {max_cases}; lower the grid density")]
-    SweepTooLarge { cases: u128, max_cases: usize },
+    SweepTooLarge {
+        /// Cases the grid would have.
+        cases: u128,
+        /// The limit from [`SweepOptions::max_cases`].
+        max_cases: usize,
+    },
+    /// [`SweepOptions::x0`] does not have one entry per state.
     #[error("x0 has {found} entries but the model has {expected} states")]
-    InitialStateLength { expected: usize, found: usize },
+    InitialStateLength {
+        /// States of the model.
+        expected: usize,
+        /// Entries of `x0`.
+        found: usize,
+    },
+    /// After a failed solve, an input (or `BR⁻¹B'`) has an entry so large that the
+    /// Riccati products overflow `f64`.
     #[error("`{name}` has an entry of magnitude {largest:e}: beyond {limit:e} the products of the Riccati equation overflow, and the solve failed; rescale the problem (states, inputs or weights)")]
     Overflow {
+        /// Which matrix: `A`, `B`, `Q`, `R` or `B R^-1 B'`.
         name: String,
+        /// Its largest entry magnitude (infinite when an entry is NaN).
         largest: f64,
+        /// The refusal threshold, `1e150` (products of two such entries overflow `f64`).
         limit: f64,
     },
+    /// An entry of [`SweepOptions::x0`] is NaN or infinite.
     #[error("x0[{index}] = {value} is not a finite number")]
-    InitialStateNotFinite { index: usize, value: f64 },
+    InitialStateNotFinite {
+        /// 0-based index into `x0`.
+        index: usize,
+        /// The entry.
+        value: f64,
+    },
+    /// The cost `x0'Xx0` overflowed.
     #[error("the cost x0'Xx0 = {cost} is not a finite number (x0 too large for X, max |X| = {max_abs_x:e}): scale x0")]
-    CostNotFinite { cost: f64, max_abs_x: f64 },
+    CostNotFinite {
+        /// The computed cost (infinite or NaN).
+        cost: f64,
+        /// Largest entry magnitude of `X`.
+        max_abs_x: f64,
+    },
 }
 
 fn check_square(name: &str, m: MatRef<'_, f64>) -> Result<usize, RiccatiError> {

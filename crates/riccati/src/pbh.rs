@@ -7,6 +7,8 @@ use faer::{c64, Mat, MatRef};
 /// A mode that fails a PBH test.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PbhMode {
+    /// The uncontrollable (or unobservable) eigenvalue `λ` of `A`, in rad/s when time is in
+    /// seconds.
     pub eigenvalue: c64,
     /// 1-based index of the state with the largest weight in the mode's direction (the left
     /// null vector for controllability, the eigenvector for observability).

@@ -22,6 +22,7 @@ pub struct SweepOptions {
     /// Initial state for the cost bound `x0'Xx0`; `None` means the worst unit-norm `x0`,
     /// i.e. `λ_max(X)`.
     pub x0: Option<Vec<f64>>,
+    /// Options of the worst-case CARE solved for the design.
     pub care: CareOptions,
 }
 
@@ -39,7 +40,9 @@ impl Default for SweepOptions {
 /// What the sweep over `ε ∈ Π [0, ε_i,max]` found.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FaultSweepVerification {
+    /// Grid points per faulty actuator on `[0, ε_i,max]` ([`SweepOptions::grid_points`]).
     pub grid_points_per_actuator: usize,
+    /// Number of fault vectors `ε` for which the closed loop was checked (the full grid).
     pub cases_checked: usize,
     /// Largest real part of `eig(A + B(I - Σ e_i e_i' ε_i)K)` over the sweep.
     pub max_real_part: f64,
@@ -58,6 +61,7 @@ pub struct FaultSweepVerification {
     /// Largest true cost over the sweep: `x0'P(ε)x0` (or `λ_max(P(ε))`), with `P(ε)` the
     /// closed-loop Lyapunov solution `A_cl'P + PA_cl + Q + K'RK = 0`.
     pub max_cost: f64,
+    /// The `ε` (one per faulty actuator, in the order given) where `max_cost` occurs.
     pub worst_cost_eps: Vec<f64>,
     /// `‖P(ε_max) - X‖₂`: in exact arithmetic the closed-loop Lyapunov solution at the worst
     /// fault *is* `X` (the ARE is that Lyapunov equation), so this gap measures the numerical
@@ -67,6 +71,7 @@ pub struct FaultSweepVerification {
     /// `1e-9 |cost_bound| + 2 x_consistency_gap ‖x0‖²` (`‖x0‖ = 1` without `x0`), so an
     /// ill-conditioned `X` is judged at the accuracy it was computed to, not at a fixed 1e-9.
     pub cost_tolerance: f64,
+    /// The initial state the costs were evaluated at; `None` means the worst unit-norm `x0`.
     pub x0: Option<Vec<f64>>,
     /// Stable everywhere on the grid, (4.13) on the box, and the costs below the bound.
     pub passed: bool,
@@ -75,6 +80,7 @@ pub struct FaultSweepVerification {
 /// A Theorem 2 / Theorem 3 design.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReconfigurableDesign {
+    /// The faulty actuators with their largest loss `ε_i,max` (thesis Theorem 2 / Theorem 3).
     pub faults: Vec<ActuatorFault>,
     /// `B_min = B(I - Σ e_i e_i' ε_i,max)`.
     pub b_min: Mat<f64>,
@@ -84,7 +90,10 @@ pub struct ReconfigurableDesign {
     pub x: Mat<f64>,
     /// Eigenvalues of `A + B_min K_r` (the worst fault).
     pub closed_loop_poles: Vec<c64>,
+    /// How the worst-case ARE was solved and its residual.
     pub care: CareReport,
+    /// The sweep over `ε ∈ Π [0, ε_i,max]` that checks stability, Lemma 2 (4.13) and the cost
+    /// bound outside the design.
     pub verification: FaultSweepVerification,
 }
 

@@ -78,7 +78,9 @@ impl std::fmt::Display for SimdPath {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
 #[error("the {requested} path needs CPU features this CPU lacks (its best path is {best})")]
 pub struct SimdPathUnavailable {
+    /// The path that was asked for.
     pub requested: SimdPath,
+    /// The best path this CPU supports.
     pub best: SimdPath,
 }
 
