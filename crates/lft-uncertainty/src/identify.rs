@@ -58,9 +58,13 @@ pub enum Grouping {
 ///   the data support.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IdentifyOptions {
+    /// Absolute part of the certainty tolerance (units of the entries).
     pub certainty_absolute: f64,
+    /// Relative part of the certainty tolerance (times `|centre|`).
     pub certainty_relative: f64,
+    /// Which entries may share one δ (the scope of the grouping criterion above).
     pub grouping: Grouping,
+    /// Largest `max_i |d_i(e) - σ d_i(e')|` at which two entries share one δ.
     pub group_tolerance: f64,
 }
 
@@ -78,14 +82,18 @@ impl Default for IdentifyOptions {
 /// The matrix a parameter lives in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Matrix {
+    /// The state matrix: the parameter is a scalar block of Δ1 in `A = A0 + E1 Δ1 F1`.
     A,
+    /// The input matrix: the parameter is a scalar block of Δ2 in `B = B0 + E2 Δ2 F2`.
     B,
 }
 
 /// One entry moved by a δ: `a(row, col) = centre + slope δ`. Indices are 0-based.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ParameterEntry {
+    /// 0-based row of the entry.
     pub row: usize,
+    /// 0-based column of the entry.
     pub col: usize,
     /// `(max - min)/2`, negative for a grouped entry that moves against its group's first.
     pub slope: f64,
@@ -94,7 +102,9 @@ pub struct ParameterEntry {
 /// One uncertain parameter δ (one scalar block of Δ1 or Δ2) and the entries it moves.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Parameter {
+    /// Whether the parameter moves entries of A or of B.
     pub matrix: Matrix,
+    /// The entries it moves, each with its slope; the first is the group's reference entry.
     pub entries: Vec<ParameterEntry>,
     /// Size of its block `δ I_r` in Δ (1 unless [`Grouping::Any`] joined several rows and
     /// columns).
@@ -143,12 +153,17 @@ pub struct IdentifyVerification {
 /// factorization, and the δ of every input model.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Identification {
+    /// Entrywise minimum of the input A matrices (`n x n`): the lower end of each interval.
     pub a_min: Mat<f64>,
+    /// Entrywise maximum of the input A matrices (`n x n`): the upper end of each interval.
     pub a_max: Mat<f64>,
+    /// Entrywise minimum of the input B matrices (`n x m`).
     pub b_min: Mat<f64>,
+    /// Entrywise maximum of the input B matrices (`n x m`).
     pub b_max: Mat<f64>,
     /// Entrywise `(max - min)/2` of A, before the certainty tolerance.
     pub a_slope: Mat<f64>,
+    /// Entrywise `(max - min)/2` of B, before the certainty tolerance.
     pub b_slope: Mat<f64>,
     /// Parameters of A (Δ1's blocks, in order), then of B (Δ2's blocks).
     pub parameters: Vec<Parameter>,
@@ -156,6 +171,7 @@ pub struct Identification {
     pub model: NormBoundedModel,
     /// The δ that reproduce input model `i`, in input order.
     pub input_deltas: Vec<FittedDeltas>,
+    /// The check of every input model against the identified model (errors and `|δ|`).
     pub verification: IdentifyVerification,
 }
 

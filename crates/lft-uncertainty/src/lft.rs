@@ -156,6 +156,7 @@ impl<T: Scalar> Partitioned<T> {
     pub fn matrix(&self) -> MatRef<'_, T> {
         self.m.as_ref()
     }
+    /// The whole matrix, by value.
     pub fn into_matrix(self) -> Mat<T> {
         self.m
     }
@@ -167,19 +168,24 @@ impl<T: Scalar> Partitioned<T> {
     pub fn cols1(&self) -> usize {
         self.cols1
     }
+    /// The top-left block `M11` (`rows1 x cols1`), closed by `Δ` in the upper LFT (2.3).
     pub fn m11(&self) -> MatRef<'_, T> {
         self.m.as_ref().submatrix(0, 0, self.rows1, self.cols1)
     }
+    /// The top-right block `M12` (`rows1 x (cols - cols1)`).
     pub fn m12(&self) -> MatRef<'_, T> {
         self.m
             .as_ref()
             .submatrix(0, self.cols1, self.rows1, self.m.ncols() - self.cols1)
     }
+    /// The bottom-left block `M21` (`(rows - rows1) x cols1`).
     pub fn m21(&self) -> MatRef<'_, T> {
         self.m
             .as_ref()
             .submatrix(self.rows1, 0, self.m.nrows() - self.rows1, self.cols1)
     }
+    /// The bottom-right block `M22` (`(rows - rows1) x (cols - cols1)`), closed by `Δ` in the
+    /// lower LFT (2.2).
     pub fn m22(&self) -> MatRef<'_, T> {
         self.m.as_ref().submatrix(
             self.rows1,
@@ -288,15 +294,19 @@ impl StateSpace {
         Ok(Self { a, b, c, d })
     }
 
+    /// State matrix `A`, `n x n`.
     pub fn a(&self) -> MatRef<'_, f64> {
         self.a.as_ref()
     }
+    /// Input matrix `B`, `n x m`.
     pub fn b(&self) -> MatRef<'_, f64> {
         self.b.as_ref()
     }
+    /// Output matrix `C`, `p x n`.
     pub fn c(&self) -> MatRef<'_, f64> {
         self.c.as_ref()
     }
+    /// Feedthrough matrix `D`, `p x m`.
     pub fn d(&self) -> MatRef<'_, f64> {
         self.d.as_ref()
     }

@@ -148,6 +148,8 @@
 //! assert!(!outside.inside && outside.distance_lower > 0.1); // a certified "no"
 //! ```
 
+#![warn(missing_docs)]
+
 mod error;
 mod identify;
 mod lft;

@@ -60,6 +60,7 @@ pub struct MuBound {
     pub gamma: f64,
     /// The largest `σ̄(D G D⁻¹)` over the frequencies evaluated, and where.
     pub peak: f64,
+    /// The frequency `ω` (rad/s) of `peak`.
     pub peak_frequency: f64,
     /// Frequencies evaluated (each with its own `D` and Hamiltonian).
     pub frequencies: usize,

@@ -33,9 +33,13 @@ pub struct NormBoundedModel {
 /// One draw of the uncertainty and the model it gives.
 #[derive(Debug, Clone, PartialEq)]
 pub struct UncertainSample {
+    /// The drawn `Δ1` (`p1 x q1`), in its structure and unit ball.
     pub delta1: Mat<f64>,
+    /// The drawn `Δ2` (`p2 x q2`), in its structure and unit ball.
     pub delta2: Mat<f64>,
+    /// `A = A0 + E1 Δ1 F1`, `n x n`.
     pub a: Mat<f64>,
+    /// `B = B0 + E2 Δ2 F2`, `n x m`.
     pub b: Mat<f64>,
 }
 
@@ -168,33 +172,43 @@ impl NormBoundedModel {
         )
     }
 
+    /// Number of states `n` (rows of `A0`).
     pub fn n_states(&self) -> usize {
         self.a0.nrows()
     }
+    /// Number of inputs `m` (columns of `B0`).
     pub fn n_inputs(&self) -> usize {
         self.b0.ncols()
     }
+    /// Nominal state matrix `A0`, `n x n` (the centre of the identified envelope).
     pub fn a0(&self) -> MatRef<'_, f64> {
         self.a0.as_ref()
     }
+    /// Nominal input matrix `B0`, `n x m`.
     pub fn b0(&self) -> MatRef<'_, f64> {
         self.b0.as_ref()
     }
+    /// Left factor `E1` of the A uncertainty, `n x p1` (the output structure `F` of (2.6)).
     pub fn e1(&self) -> MatRef<'_, f64> {
         self.e1.as_ref()
     }
+    /// Right factor `F1` of the A uncertainty, `q1 x n` (the thesis's `E1` of (2.6)).
     pub fn f1(&self) -> MatRef<'_, f64> {
         self.f1.as_ref()
     }
+    /// Left factor `E2` of the B uncertainty, `n x p2`.
     pub fn e2(&self) -> MatRef<'_, f64> {
         self.e2.as_ref()
     }
+    /// Right factor `F2` of the B uncertainty, `q2 x m` (the thesis's `E2` of (2.6)).
     pub fn f2(&self) -> MatRef<'_, f64> {
         self.f2.as_ref()
     }
+    /// Block structure of `Δ1` (2.7), a `p1 x q1` block-diagonal set.
     pub fn delta1(&self) -> &DeltaStructure {
         &self.delta1
     }
+    /// Block structure of `Δ2` (2.7), a `p2 x q2` block-diagonal set.
     pub fn delta2(&self) -> &DeltaStructure {
         &self.delta2
     }

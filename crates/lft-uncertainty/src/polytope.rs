@@ -26,9 +26,14 @@ pub struct PolytopicModel {
 /// `distance_lower > tolerance` proves that the point is outside.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Membership {
+    /// `distance_upper <= tolerance`: the point is in the hull to the tolerance.
     pub inside: bool,
+    /// Convex coordinates (one per vertex, `>= 0`, sum 1) of the nearest hull point found.
     pub theta: Vec<f64>,
+    /// Frobenius distance from `[A B]` to `Σ θ_v [A_v B_v]`: an upper bound on the distance to
+    /// the hull, recomputed from the vertices.
     pub distance_upper: f64,
+    /// A lower bound on the distance to the hull (0 when the solver stopped at its limit).
     pub distance_lower: f64,
     /// The absolute tolerance used: the caller's relative tolerance times the largest
     /// entry of the vertices (at least 1).
@@ -71,14 +76,17 @@ impl PolytopicModel {
         Ok(Self { vertices })
     }
 
+    /// The vertices `(A_v, B_v)` of (2.12), `A_v` `n x n` and `B_v` `n x m`, in input order.
     pub fn vertices(&self) -> &[(Mat<f64>, Mat<f64>)] {
         &self.vertices
     }
 
+    /// Number of states `n`.
     pub fn n_states(&self) -> usize {
         self.vertices[0].0.nrows()
     }
 
+    /// Number of inputs `m`.
     pub fn n_inputs(&self) -> usize {
         self.vertices[0].1.ncols()
     }

@@ -10,8 +10,11 @@ use std::fmt::Write;
 /// One entry moved by a δ (0-based row and column).
 #[derive(Debug, Serialize)]
 pub struct EntryReport {
+    /// 0-based row in A (or B).
     pub row: usize,
+    /// 0-based column in A (or B).
     pub col: usize,
+    /// `(max - min)/2` of the entry, signed as in [`crate::ParameterEntry::slope`].
     pub slope: f64,
 }
 
@@ -24,15 +27,20 @@ pub struct ParameterReport {
     pub matrix: &'static str,
     /// Size of its block `δ I_r` in Δ1 or Δ2.
     pub block_size: usize,
+    /// The entries the δ moves, the group's reference entry first.
     pub entries: Vec<EntryReport>,
 }
 
 /// How well the model reproduces its inputs.
 #[derive(Debug, Serialize)]
 pub struct IdentificationCheck {
+    /// Largest `|A_i - (A0 + E1 Δ1_i F1)|` over the input models and entries.
     pub max_error_a: f64,
+    /// Largest `|B_i - (B0 + E2 Δ2_i F2)|` over the input models and entries.
     pub max_error_b: f64,
+    /// Largest `|δ|` used to reproduce an input (at most 1).
     pub max_abs_delta: f64,
+    /// Largest input entry magnitude, the scale to read the errors against.
     pub scale: f64,
 }
 
@@ -40,40 +48,56 @@ pub struct IdentificationCheck {
 /// reproduction of the inputs.
 #[derive(Debug, Serialize)]
 pub struct IdentificationReport {
+    /// Number of input models identified from.
     pub models: usize,
+    /// The grouping option used (`entry`, `column`, `row` or `any`).
     pub grouping: &'static str,
     /// The identified model's matrices.
     #[serde(flatten)]
     pub factors: FactorsReport,
+    /// Block structure of `Δ1`, displayed.
     pub delta1_structure: String,
+    /// Block structure of `Δ2`, displayed.
     pub delta2_structure: String,
+    /// The δ parameters, numbered as in Example 2 (A's first).
     pub parameters: Vec<ParameterReport>,
+    /// Entrywise minimum of the input A matrices, as rows.
     #[serde(rename = "A_min")]
     pub a_min: Vec<Vec<f64>>,
+    /// Entrywise maximum of the input A matrices, as rows.
     #[serde(rename = "A_max")]
     pub a_max: Vec<Vec<f64>>,
+    /// Entrywise minimum of the input B matrices, as rows.
     #[serde(rename = "B_min")]
     pub b_min: Vec<Vec<f64>>,
+    /// Entrywise maximum of the input B matrices, as rows.
     #[serde(rename = "B_max")]
     pub b_max: Vec<Vec<f64>>,
     /// Per input model, the δ of Δ1 then of Δ2 that reproduce it.
     pub input_deltas: Vec<Vec<f64>>,
+    /// The reproduction check of every input model.
     pub verification: IdentificationCheck,
 }
 
 /// The matrices of a norm-bounded model `A0 + E1 Δ1 F1`, `B0 + E2 Δ2 F2`, as arrays of rows.
 #[derive(Debug, Clone, Serialize)]
 pub struct FactorsReport {
+    /// Nominal `A0` (`n x n`), as rows.
     #[serde(rename = "A0")]
     pub a0: Vec<Vec<f64>>,
+    /// Nominal `B0` (`n x m`), as rows.
     #[serde(rename = "B0")]
     pub b0: Vec<Vec<f64>>,
+    /// Left factor `E1` of the A uncertainty (`n x p1`), as rows.
     #[serde(rename = "E1")]
     pub e1: Vec<Vec<f64>>,
+    /// Right factor `F1` of the A uncertainty (`q1 x n`), as rows.
     #[serde(rename = "F1")]
     pub f1: Vec<Vec<f64>>,
+    /// Left factor `E2` of the B uncertainty (`n x p2`), as rows.
     #[serde(rename = "E2")]
     pub e2: Vec<Vec<f64>>,
+    /// Right factor `F2` of the B uncertainty (`q2 x m`), as rows.
     #[serde(rename = "F2")]
     pub f2: Vec<Vec<f64>>,
 }

@@ -28,48 +28,100 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum RobustError {
+    /// A matrix has the wrong shape.
     #[error("{what} is {rows}x{cols} but must be {expected_rows}x{expected_cols} ({why})")]
     Shape {
+        /// Which matrix (`A`, `E`, `F`, `K`, ...).
         what: &'static str,
+        /// Its rows.
         rows: usize,
+        /// Its columns.
         cols: usize,
+        /// The rows it must have.
         expected_rows: usize,
+        /// The columns it must have.
         expected_cols: usize,
+        /// Where the expected shape comes from.
         why: &'static str,
     },
+    /// A matrix entry is NaN or infinite.
     #[error("{what}({row},{col}) = {value} is not finite")]
     NonFinite {
+        /// Which matrix.
         what: &'static str,
+        /// 0-based row.
         row: usize,
+        /// 0-based column.
         col: usize,
+        /// The entry.
         value: f64,
     },
+    /// The repetitions `r_i` do not add up to the columns of `E` (the order of Δ).
     #[error("the parameter blocks have sizes summing to {sum}, but E has {columns} columns")]
-    Blocks { sum: usize, columns: usize },
+    Blocks {
+        /// `Σ r_i`.
+        sum: usize,
+        /// Columns of `E`.
+        columns: usize,
+    },
+    /// A parameter block of repetition 0.
     #[error("parameter block {block} has size 0")]
-    EmptyBlock { block: usize },
+    EmptyBlock {
+        /// 0-based index of the block.
+        block: usize,
+    },
+    /// `E` has no columns: there is no `δ` to analyze.
     #[error("there are no uncertain parameters (E has no columns)")]
     NoParameters,
+    /// The labels do not name the parameters one to one.
     #[error("{labels} labels given for {parameters} parameters")]
-    Labels { labels: usize, parameters: usize },
+    Labels {
+        /// Labels given.
+        labels: usize,
+        /// Parameters `δ_i` of the problem.
+        parameters: usize,
+    },
+    /// The nominal `A` is not stable, so the stability margin is 0.
     #[error("the nominal matrix A is not Hurwitz: its largest eigenvalue real part is {max_real_part:e}, so the margin is 0")]
-    NotHurwitz { max_real_part: f64 },
+    NotHurwitz {
+        /// Largest real part of the eigenvalues of `A` (`>= 0`), 1/s.
+        max_real_part: f64,
+    },
+    /// An eigenvalue or singular value computation did not converge.
     #[error("the eigenvalue computation of {what} did not converge")]
-    Eigen { what: &'static str },
+    Eigen {
+        /// The matrix whose spectrum was asked for.
+        what: &'static str,
+    },
+    /// An option is out of its range.
     #[error("option {name} = {value} is invalid: {why}")]
     InvalidOption {
+        /// Name of the option.
         name: &'static str,
+        /// The value given.
         value: f64,
+        /// Its valid range.
         why: &'static str,
     },
+    /// A [`FaultParameter`]'s loss box is not `0 <= eps_min <= eps_max <= 1`.
     #[error("fault on input {input}: the loss box [{eps_min}, {eps_max}] must satisfy 0 <= eps_min <= eps_max <= 1")]
     FaultBox {
+        /// 0-based input of the fault.
         input: usize,
+        /// Smallest loss given.
         eps_min: f64,
+        /// Largest loss given.
         eps_max: f64,
     },
+    /// A [`FaultParameter`] names an input the model does not have.
     #[error("fault on input {input}, but the model has {inputs} inputs")]
-    FaultInput { input: usize, inputs: usize },
+    FaultInput {
+        /// 0-based input given.
+        input: usize,
+        /// Inputs of the model.
+        inputs: usize,
+    },
+    /// No norm-bounded factor and no fault with `eps_min < eps_max`.
     #[error("the model has no norm-bounded factors and no fault is uncertain: nothing to analyze")]
     NothingUncertain,
 }
@@ -127,8 +179,11 @@ fn check_shape(
 /// (thesis (3.2): `B(I - Σ e_i e_i' ε_i)`, `ε = 0` healthy).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FaultParameter {
+    /// 0-based input (column of `B`) of the actuator.
     pub input: usize,
+    /// Smallest loss, in `[0, 1]`.
     pub eps_min: f64,
+    /// Largest loss, in `[eps_min, 1]` (`1`: the actuator can fail completely).
     pub eps_max: f64,
 }
 
@@ -306,12 +361,15 @@ impl RobustProblem {
         Self::scalars(a, e, f)?.with_labels(labels)
     }
 
+    /// The nominal (Hurwitz) matrix `A`, `n x n`.
     pub fn a(&self) -> MatRef<'_, f64> {
         self.a.as_ref()
     }
+    /// The left factor `E`, `n x Σ r_i`.
     pub fn e(&self) -> MatRef<'_, f64> {
         self.e.as_ref()
     }
+    /// The right factor `F`, `Σ r_i x n`.
     pub fn f(&self) -> MatRef<'_, f64> {
         self.f.as_ref()
     }
@@ -319,9 +377,11 @@ impl RobustProblem {
     pub fn blocks(&self) -> &[usize] {
         &self.blocks
     }
+    /// One name per parameter `δ_i`, used in reports.
     pub fn labels(&self) -> &[String] {
         &self.labels
     }
+    /// Number of states `n`.
     pub fn n_states(&self) -> usize {
         self.a.nrows()
     }
@@ -586,6 +646,7 @@ pub struct DeltaVerification {
 pub struct DestabilizingDelta {
     /// `δ_i`, one per parameter; `max |δ_i|` is [`DestabilizingDelta::size`].
     pub delta: Vec<f64>,
+    /// `max |δ_i|`: an upper bound on the stability margin `k*`.
     pub size: f64,
     /// `|Im λ|` of the eigenvalue on the axis (rad/s).
     pub critical_frequency: f64,
@@ -595,6 +656,7 @@ pub struct DestabilizingDelta {
     pub rays: usize,
     /// `"vertices"` (every vertex direction) or `"sampled"`.
     pub search: &'static str,
+    /// The eigenvalues of `A + E Δ F` recomputed at this Δ, independently of the search.
     pub verification: DeltaVerification,
 }
 
@@ -602,9 +664,11 @@ pub struct DestabilizingDelta {
 /// outcomes a search can have, so not `#[non_exhaustive]`).
 #[derive(Debug, Clone, PartialEq)]
 pub enum UpperBound {
+    /// A destabilizing Δ: its size bounds the margin from above.
     Found(DestabilizingDelta),
     /// No ray tried ever loses stability (the margin may be infinite).
     NoneFound {
+        /// Rays searched.
         rays: usize,
     },
 }
@@ -829,6 +893,7 @@ pub struct HinfNorm {
     pub upper: f64,
     /// The frequency of `lower` (rad/s).
     pub peak_frequency: f64,
+    /// Rounds of the `γ` search (Hamiltonian crossing checks), at most 60.
     pub iterations: usize,
     /// `H(upper)` was checked to have no imaginary eigenvalue (else `upper` is only the
     /// iteration's estimate).

@@ -19,9 +19,15 @@ pub const MAX_SAMPLED_FULL_BLOCK: usize = 5;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Block {
     /// A repeated real scalar `δ I_size`, `|δ| <= 1` (one uncertain parameter).
-    Scalar { size: usize },
+    Scalar {
+        /// The repetition `r` of `δ I_r`.
+        size: usize,
+    },
     /// A full real `size x size` block with spectral norm at most 1.
-    Full { size: usize },
+    Full {
+        /// Rows (= columns) of the block.
+        size: usize,
+    },
 }
 
 impl Block {
@@ -63,7 +69,9 @@ pub enum ScalingKind {
 pub struct ScalingBlock {
     /// First row/column of the block inside `S`.
     pub offset: usize,
+    /// Rows (= columns) of the block, those of the Δ block it commutes with (2.9).
     pub size: usize,
+    /// A full `S_i` (for a full Δ block) or `s_i I` (for a repeated scalar), as in (2.8).
     pub kind: ScalingKind,
 }
 
@@ -103,6 +111,7 @@ impl DeltaStructure {
         }
     }
 
+    /// The blocks in order along the diagonal.
     pub fn blocks(&self) -> &[Block] {
         &self.blocks
     }

@@ -28,13 +28,18 @@ pub type Linearizations = Vec<(Mat<f64>, Mat<f64>)>;
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct IdentificationSpec {
+    /// Inline linearizations (`[[identification.models]]`).
     #[serde(default)]
     pub models: Vec<ModelMatrices>,
+    /// An `ftc identify` TOML file of `[[model]]` tables, relative to the scenario.
     pub file: Option<PathBuf>,
+    /// Linearize the aircraft over an envelope grid instead.
     pub envelope: Option<EnvelopeSpec>,
     /// `entry` (default), `column`, `row` or `any`.
     pub grouping: Option<String>,
+    /// [`crate::IdentifyOptions::certainty_absolute`] (default 0).
     pub certainty_absolute: Option<f64>,
+    /// [`crate::IdentifyOptions::certainty_relative`] (default 0).
     pub certainty_relative: Option<f64>,
 }
 
@@ -43,8 +48,10 @@ pub struct IdentificationSpec {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModelMatrices {
+    /// The state matrix `A_i` (`n x n`), as rows.
     #[serde(rename = "A")]
     pub a: Vec<Vec<f64>>,
+    /// The input matrix `B_i` (`n x m`), as rows.
     #[serde(rename = "B")]
     pub b: Option<Vec<Vec<f64>>>,
 }
@@ -54,6 +61,7 @@ pub struct ModelMatrices {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EnvelopeSpec {
+    /// Points along speed, flight-path angle and altitude.
     pub grid: [usize; 3],
 }
 
@@ -75,23 +83,34 @@ pub enum Source<'a> {
 pub enum StudyError {
     /// A key that does not fit; the message starts with the key path.
     #[error("{message}")]
-    Invalid { key: String, message: String },
+    Invalid {
+        /// The key path, e.g. `identification.grouping`.
+        key: String,
+        /// The full message, key path first.
+        message: String,
+    },
     /// A number out of its range.
     #[error(transparent)]
     Value(#[from] ValueError),
     /// A matrix of table `index` (1-based) of `origin`.
     #[error("{origin}: {table} {index}: {source}")]
     Matrix {
+        /// Where the tables come from (a file or key), as the caller named it.
         origin: String,
+        /// What one table is called there (e.g. `model`).
         table: String,
+        /// 1-based number of the table.
         index: usize,
+        /// The shape or finiteness problem.
         #[source]
         source: Box<MatrixError>,
     },
     /// Section 2.3.1 refused the models of `origin`.
     #[error("{origin}: {source}")]
     Identify {
+        /// Where the models come from.
         origin: String,
+        /// Why the identification failed.
         #[source]
         source: Box<LftError>,
     },
