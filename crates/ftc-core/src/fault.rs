@@ -20,12 +20,29 @@ pub struct ActuatorFault {
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum FaultError {
+    /// A loss of effectiveness `ε` (thesis (3.2)) outside `[0, 1]` or NaN.
     #[error("fault on input {input}: loss of effectiveness {eps} is outside [0, 1]")]
-    EpsOutOfRange { input: usize, eps: f64 },
+    EpsOutOfRange {
+        /// 0-based input (actuator) of the fault.
+        input: usize,
+        /// The loss given.
+        eps: f64,
+    },
+    /// The fault names an input the model does not have.
     #[error("fault on input {input}: the model has only {inputs} inputs (0-based index)")]
-    NoSuchInput { input: usize, inputs: usize },
+    NoSuchInput {
+        /// 0-based input given.
+        input: usize,
+        /// Inputs of the model.
+        inputs: usize,
+    },
+    /// Two faults on one actuator (Theorem 3 takes each `e_i` once).
     #[error("input {input} appears twice in the fault set")]
-    Duplicate { input: usize },
+    Duplicate {
+        /// 0-based input named twice.
+        input: usize,
+    },
+    /// A fault set with no actuator.
     #[error("the fault set is empty; name at least one actuator")]
     Empty,
 }

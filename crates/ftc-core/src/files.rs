@@ -16,20 +16,34 @@ pub const MAX_INPUT_BYTES: u64 = 16 << 20;
 #[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum InputFileError {
+    /// Opening or reading failed.
     #[error("cannot read {path}: {source}")]
     Io {
+        /// The file.
         path: PathBuf,
+        /// The operating system's error.
         #[source]
         source: std::io::Error,
     },
+    /// The file is larger than the bound.
     #[error("{path} is larger than the {limit} bytes an input file may have{}", size.map_or(String::new(), |s| format!(" ({s} bytes)")))]
     TooLarge {
+        /// The file.
         path: PathBuf,
+        /// The bound, bytes ([`MAX_INPUT_BYTES`] unless the caller gave another).
         limit: u64,
+        /// Its size in bytes from its metadata; `None` when it has none (a device or pipe:
+        /// reading stopped one byte past the bound).
         size: Option<u64>,
     },
+    /// The bytes are not UTF-8.
     #[error("{path} is not UTF-8 text (byte {offset} starts an invalid sequence)")]
-    NotText { path: PathBuf, offset: usize },
+    NotText {
+        /// The file.
+        path: PathBuf,
+        /// 0-based byte offset where the invalid sequence starts.
+        offset: usize,
+    },
 }
 
 /// Reads a UTF-8 text file of at most [`MAX_INPUT_BYTES`].

@@ -15,17 +15,29 @@ use thiserror::Error;
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum ActuatorFaultKind {
     /// Loss of effectiveness (3.2): `u_F = (1 - eps) u`, `eps` in `[0, 1]`.
-    LossOfEffectiveness { eps: f64 },
+    LossOfEffectiveness {
+        /// Fraction of effectiveness lost, `0` healthy, `1` no effect at all.
+        eps: f64,
+    },
     /// Abrupt fault of Section 3.1.2: `u_F(t) = u(t) - eps u(t_F)`, `eps` in `[-1, 1]`.
-    Abrupt { eps: f64 },
+    Abrupt {
+        /// Fraction of the onset command `u(t_F)` removed, in `[-1, 1]`.
+        eps: f64,
+    },
     /// The surface freezes where it was at `t_F`: `u_F(t) = u(t_F)`.
     Stuck,
     /// Incipient fault (a slow leak): `u_F(t) = u(t) + rate (t - t_F)`, `rate` in input units
     /// per second. (The thesis writes the slope as `u(t_F)/t_F`; a rate given directly does not
     /// depend on when the fault happens to start.)
-    Drift { rate: f64 },
+    Drift {
+        /// Slope of the added offset, input units per second (rad/s for a surface).
+        rate: f64,
+    },
     /// Hard-over: the surface runs to `position` and stays there.
-    HardOver { position: f64 },
+    HardOver {
+        /// Where the surface goes, in input units (rad for a surface).
+        position: f64,
+    },
 }
 
 /// One actuator fault with its onset.
@@ -48,30 +60,49 @@ pub struct ScheduledFault {
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum ScheduleError {
+    /// A fault names an input the plant does not have.
     #[error("fault {index}: input {input} does not exist, the plant has {inputs} inputs (0-based index)")]
     NoSuchInput {
+        /// 0-based position of the fault in the schedule.
         index: usize,
+        /// 0-based input it names.
         input: usize,
+        /// Inputs of the plant.
         inputs: usize,
     },
+    /// A fault parameter is outside its range (`eps` of a loss in `[0, 1]`, of an abrupt
+    /// fault in `[-1, 1]`).
     #[error("fault {index}: {what} = {value} must be in [{min}, {max}]")]
     OutOfRange {
+        /// 0-based position of the fault in the schedule.
         index: usize,
+        /// The parameter's key.
         what: &'static str,
+        /// The value given.
         value: f64,
+        /// Smallest value allowed.
         min: f64,
+        /// Largest value allowed.
         max: f64,
     },
+    /// A start time, rate or position is NaN or infinite.
     #[error("fault {index}: {what} = {value} is not a finite number")]
     NotFinite {
+        /// 0-based position of the fault in the schedule.
         index: usize,
+        /// The key (`start_time`, `rate` or `position`).
         what: &'static str,
+        /// The value given.
         value: f64,
     },
+    /// Two faults act on one input (one fault per actuator is allowed).
     #[error("faults {first} and {second} both act on input {input} and overlap in time; give one fault per actuator")]
     Overlap {
+        /// 0-based position of the earlier fault.
         first: usize,
+        /// 0-based position of the later fault.
         second: usize,
+        /// The 0-based input both act on.
         input: usize,
     },
 }

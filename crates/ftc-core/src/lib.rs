@@ -6,7 +6,7 @@
 //! - [`matrix`]: dense real matrices (faer's [`Mat`](faer::Mat)) built from TOML "arrays of rows",
 //!   with shape and finiteness checked on the way in ([`matrix::from_rows`]), and the few
 //!   helpers (symmetry, norms) that several crates need to validate input.
-//! - [`model`]: a [`LinearModel`](model::LinearModel) `xdot = A x + B u` with named states and
+//! - [`model`]: a [`LinearModel`] `xdot = A x + B u` with named states and
 //!   inputs and their units, optionally carrying the norm-bounded uncertainty data
 //!   `A0 + E1 Δ1 F1`, `B0 + E2 Δ2 F2` of thesis (2.6)-(2.7), built from matrices
 //!   ([`LinearModel::new`](model::LinearModel::new)) or loaded from a model file such as
@@ -43,6 +43,8 @@
 //! assert_eq!(model.a[(0, 1)], 1.0);
 //! # }
 //! ```
+
+#![warn(missing_docs)]
 
 pub mod fault;
 pub mod files;

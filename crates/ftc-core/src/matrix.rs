@@ -10,18 +10,27 @@ pub enum MatrixError {
     /// The rows of a matrix do not all have the same length.
     #[error("matrix `{name}`: row {row} has {found} entries but row 1 has {expected}")]
     RaggedRows {
+        /// Name of the matrix (its key or symbol).
         name: String,
+        /// 1-based row that differs.
         row: usize,
+        /// Length of row 1.
         expected: usize,
+        /// Length of row `row`.
         found: usize,
     },
     /// A matrix has the wrong shape for its role.
     #[error("matrix `{name}` is {rows}x{cols} but must be {expected_rows}x{expected_cols}{why}")]
     Shape {
+        /// Name of the matrix.
         name: String,
+        /// Its rows.
         rows: usize,
+        /// Its columns.
         cols: usize,
+        /// The rows its role needs.
         expected_rows: usize,
+        /// The columns its role needs.
         expected_cols: usize,
         /// A short reason, starting with ": " when present (for example ": A is 10x10").
         why: String,
@@ -29,23 +38,35 @@ pub enum MatrixError {
     /// An entry is NaN or infinite.
     #[error("matrix `{name}` has a non-finite entry {value} at row {row}, column {col}")]
     NonFinite {
+        /// Name of the matrix.
         name: String,
+        /// 1-based row of the entry.
         row: usize,
+        /// 1-based column of the entry.
         col: usize,
+        /// The entry (NaN or ±inf).
         value: f64,
     },
     /// A matrix that must be symmetric is not.
     #[error("matrix `{name}` must be symmetric: entry ({row},{col}) = {upper:e} but ({col},{row}) = {lower:e}")]
     NotSymmetric {
+        /// Name of the matrix.
         name: String,
+        /// 1-based row of the upper-triangle entry.
         row: usize,
+        /// 1-based column of the upper-triangle entry.
         col: usize,
+        /// The entry `(row, col)`.
         upper: f64,
+        /// The mirrored entry `(col, row)`.
         lower: f64,
     },
     /// A matrix has no entries where some are required.
     #[error("matrix `{name}` is empty")]
-    Empty { name: String },
+    Empty {
+        /// Name of the matrix.
+        name: String,
+    },
 }
 
 /// Builds a matrix from an array of rows, rejecting ragged rows and NaN/inf entries.

@@ -31,8 +31,11 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Signal {
+    /// Short name, unique among the states (or inputs), e.g. `u` or `elevator`.
     pub name: String,
+    /// Its unit as written in reports, e.g. `m/s` or `rad` (empty: dimensionless).
     pub unit: String,
+    /// Free text for reports (empty by default).
     #[serde(default)]
     pub description: String,
 }
@@ -42,24 +45,34 @@ pub struct Signal {
 /// Either pair may be absent (no uncertainty in that matrix).
 #[derive(Debug, Clone, PartialEq)]
 pub struct NormBoundedData {
+    /// Left factor of the `A` uncertainty, `n x p1` (thesis (2.6)'s `F`; Appendix B).
     pub e1: Option<Mat<f64>>,
+    /// Right factor of the `A` uncertainty, `q1 x n` (thesis (2.6)'s `E1`).
     pub f1: Option<Mat<f64>>,
+    /// Left factor of the `B` uncertainty, `n x p2`.
     pub e2: Option<Mat<f64>>,
+    /// Right factor of the `B` uncertainty, `q2 x m` (thesis (2.6)'s `E2`).
     pub f2: Option<Mat<f64>>,
 }
 
 /// `xdot = A x + B u` with named states and inputs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LinearModel {
+    /// Short name of the model (the model file's `name`).
     pub name: String,
+    /// Free text for reports.
     pub description: String,
+    /// Where the numbers come from (e.g. a thesis appendix), free text.
     pub source: String,
+    /// One signal per state, in the order of the rows of `A` (`n` of them).
     pub states: Vec<Signal>,
+    /// One signal per input, in the order of the columns of `B` (`m` of them).
     pub inputs: Vec<Signal>,
     /// Nominal state matrix `A0`, `n x n`.
     pub a: Mat<f64>,
     /// Nominal input matrix `B0`, `n x m`.
     pub b: Mat<f64>,
+    /// The norm-bounded factors around `(A0, B0)`, when the model has them.
     pub uncertainty: Option<NormBoundedData>,
 }
 
@@ -67,34 +80,57 @@ pub struct LinearModel {
 #[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum ModelError {
+    /// The model file could not be read.
     #[error("cannot read model file {path}: {source}")]
     Io {
+        /// The file.
         path: PathBuf,
+        /// The operating system's error.
         source: std::io::Error,
     },
+    /// The model file could not be read (missing, too large, not UTF-8).
     #[error("model file: {0}")]
     Read(#[from] crate::files::InputFileError),
+    /// An error in the contents of a model file, with the file named.
     #[error("model file {path}: {source}")]
     InFile {
+        /// The file.
         path: PathBuf,
+        /// What is wrong in it.
         source: Box<ModelError>,
     },
+    /// The text is not valid TOML for a model, with the line and key path in one line.
     #[error("invalid TOML: {0}")]
     Toml(String),
+    /// A matrix of the model has a wrong shape or a non-finite entry.
     #[error(transparent)]
     Matrix(#[from] MatrixError),
+    /// The state (or input) names do not match the matrix dimension.
     #[error("{what}: {count} names given but {matrix} has {dimension}")]
     NameCount {
+        /// `state` or `input`.
         what: &'static str,
+        /// Names given.
         count: usize,
+        /// The matrix that fixes the count (`A` or `B`).
         matrix: &'static str,
+        /// Its dimension, in words (e.g. `4x4` or `2 columns`).
         dimension: String,
     },
+    /// Two states (or two inputs) share a name.
     #[error("{what} name `{name}` is used twice")]
-    DuplicateName { what: &'static str, name: String },
+    DuplicateName {
+        /// `state` or `input`.
+        what: &'static str,
+        /// The repeated name.
+        name: String,
+    },
+    /// Only one of a factor pair (`E1`/`F1` or `E2`/`F2`) was given.
     #[error("[uncertainty] has {present} without {missing}; they come as a pair")]
     UnpairedFactor {
+        /// The factor given.
         present: &'static str,
+        /// Its missing partner.
         missing: &'static str,
     },
 }
@@ -153,6 +189,7 @@ impl From<(&str, &str)> for Signal {
 }
 
 impl Signal {
+    /// A signal with a name and a unit, and no description.
     pub fn new(name: impl Into<String>, unit: impl Into<String>) -> Self {
         Signal {
             name: name.into(),
@@ -278,10 +315,12 @@ impl LinearModel {
         Ok(model)
     }
 
+    /// Number of states `n` (rows of `A`).
     pub fn n_states(&self) -> usize {
         self.a.nrows()
     }
 
+    /// Number of inputs `m` (columns of `B`).
     pub fn n_inputs(&self) -> usize {
         self.b.ncols()
     }

@@ -17,7 +17,9 @@ pub const MAX_STEM_LEN: usize = 100;
 pub struct NameError {
     /// The key path of the name in its file, e.g. `scenario.name` or `plots[2].name`.
     pub key: String,
+    /// The name as given.
     pub name: String,
+    /// The rule it breaks (e.g. empty, too long, a character outside the set).
     pub reason: &'static str,
 }
 

@@ -20,22 +20,35 @@ pub enum ValueError {
     /// Outside `[lo, hi]` (NaN is never inside).
     #[error("{key} = {}: must be in [{}, {}]", num(*value), num(*lo), num(*hi))]
     OutOfRange {
+        /// The key path of the value, e.g. `simulation.dt`.
         key: String,
+        /// The value given.
         value: f64,
+        /// Smallest value allowed.
         lo: f64,
+        /// Largest value allowed.
         hi: f64,
     },
     /// Not finite, or not `> 0` (`strict`) / `>= 0`; `unit` is shown after the bound.
     #[error("{key} = {}: must be finite and {} 0{unit}", num(*value), if *strict { ">" } else { ">=" })]
     NotPositive {
+        /// The key path of the value.
         key: String,
+        /// The value given.
         value: f64,
+        /// `true`: must be `> 0`; `false`: `>= 0`.
         strict: bool,
+        /// Unit shown after the bound (with its leading space, or empty), e.g. ` s`.
         unit: String,
     },
     /// NaN or an infinity (TOML reads `nan` and `inf`).
     #[error("{key} = {}: must be a finite number", num(*value))]
-    NotFinite { key: String, value: f64 },
+    NotFinite {
+        /// The key path of the value.
+        key: String,
+        /// The value given.
+        value: f64,
+    },
 }
 
 /// `value` if `lo <= value <= hi`.

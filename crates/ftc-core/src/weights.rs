@@ -20,22 +20,34 @@ pub enum WeightError {
     /// Neither one value for all nor one per state (input).
     #[error("{key} has {given} values but {needed} are needed (or one for all)")]
     Length {
+        /// The flag or key path.
         key: String,
+        /// Values given.
         given: usize,
+        /// States (for `Q`) or inputs (for `R`) of the model.
         needed: usize,
     },
     /// NaN or an infinity.
     #[error("{key} has a non-finite value {value}")]
-    NonFinite { key: String, value: f64 },
+    NonFinite {
+        /// The flag or key path.
+        key: String,
+        /// The value given.
+        value: f64,
+    },
     /// A negative entry of `Q` or a non-positive entry of `R`.
     #[error("{key}[{index}] = {value}: {}", match weight {
         Weight::Input => "R must be positive definite, every diagonal entry > 0",
         Weight::State => "Q must be positive semidefinite, every diagonal entry >= 0",
     })]
     Indefinite {
+        /// The flag or key path.
         key: String,
+        /// 0-based position of the entry on the diagonal.
         index: usize,
+        /// The entry.
         value: f64,
+        /// Whether it is the state weight `Q` or the input weight `R`.
         weight: Weight,
     },
 }
