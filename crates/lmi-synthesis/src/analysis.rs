@@ -16,9 +16,12 @@ use thiserror::Error;
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct FaultBox {
+    /// The failing actuator, by input name of the model.
     pub actuator: String,
+    /// Smallest loss of effectiveness, in `[0, 1]` (default 0).
     #[serde(default)]
     pub eps_min: f64,
+    /// Largest loss of effectiveness, in `[eps_min, 1]`.
     pub eps_max: f64,
 }
 
@@ -28,11 +31,15 @@ pub struct FaultBox {
 #[serde(deny_unknown_fields)]
 pub struct AnalysisSpec {
     #[serde(default)]
+    /// Name of the analysis in reports (default: taken from the file or entry).
     pub name: Option<String>,
+    /// The nominal `A` (`n x n`, Hurwitz), as rows, for the `A + E Δ F` form.
     #[serde(rename = "A", default)]
     pub a: Option<Vec<Vec<f64>>>,
+    /// The left factor `E` (`n x Σ r_i`), as rows.
     #[serde(rename = "E", default)]
     pub e: Option<Vec<Vec<f64>>>,
+    /// The right factor `F` (`Σ r_i x n`), as rows.
     #[serde(rename = "F", default)]
     pub f: Option<Vec<Vec<f64>>>,
     /// Repetition of each δ (default: one scalar per column of E).
@@ -44,9 +51,11 @@ pub struct AnalysisSpec {
     /// A model file (relative to the analysis file).
     #[serde(default)]
     pub model: Option<String>,
+    /// The state-feedback gain `u = Kx` (`m x n`), as rows, closing the loop on the model.
     #[serde(rename = "K", default)]
     pub k: Option<Vec<Vec<f64>>>,
     #[serde(default)]
+    /// The uncertain actuator losses of the closed loop.
     pub faults: Vec<FaultBox>,
     /// `"auto"` (default), `"frequency"`, `"parameter_dependent"` or `"quadratic"`.
     #[serde(default)]

@@ -103,6 +103,8 @@
 //! assert!(solution.scalar(t) > 0.0);
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod analysis;
 mod decouple;
 pub mod designs;
@@ -148,109 +150,216 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum LmiError {
+    /// Shapes, NaN/inf or symmetry of an input matrix.
     #[error(transparent)]
     Matrix(#[from] MatrixError),
+    /// A fault set that cannot be used (index, range, duplicates).
     #[error(transparent)]
     Fault(#[from] FaultError),
+    /// Two expressions of incompatible shapes were combined.
     #[error("cannot {op} a {}x{} and a {}x{} expression", left.0, left.1, right.0, right.1)]
     ExpressionShape {
+        /// The operation (`add`, `multiply`, ...).
         op: &'static str,
+        /// `(rows, cols)` of the left operand.
         left: (usize, usize),
+        /// `(rows, cols)` of the right operand.
         right: (usize, usize),
     },
+    /// A block position outside a [`BlockMatrix`]'s grid.
     #[error("block ({}, {}) is outside the {}x{} block grid", block.0, block.1, grid.0, grid.1)]
     BlockIndex {
+        /// `(block row, block column)` asked for, 0-based.
         block: (usize, usize),
+        /// `(block rows, block columns)` of the grid.
         grid: (usize, usize),
     },
+    /// An expression does not fit the block it is put in.
     #[error("block ({}, {}) must be {}x{} but the expression is {}x{}", block.0, block.1, expected.0, expected.1, found.0, found.1)]
     BlockShape {
+        /// `(block row, block column)`, 0-based.
         block: (usize, usize),
+        /// `(rows, cols)` the grid fixes for that block.
         expected: (usize, usize),
+        /// `(rows, cols)` of the expression.
         found: (usize, usize),
     },
+    /// An LMI whose matrix is empty or not square.
     #[error("LMI `{constraint}` is {rows}x{cols}; an LMI needs a non-empty square matrix")]
     NotSquare {
+        /// The name the LMI was added under.
         constraint: String,
+        /// Rows of its matrix.
         rows: usize,
+        /// Columns of its matrix.
         cols: usize,
     },
+    /// An LMI whose affine matrix is not symmetric in some coefficient.
     #[error("LMI `{constraint}` is not symmetric: entries ({row},{col}) and ({col},{row}) differ by {difference:e}")]
     NotSymmetric {
+        /// The name the LMI was added under.
         constraint: String,
+        /// 1-based row of the entry.
         row: usize,
+        /// 1-based column of the entry.
         col: usize,
+        /// Largest difference between the coefficients of `(row, col)` and `(col, row)`.
         difference: f64,
     },
+    /// An expression refers to a variable of another (larger) problem.
     #[error("expression uses variable {index} but the problem has only {variables}")]
-    UnknownVariable { index: usize, variables: usize },
+    UnknownVariable {
+        /// 0-based index of the scalar variable.
+        index: usize,
+        /// Scalar variables of this problem.
+        variables: usize,
+    },
+    /// A second-order cone with fewer than 2 entries.
     #[error("a second-order cone needs at least 2 entries, got {found}")]
-    ConeTooSmall { found: usize },
+    ConeTooSmall {
+        /// Entries given.
+        found: usize,
+    },
+    /// Clarabel refused to set the problem up; its message.
     #[error("Clarabel refused the problem: {0}")]
     SolverSetup(String),
+    /// `R` is not symmetric positive definite.
     #[error(
         "R must be symmetric positive definite, but its smallest eigenvalue is {min_eigenvalue:e}"
     )]
-    RNotPositiveDefinite { min_eigenvalue: f64 },
+    RNotPositiveDefinite {
+        /// Smallest eigenvalue of the symmetric part of `R`.
+        min_eigenvalue: f64,
+    },
+    /// `Q` is not symmetric positive semidefinite.
     #[error("Q must be symmetric positive semidefinite, but its smallest eigenvalue is {min_eigenvalue:e}")]
-    QNotPositiveSemidefinite { min_eigenvalue: f64 },
+    QNotPositiveSemidefinite {
+        /// Smallest eigenvalue of the symmetric part of `Q`.
+        min_eigenvalue: f64,
+    },
+    /// A design built on Theorems 2-4 needs a diagonal `R` (Assumption 4.2).
     #[error("{theorem} needs a diagonal R (Assumption 4.2), but R({row},{col}) = {value:e}")]
     RNotDiagonal {
+        /// The design that needs it.
         theorem: &'static str,
+        /// 1-based row of the off-diagonal entry.
         row: usize,
+        /// 1-based column of the off-diagonal entry.
         col: usize,
+        /// The entry.
         value: f64,
     },
+    /// Only one of the uncertainty factors `E_i`, `F_i` was given.
     #[error("uncertainty factors {factors} come as a pair; one of them is missing")]
-    UnpairedFactor { factors: String },
+    UnpairedFactor {
+        /// The pair, e.g. `E1/F1`.
+        factors: String,
+    },
+    /// A polytopic design with an empty vertex list.
     #[error("the polytope has no vertices; give at least one A matrix")]
     NoVertices,
+    /// The fault box of a set of actuators failing together has too many corners.
     #[error("{actuators} actuators failing together give 2^{actuators} fault-box vertices (one LMI each), more than the limit of {max}")]
-    TooManyFaultVertices { actuators: usize, max: usize },
+    TooManyFaultVertices {
+        /// Actuators in the fault set.
+        actuators: usize,
+        /// The limit on `2^actuators` ([`ReliableOptions`]).
+        max: usize,
+    },
+    /// A user-given [`DeltaSample`] does not have the shape of the model's `Δ1` or `Δ2`.
     #[error(
         "Δ sample {index}: Δ{which} is {rows}x{cols} but the model needs {expected}x{expected}"
     )]
     SampleShape {
+        /// 0-based position of the sample.
         index: usize,
+        /// `1` for `Δ1`, `2` for `Δ2`.
         which: usize,
+        /// Rows of the sample's matrix.
         rows: usize,
+        /// Columns of the sample's matrix.
         cols: usize,
+        /// The order it must have (columns of `E1` or `E2`).
         expected: usize,
     },
+    /// `x0` does not have one entry per state.
     #[error("x0 has {found} entries but the model has {expected} states")]
-    InitialStateLength { expected: usize, found: usize },
+    InitialStateLength {
+        /// States of the model.
+        expected: usize,
+        /// Entries of `x0`.
+        found: usize,
+    },
+    /// Theorem 6 with `x0 = 0`: every gain has cost 0.
     #[error("x0 is zero: the guaranteed cost is 0 for every gain; give a nonzero initial state")]
     ZeroInitialState,
+    /// `x0` has a NaN or infinite entry.
     #[error("x0 has a non-finite entry {value}")]
-    NonFiniteInitialState { value: f64 },
+    NonFiniteInitialState {
+        /// The first such entry.
+        value: f64,
+    },
+    /// A fixed LMI margin that is negative or not finite.
     #[error("the fixed margin must be finite and >= 0, got {margin}")]
-    BadMargin { margin: f64 },
+    BadMargin {
+        /// The margin given.
+        margin: f64,
+    },
+    /// A margin fraction outside `(0, 1)`.
     #[error("the margin fraction must lie in (0, 1), got {fraction}")]
-    BadMarginFraction { fraction: f64 },
+    BadMarginFraction {
+        /// The fraction given.
+        fraction: f64,
+    },
+    /// The state congruence `T` could not be built (or a given `T` is singular); the cause.
     #[error("state scaling T = X_w^(-1/2) failed: {0}; use no scaling or give T")]
     Scaling(String),
+    /// Clarabel did not end with `Solved`: no gain is returned.
     #[error(
         "{design}: Clarabel stopped with status `{status}` after {iterations} iterations; {hint}"
     )]
     SolverFailed {
+        /// The design (e.g. `Theorem 5`).
         design: &'static str,
+        /// Clarabel's final status.
         status: SdpStatus,
+        /// Interior-point iterations run.
         iterations: u32,
+        /// What to change in the data or options.
         hint: String,
     },
+    /// The largest margin `t*` of "every LMI `⪯ -tI`" is not positive: the strict LMIs are
+    /// infeasible.
     #[error("{design}: the best margin is t* = {margin:e} <= 0, so the strict LMIs have no solution for this data; lower eps_max or the uncertainty (E1, E2), or change Q and R")]
-    NoStrictMargin { design: &'static str, margin: f64 },
+    NoStrictMargin {
+        /// The design.
+        design: &'static str,
+        /// The optimal `t*`.
+        margin: f64,
+    },
+    /// The closed-loop spectrum check would test too many cases.
     #[error("the spectrum check would test {cases} cases (fault grid x Δ cases), more than the limit of {max}; lower fault_grid_points or the Δ samples")]
-    SweepTooLarge { cases: u128, max: usize },
+    SweepTooLarge {
+        /// Fault grid points times Δ cases.
+        cases: u128,
+        /// The limit.
+        max: usize,
+    },
+    /// The uncertainty data or an analysis option cannot be used; what is wrong, in words.
     #[error("uncertainty model: {0}")]
     Uncertainty(String),
+    /// An eigenvalue decomposition did not converge; the matrix it was for.
     #[error("eigenvalue computation failed: {0}")]
     Eigen(String),
+    /// The parameter-dependent certificate was asked for more than 16 parameters.
     #[error("the parameter-dependent certificate has 2^{parameters} vertex LMIs; it is limited to {max_parameters} parameters (use the quadratic certificate)")]
     TooManyParameterVertices {
+        /// The `max_vertex_parameters` option given.
         parameters: usize,
+        /// The largest allowed (16).
         max_parameters: usize,
     },
+    /// The robust-stability problem itself was refused by `lft-uncertainty`.
     #[error("robust stability analysis: {0}")]
     Robust(#[from] lft_uncertainty::RobustError),
 }

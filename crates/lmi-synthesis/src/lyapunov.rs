@@ -29,8 +29,11 @@ pub struct LyapunovInequalityCheck {
 /// A solved Example 3 problem.
 #[derive(Debug, Clone)]
 pub struct LyapunovInequality {
+    /// The common Lyapunov matrix `P` (`n x n`, symmetric) of (2.16).
     pub p: Mat<f64>,
+    /// Clarabel's status, iterations and time.
     pub solve: SolveReport,
+    /// The inequality rebuilt at `P` with dense arithmetic on every vertex.
     pub verification: LyapunovInequalityCheck,
 }
 

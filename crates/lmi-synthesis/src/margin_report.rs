@@ -10,33 +10,45 @@ use std::fmt::Write;
 /// `margin` of the report.
 #[derive(Debug, Serialize, Clone, PartialEq)]
 pub struct MarginBoundsReport {
+    /// Certified lower bound on the stability margin `k*` (the largest box scale `|δ_i| <= k`
+    /// that keeps `A + E Δ F` stable).
     pub lower: f64,
     /// `null`: no destabilizing Δ on any ray tried.
     pub upper: Option<f64>,
 }
 
+/// One parameter `δ_i` by name, with its value.
 #[derive(Debug, Serialize, Clone, PartialEq)]
 pub struct ParameterValue {
+    /// The parameter's label.
     pub name: String,
+    /// Its value `δ_i` (in the normalized box, `|δ| <= 1` is the model's).
     pub value: f64,
 }
 
+/// `complex` of the report: the small-gain bound for a full complex Δ.
 #[derive(Debug, Serialize, Clone, PartialEq)]
 pub struct ComplexReport {
+    /// `‖F (sI - A)^-1 E‖∞` from below: a value attained at `peak_frequency`.
     pub hinf_lower: f64,
+    /// `‖F (sI - A)^-1 E‖∞` from above (certified when `certified`).
     pub hinf_upper: f64,
+    /// The frequency of `hinf_lower`, rad/s.
     pub peak_frequency: f64,
+    /// The Hamiltonian at `hinf_upper` was checked to have no imaginary eigenvalue.
     pub certified: bool,
     /// `1 / hinf_upper`: the margin for a full complex Δ.
     pub margin: f64,
 }
 
+/// `worst_delta_check` of the report: the destabilizing Δ rechecked with eigenvalues.
 #[derive(Debug, Serialize, Clone, PartialEq)]
 pub struct DeltaCheckReport {
     /// `|Re λ|` of the eigenvalue of `A + E diag(worst_delta) F` on the axis.
     pub axis_residual: f64,
     /// Largest real part at `(1 - 1e-6)` times the worst Δ (< 0).
     pub abscissa_inside: f64,
+    /// Both checks passed: on the axis at the Δ, stable just inside it.
     pub holds: bool,
 }
 
@@ -45,9 +57,13 @@ pub struct DeltaCheckReport {
 /// loop analysed.
 #[derive(Debug, Serialize, Clone, PartialEq)]
 pub struct MarginReport {
+    /// Name of the analysis.
     pub name: String,
+    /// States `n` of the closed loop.
     pub states: usize,
+    /// Uncertain parameters `δ_i` (including the fault parameters).
     pub parameters: usize,
+    /// The bounds on the margin `k*`.
     pub margin: MarginBoundsReport,
     /// One value per column of E: `A + E diag(worst_delta) F` has an eigenvalue on the axis.
     pub worst_delta: Option<Vec<f64>>,
@@ -55,18 +71,24 @@ pub struct MarginReport {
     pub worst_parameters: Option<Vec<ParameterValue>>,
     /// `|Im λ|` of that eigenvalue (rad/s).
     pub critical_frequency: Option<f64>,
+    /// The eigenvalue check of `worst_delta`, when there is one.
     pub worst_delta_check: Option<DeltaCheckReport>,
+    /// What proves `margin.lower`: its kind, the `γ` or LMI it rests on and its recheck.
     pub certificate: Certificate,
+    /// The complex-block (small-gain) bound.
     pub complex: ComplexReport,
     /// `margin.lower >= 1`: stable for every Δ (and fault) of the model's box, certified.
     pub robust_over_box: bool,
     /// The closed loop analysed (`A`, `E`, `F`, with the fault-box centre inside `A`).
     #[serde(rename = "A")]
     pub a: Vec<Vec<f64>>,
+    /// The left factor `E` (`n x q`), as rows.
     #[serde(rename = "E")]
     pub e: Vec<Vec<f64>>,
+    /// The right factor `F` (`q x n`), as rows.
     #[serde(rename = "F")]
     pub f: Vec<Vec<f64>>,
+    /// Wall time of the analysis, seconds.
     pub seconds: f64,
 }
 
@@ -120,15 +142,21 @@ impl MarginReport {
 /// `[[analyses]]` and `summary.json` carry (the whole analysis is `ftc analyze`).
 #[derive(Debug, Serialize, Clone, PartialEq)]
 pub struct MarginSummary {
+    /// Name of the analysis.
     pub name: String,
+    /// Uncertain parameters `δ_i`.
     pub parameters: usize,
+    /// Certified lower bound on the margin `k*`.
     pub lower: f64,
+    /// Size of the destabilizing Δ found (an upper bound on `k*`); `None`: none found.
     pub upper: Option<f64>,
     /// What proves `lower` (`frequency_d_scaled_mu`, `quadratic_d_scaled`, ...).
     pub certificate: CertificateKind,
     /// `lower >= 1`: stable for every Δ and fault of the box, certified.
     pub robust_over_box: bool,
+    /// `|Im λ|` (rad/s) of the eigenvalue on the axis at the destabilizing Δ.
     pub critical_frequency: Option<f64>,
+    /// Wall time of the analysis, seconds.
     pub seconds: f64,
 }
 
@@ -169,6 +197,8 @@ impl MarginSummary {
 }
 
 impl MarginReport {
+    /// The report as the text of `ftc analyze`: bounds, worst Δ by name, certificate, complex
+    /// bound.
     pub fn to_text(&self) -> String {
         let mut out = String::new();
         let _ = writeln!(

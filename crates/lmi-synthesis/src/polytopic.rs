@@ -17,11 +17,13 @@ use ftc_core::ActuatorFault;
 pub struct PolytopicOptions {
     /// `WorstCaseAre` uses the ARE of the mean vertex with `B_min`.
     pub scaling: StateScaling,
+    /// What the solver optimizes (default: the largest common margin `t`).
     pub objective: MarginObjective,
     /// Gap and feasibility tolerances default to 1e-7: on the B747 Clarabel stalls with a
     /// dual residual near 8e-9 ('almost solved') at 1e-8, at a point that the verification
     /// accepts with margin 1.4e-2; the verification, not the tolerance, is the proof.
     pub solver: SolverOptions,
+    /// Points per faulty actuator on `[0, ε_max]` in the spectrum check (ends included).
     pub fault_grid_points: usize,
 }
 
@@ -44,6 +46,7 @@ impl Default for PolytopicOptions {
 /// A Corollary 1 design.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PolytopicDesign {
+    /// The faulty actuators with their largest loss `ε_i,max`.
     pub faults: Vec<ActuatorFault>,
     /// `B_min = B(I - Σ e_i e_i' ε_i,max)`.
     pub b_min: Mat<f64>,
@@ -53,7 +56,10 @@ pub struct PolytopicDesign {
     pub y: Mat<f64>,
     /// Eigenvalues of `A_1 + B_min K` (first vertex, worst fault).
     pub closed_loop_poles: Vec<c64>,
+    /// Clarabel's status, iterations, times and the margin found.
     pub solve: SolveReport,
+    /// The LMI (4.20) rebuilt at the returned `Y` on every vertex, and the closed-loop spectrum
+    /// over the fault grid.
     pub verification: DesignVerification,
 }
 

@@ -41,6 +41,7 @@ pub enum Formulation {
 }
 
 impl Formulation {
+    /// The name in files and reports: `as-written`, `condensed` or `decoupled`.
     pub fn as_str(self) -> &'static str {
         match self {
             Formulation::AsWritten => "as-written",
@@ -69,13 +70,17 @@ pub enum MarginObjective {
 /// Settings of [`reliable_design`] and [`guaranteed_cost_design`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReliableOptions {
+    /// How the LMIs are handed to Clarabel (default [`Formulation::Decoupled`]).
     pub formulation: Formulation,
+    /// The state congruence `T` applied before the solve (default `T = X_w^{-1/2}`).
     pub scaling: StateScaling,
     /// Balance each uncertainty channel `k` (`E_k → d_k E_k`, `F_k → F_k / d_k`, which
     /// leaves `E Δ F` unchanged because diagonal `D` commutes with Δ, the scaling set (2.8))
     /// so that `‖E_k‖ = ‖F_k‖` in the scaled coordinates.
     pub balance_channels: bool,
+    /// What the solver optimizes (default [`MarginObjective::MaxMargin`]).
     pub objective: MarginObjective,
+    /// Clarabel settings.
     pub solver: SolverOptions,
     /// Points per faulty actuator on `[0, ε_max]` in the spectrum check (ends included).
     pub fault_grid_points: usize,
@@ -111,14 +116,19 @@ impl Default for ReliableOptions {
 /// How the SDP was solved.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SolveReport {
+    /// Clarabel's final status (`Solved` for every design returned).
     pub status: SdpStatus,
+    /// Interior-point iterations (summed over the components).
     pub iterations: u32,
     /// Clarabel's solve time.
     pub solve_seconds: f64,
     /// Building the SDP, Clarabel's setup and solve.
     pub total_seconds: f64,
+    /// Size of the problem handed to Clarabel.
     pub size: ProblemSize,
+    /// The formulation actually solved (after a fallback, `condensed`).
     pub formulation: Formulation,
+    /// The state congruence used and its conditioning.
     pub scaling: ScalingReport,
     /// `"max-margin"`, `"fixed-margin"` or `"min-lambda"`.
     pub objective: &'static str,
@@ -141,18 +151,23 @@ pub struct DesignVerification {
     pub lmi_blocks: Vec<LmiBlockCheck>,
     /// Smallest margin over `lmi_blocks`.
     pub lmi_min_margin: f64,
+    /// Every block of `lmi_blocks` holds strictly (margin beyond roundoff).
     pub lmi_holds: bool,
+    /// The closed-loop spectrum over the fault grid and the Δ samples (sampled, not proved).
     pub spectrum: SpectrumCheck,
     /// What the LMI check proves.
     pub proved: String,
     /// What was only sampled.
     pub sampled: String,
+    /// `lmi_holds` and every sampled closed loop stable (and, for Theorem 6, the costs within
+    /// the bound).
     pub passed: bool,
 }
 
 /// A Theorem 5 design.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReliableDesign {
+    /// The faulty actuators with their largest loss `ε_i,max`.
     pub faults: Vec<ActuatorFault>,
     /// The corners of the fault box, one LMI each (`ε = 0` gives (4.23)).
     pub fault_vertices: Vec<Vec<f64>>,
@@ -160,20 +175,26 @@ pub struct ReliableDesign {
     pub k: Mat<f64>,
     /// Certificate `Y ≻ 0` (model coordinates), `X = Y⁻¹` the Lyapunov matrix.
     pub y: Mat<f64>,
+    /// The variable `F` of (4.23)-(4.24), `m x n` (model coordinates), with `K = -F Y⁻¹`.
     pub f: Mat<f64>,
     /// Diagonals of the scalings `S1 ∈ 𝒮`, `S2 ∈ 𝒮` (2.8).
     pub s1: Vec<f64>,
+    /// Diagonal of the scaling `S2` of the `B` uncertainty channels.
     pub s2: Vec<f64>,
     /// Eigenvalues of `A0 + B0(I - E_εmax)K` (nominal model, worst fault).
     pub closed_loop_poles: Vec<c64>,
+    /// Clarabel's status, iterations, times and the margin found.
     pub solve: SolveReport,
+    /// The LMIs rebuilt at the returned variables, and the closed-loop spectrum.
     pub verification: DesignVerification,
 }
 
 /// A Theorem 6 design.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GuaranteedCostDesign {
+    /// The Theorem 5 part: gain, certificate `Y`, scalings and their checks.
     pub design: ReliableDesign,
+    /// The initial state `x(0)` the cost is guaranteed for (`n` values).
     pub x0: Vec<f64>,
     /// The optimal `λ` of (4.35): the guaranteed bound on `J = ∫ x'Qx + u'Ru`.
     pub lambda: f64,
@@ -182,7 +203,10 @@ pub struct GuaranteedCostDesign {
     /// Largest true cost `x0' P x0` over the fault grid and Δ samples (`P` from the
     /// closed-loop Lyapunov equation `A_cl'P + P A_cl + Q + K'RK = 0`).
     pub max_true_cost: f64,
+    /// The fault vector `ε` (one per faulty actuator) where `max_true_cost` occurs.
     pub worst_cost_eps: Vec<f64>,
+    /// Every sampled closed loop stable, `max_true_cost <= λ (1 + 1e-9)` and
+    /// `x0_y_inv_x0 <= λ (1 + 1e-7) + 1e-12`.
     pub cost_ok: bool,
     /// The max-margin solve that fixes the strict margin used by the λ solve.
     pub margin_solve: SolveReport,

@@ -39,11 +39,14 @@ use lft_uncertainty::{DestabilizingDelta, RobustProblem};
 #[serde(rename_all = "snake_case")]
 #[non_exhaustive]
 pub enum CertificateKind {
+    /// `P(δ) = P0 + Σ δ_i P_i` with vertex and multi-convexity LMIs (module docs).
     ParameterDependentLyapunov,
+    /// One `P ≻ 0` and `D = diag(d_j) ≻ 0` (the S-procedure on `w = Δz`).
     QuadraticDScaled,
     /// `σ̄(D_ω G(jω) D_ω⁻¹) < 1/k` on crossing-free frequency intervals covering `[0, ∞)`
     /// ([`lft_uncertainty::mu`]).
     FrequencyDScaledMu,
+    /// `k < 1/‖F(sI - A)^{-1}E‖∞`, certified by a Hamiltonian without imaginary eigenvalues.
     ComplexSmallGain,
 }
 
@@ -54,6 +57,8 @@ impl std::fmt::Display for CertificateKind {
 }
 
 impl CertificateKind {
+    /// The name in reports: `parameter_dependent_lyapunov`, `quadratic_d_scaled`,
+    /// `frequency_d_scaled_mu` or `complex_small_gain`.
     pub fn as_str(self) -> &'static str {
         match self {
             Self::ParameterDependentLyapunov => "parameter_dependent_lyapunov",
@@ -67,7 +72,9 @@ impl CertificateKind {
 /// An LMI certificate, solved with Clarabel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LmiCertificate {
+    /// [`CertificateKind::ParameterDependentLyapunov`]: `2^q` vertex LMIs.
     ParameterDependentLyapunov,
+    /// [`CertificateKind::QuadraticDScaled`]: one LMI for any number of parameters.
     QuadraticDScaled,
 }
 
@@ -88,16 +95,21 @@ pub enum CertificateChoice {
 /// Options of [`analyze`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct AnalyzeOptions {
+    /// Which certificates to try (default [`CertificateChoice::Auto`]).
     pub certificate: CertificateChoice,
     /// The parameter-dependent certificate has `2^q` vertex LMIs: at most this many `q`.
     pub max_vertex_parameters: usize,
     /// Stop the bisection when `upper / lower <= 1 + relative_gap`.
     pub relative_gap: f64,
+    /// Largest number of bisection steps on `k` for an LMI certificate (default 30).
     pub max_bisection_steps: usize,
     /// A strict block must have margin above its rounding allowance plus `safety · ‖M‖_F`.
     pub safety: f64,
+    /// Options of the destabilizing-Δ search (the upper bound).
     pub search: UpperBoundOptions,
+    /// Options of the frequency-domain μ bound.
     pub mu: MuOptions,
+    /// Clarabel settings of the LMI certificates.
     pub solver: SolverOptions,
 }
 
@@ -120,6 +132,7 @@ impl Default for AnalyzeOptions {
 /// `ftc analyze --json`).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Certificate {
+    /// Which certificate proves the bound.
     pub kind: CertificateKind,
     /// The box size it proves (= `margin.lower`).
     pub k: f64,
@@ -128,6 +141,7 @@ pub struct Certificate {
     /// multi-convexity allowance); `> safety` when it holds. The frequency certificate:
     /// `(γ - peak)/γ`.
     pub checked_margin: f64,
+    /// The required relative margin ([`AnalyzeOptions::safety`]).
     pub safety: f64,
     /// LMI blocks rechecked (the frequency certificate: frequencies evaluated).
     pub blocks_checked: usize,
@@ -135,12 +149,14 @@ pub struct Certificate {
     pub tightest_block: String,
     /// Clarabel solves (bisection steps that reached the solver).
     pub solves: usize,
+    /// Clarabel iterations summed over `solves`.
     pub solver_iterations: u32,
 }
 
 /// Lower and upper bound on the margin `k*`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MarginBounds {
+    /// Certified lower bound on `k*` (0 when nothing is certified).
     pub lower: f64,
     /// `None`: no destabilizing Δ found on any ray tried.
     pub upper: Option<f64>,
@@ -149,14 +165,19 @@ pub struct MarginBounds {
 /// The result of [`analyze`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobustAnalysis {
+    /// Bounds on the margin `k*`.
     pub margin: MarginBounds,
     /// The destabilizing Δ of the upper bound (verified by eigenvalues).
     pub destabilizing: Option<DestabilizingDelta>,
+    /// What proves `margin.lower`, rechecked outside the solver.
     pub certificate: Certificate,
     /// `‖F(sI - A)^{-1}E‖∞` and its margin `1/upper` (exact for a full complex Δ).
     pub complex: HinfNorm,
+    /// `1 / complex.upper`: the margin for a full complex Δ (a lower bound for real Δ).
     pub complex_margin: f64,
+    /// Distinct parameters `δ_i` (`q`).
     pub parameters: usize,
+    /// States `n`.
     pub states: usize,
 }
 
@@ -168,6 +189,7 @@ impl RobustAnalysis {
             _ => f64::INFINITY,
         }
     }
+    /// `|Im λ|` (rad/s) of the eigenvalue on the axis at the destabilizing Δ, when one was found.
     pub fn critical_frequency(&self) -> Option<f64> {
         self.destabilizing.as_ref().map(|d| d.critical_frequency)
     }

@@ -35,11 +35,13 @@ impl Scalar {
 /// An affine scalar expression `c + Σ a_k x_k` (terms sorted by variable, no duplicates).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct LinExpr {
+    /// The constant term `c`.
     pub constant: f64,
     terms: Vec<(usize, f64)>,
 }
 
 impl LinExpr {
+    /// The constant `c`, no variables.
     pub fn constant(c: f64) -> Self {
         Self {
             constant: c,
@@ -47,6 +49,7 @@ impl LinExpr {
         }
     }
 
+    /// The variable `v` with coefficient 1.
     pub fn var(v: Scalar) -> Self {
         Self {
             constant: 0.0,
@@ -107,14 +110,17 @@ impl LinExpr {
         out
     }
 
+    /// `self + other`.
     pub fn add(&self, other: &LinExpr) -> LinExpr {
         self.plus_scaled(other, 1.0)
     }
 
+    /// `self - other`.
     pub fn sub(&self, other: &LinExpr) -> LinExpr {
         self.plus_scaled(other, -1.0)
     }
 
+    /// `alpha · self` (the exact zero expression when `alpha == 0`).
     pub fn scale(&self, alpha: f64) -> LinExpr {
         if alpha == 0.0 {
             return LinExpr::default();
@@ -165,6 +171,7 @@ pub struct MatExpr {
 }
 
 impl MatExpr {
+    /// The `rows x cols` constant zero matrix.
     pub fn zeros(rows: usize, cols: usize) -> Self {
         Self {
             rows,
@@ -173,6 +180,7 @@ impl MatExpr {
         }
     }
 
+    /// A constant matrix (no variables).
     pub fn constant(m: MatRef<'_, f64>) -> Self {
         let mut out = Self::zeros(m.nrows(), m.ncols());
         for j in 0..m.ncols() {
@@ -183,6 +191,7 @@ impl MatExpr {
         out
     }
 
+    /// The constant `n x n` identity.
     pub fn identity(n: usize) -> Self {
         Self::scalar_identity(&LinExpr::constant(1.0), n)
     }
@@ -206,18 +215,22 @@ impl MatExpr {
         out
     }
 
+    /// Rows.
     pub fn nrows(&self) -> usize {
         self.rows
     }
 
+    /// Columns.
     pub fn ncols(&self) -> usize {
         self.cols
     }
 
+    /// `(rows, cols)`.
     pub fn shape(&self) -> (usize, usize) {
         (self.rows, self.cols)
     }
 
+    /// Entry `(i, j)`, 0-based, for `i < nrows()` and `j < ncols()`.
     pub fn entry(&self, i: usize, j: usize) -> &LinExpr {
         &self.data[i + j * self.rows]
     }
@@ -237,6 +250,7 @@ impl MatExpr {
         Ok(())
     }
 
+    /// Entrywise sum; the shapes must agree.
     pub fn add(&self, other: &MatExpr) -> Result<MatExpr, LmiError> {
         self.check_same_shape(other, "add")?;
         Ok(MatExpr {
@@ -251,6 +265,7 @@ impl MatExpr {
         })
     }
 
+    /// Entrywise difference `self - other`; the shapes must agree.
     pub fn sub(&self, other: &MatExpr) -> Result<MatExpr, LmiError> {
         self.check_same_shape(other, "sub")?;
         Ok(MatExpr {
@@ -265,6 +280,7 @@ impl MatExpr {
         })
     }
 
+    /// `alpha · self`.
     pub fn scale(&self, alpha: f64) -> MatExpr {
         MatExpr {
             rows: self.rows,
@@ -273,10 +289,12 @@ impl MatExpr {
         }
     }
 
+    /// `-self`.
     pub fn neg(&self) -> MatExpr {
         self.scale(-1.0)
     }
 
+    /// The transpose.
     pub fn transpose(&self) -> MatExpr {
         let mut out = MatExpr::zeros(self.cols, self.rows);
         for j in 0..self.cols {
@@ -360,6 +378,8 @@ pub struct BlockMatrix {
 }
 
 impl BlockMatrix {
+    /// An empty (all zero) block matrix with block row heights `row_sizes` and block column
+    /// widths `col_sizes`.
     pub fn new(row_sizes: &[usize], col_sizes: &[usize]) -> Self {
         Self {
             row_sizes: row_sizes.to_vec(),
@@ -373,6 +393,7 @@ impl BlockMatrix {
         Self::new(sizes, sizes)
     }
 
+    /// Sets block `(bi, bj)` (0-based) to `e`, which must have that block's shape.
     pub fn set(&mut self, bi: usize, bj: usize, e: MatExpr) -> Result<&mut Self, LmiError> {
         let (Some(&r), Some(&c)) = (self.row_sizes.get(bi), self.col_sizes.get(bj)) else {
             return Err(LmiError::BlockIndex {
@@ -402,6 +423,7 @@ impl BlockMatrix {
         Ok(self)
     }
 
+    /// The assembled `Σ row_sizes x Σ col_sizes` matrix, unset blocks zero.
     pub fn build(&self) -> MatExpr {
         let rows: usize = self.row_sizes.iter().sum();
         let cols: usize = self.col_sizes.iter().sum();
@@ -429,8 +451,11 @@ impl BlockMatrix {
 /// Which chordal-decomposition merge strategy Clarabel uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MergeMethod {
+    /// No merging of the cliques.
     None,
+    /// Merge a clique with its parent in the clique tree when they overlap enough.
     ParentChild,
+    /// Merge along the clique graph (Clarabel's default).
     CliqueGraph,
 }
 
@@ -448,9 +473,13 @@ impl MergeMethod {
 /// compact, complete dual).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ChordalOptions {
+    /// Use the chordal decomposition at all.
     pub enable: bool,
+    /// How cliques are merged.
     pub merge: MergeMethod,
+    /// Compact the decomposed problem (Clarabel's `chordal_decomposition_compact`).
     pub compact: bool,
+    /// Complete the dual variable of the decomposed cones after the solve.
     pub complete_dual: bool,
 }
 
@@ -468,12 +497,19 @@ impl Default for ChordalOptions {
 /// The solver settings this crate exposes (everything else is Clarabel's default).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SolverOptions {
+    /// Largest number of interior-point iterations (default 200).
     pub max_iter: u32,
+    /// Wall-time limit of the solve, seconds (default unlimited).
     pub time_limit_seconds: f64,
+    /// Absolute duality-gap tolerance (default `1e-8`).
     pub tol_gap_abs: f64,
+    /// Relative duality-gap tolerance (default `1e-8`).
     pub tol_gap_rel: f64,
+    /// Feasibility tolerance (default `1e-8`).
     pub tol_feas: f64,
+    /// Chordal decomposition settings.
     pub chordal: ChordalOptions,
+    /// Let Clarabel equilibrate (rescale) the data (default on).
     pub equilibrate: bool,
 }
 
@@ -495,16 +531,27 @@ impl Default for SolverOptions {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum SdpStatus {
+    /// Converged to the requested tolerances.
     Solved,
+    /// Converged to Clarabel's reduced ("almost") tolerances.
     AlmostSolved,
+    /// Certified primal infeasible: the constraints have no solution.
     PrimalInfeasible,
+    /// Primal infeasible to the reduced tolerances.
     AlmostPrimalInfeasible,
+    /// Certified dual infeasible: the objective is unbounded.
     DualInfeasible,
+    /// Dual infeasible to the reduced tolerances.
     AlmostDualInfeasible,
+    /// Stopped at [`SolverOptions::max_iter`].
     MaxIterations,
+    /// Stopped at [`SolverOptions::time_limit_seconds`].
     MaxTime,
+    /// Stopped by a numerical error (e.g. a failed factorization).
     NumericalError,
+    /// Stopped because the iterates stopped improving.
     InsufficientProgress,
+    /// Not solved (Clarabel's initial status).
     Unsolved,
 }
 
@@ -567,13 +614,19 @@ struct ConeRows {
 /// What the assembled problem looks like to Clarabel.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct ProblemSize {
+    /// Scalar decision variables.
     pub variables: usize,
+    /// Rows of the constraint matrix `A` of Clarabel's `Ax + s = b`.
     pub constraint_rows: usize,
+    /// Nonzeros of that matrix.
     pub nonzeros: usize,
     /// Side lengths of the PSD cones, in order.
     pub psd_cones: Vec<usize>,
+    /// Second-order cones.
     pub soc_cones: usize,
+    /// Rows in the nonnegative cone.
     pub nonneg_rows: usize,
+    /// Rows in the zero cone (equalities).
     pub zero_rows: usize,
 }
 
@@ -588,16 +641,23 @@ pub struct SdpProblem {
 /// The solver's answer: status, point, and effort.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SdpSolution {
+    /// Clarabel's termination status; only `Solved` is used as an answer by the designs.
     pub status: SdpStatus,
+    /// The point found, one value per scalar variable ([`Scalar::index`]).
     pub x: Vec<f64>,
+    /// Objective value at `x` as minimized: `c'x + c0` (the negative of a maximized expression).
     pub objective: f64,
+    /// Interior-point iterations.
     pub iterations: u32,
     /// Clarabel's own solve time.
     pub solve_seconds: f64,
     /// Wall time of building Clarabel's data, its setup and solve.
     pub total_seconds: f64,
+    /// Clarabel's primal residual at `x`.
     pub primal_residual: f64,
+    /// Clarabel's dual residual.
     pub dual_residual: f64,
+    /// Size of the problem handed to Clarabel.
     pub size: ProblemSize,
     /// Set by [`SdpProblem::solve_resilient`] when this answer comes from its second attempt:
     /// what the first attempt ended with and what changed.
@@ -605,20 +665,24 @@ pub struct SdpSolution {
 }
 
 impl SdpSolution {
+    /// The value of `e` at the solution (NaN entries for variables beyond `x`).
     pub fn value(&self, e: &MatExpr) -> Mat<f64> {
         e.eval(&self.x)
     }
 
+    /// The value of `v` at the solution (NaN if `v` is not a variable of this problem).
     pub fn scalar(&self, v: Scalar) -> f64 {
         self.x.get(v.0).copied().unwrap_or(f64::NAN)
     }
 }
 
 impl SdpProblem {
+    /// An empty problem: no variables, objective 0.
     pub fn new() -> Self {
         Self::default()
     }
 
+    /// Scalar variables created so far.
     pub fn n_variables(&self) -> usize {
         self.n_vars
     }
@@ -674,12 +738,14 @@ impl SdpProblem {
         Ok(())
     }
 
+    /// Minimizes `objective` (the default objective is 0: a feasibility problem).
     pub fn minimize(&mut self, objective: LinExpr) -> Result<(), LmiError> {
         self.check_vars(&objective)?;
         self.objective = objective;
         Ok(())
     }
 
+    /// Maximizes `objective` (minimizes `-objective`).
     pub fn maximize(&mut self, objective: LinExpr) -> Result<(), LmiError> {
         self.minimize(objective.scale(-1.0))
     }

@@ -32,8 +32,12 @@ use thiserror::Error;
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct UncertaintySpec {
+    /// Where the norm-bounded factors come from: `model`, `identification` or `none`.
     pub norm_bounded: String,
+    /// Where the polytope of `A` matrices comes from: `delta_box`, `identification`, or the
+    /// inline `vertices`.
     pub polytope: String,
+    /// Inline polytope vertices `A_i` (each `n x n`, as rows); used when given.
     pub vertices: Vec<Vec<Vec<f64>>>,
 }
 
@@ -56,15 +60,21 @@ impl Default for UncertaintySpec {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DesignSpec {
+    /// Name of the entry in reports and file names.
     pub name: String,
+    /// The method (see above).
     pub method: String,
     #[serde(default)]
+    /// Faulty actuators by input name (none for `lqr`).
     pub actuators: Vec<String>,
     #[serde(default)]
+    /// Worst loss of effectiveness per actuator (or one for all), in `[0, 1]`.
     pub eps_max: Vec<f64>,
     #[serde(default)]
+    /// Diagonal of `Q` (one for all states, or one per state).
     pub q_diag: Vec<f64>,
     #[serde(default)]
+    /// Diagonal of `R` (one for all inputs, or one per input).
     pub r_diag: Vec<f64>,
     /// Initial state (Theorem 6 needs it; the other LMI designs bound `x0'Y⁻¹x0` with it).
     pub x0: Option<Vec<f64>>,
@@ -97,7 +107,12 @@ pub enum StudyError {
     /// A key that does not fit the method, the model or the other sections; the message
     /// starts with the key path.
     #[error("{message}")]
-    Invalid { key: String, message: String },
+    Invalid {
+        /// The key path, e.g. ``designs[2] (`name`).eps_max``.
+        key: String,
+        /// The full message, key path first.
+        message: String,
+    },
     /// A number out of its range.
     #[error(transparent)]
     Value(#[from] ValueError),
@@ -107,7 +122,9 @@ pub enum StudyError {
     /// A matrix of the file (vertices, `check_P`).
     #[error("{key}{source}")]
     Matrix {
+        /// A prefix naming the key (empty when the matrix error names it already).
         key: String,
+        /// The shape or finiteness problem.
         #[source]
         source: Box<MatrixError>,
     },
@@ -117,14 +134,18 @@ pub enum StudyError {
     /// The design of entry `key` failed (request, Riccati or LMI).
     #[error("{key}: {source}")]
     Design {
+        /// The entry's key, e.g. ``designs[1] (`name`)``.
         key: String,
+        /// Why the design failed.
         #[source]
         source: Box<DesignError>,
     },
     /// Example 3's inequality of entry `key` could not be solved or checked.
     #[error("{key}: {source}")]
     Lmi {
+        /// The entry's key path.
         key: String,
+        /// Why the solve or check failed.
         #[source]
         source: Box<LmiError>,
     },
@@ -150,6 +171,7 @@ pub struct IdentificationFacts {
 /// An identification's results, handed to [`DesignStudy::run`].
 #[derive(Debug, Clone, Copy)]
 pub struct Identified<'a> {
+    /// The identified norm-bounded model.
     pub model: &'a NormBoundedModel,
     /// The linearizations `(A_i, B_i)` it was identified from (the polytope's vertices when
     /// `polytope = "identification"`).
@@ -196,12 +218,14 @@ pub struct DesignStudy {
 pub enum DesignOutcome {
     /// A controller design ([`crate::designs`]).
     Design(DesignReport),
+    /// Example 3's `P` and its check ([`crate::designs::LyapunovReport`]).
     LyapunovInequality(Box<LyapunovReport>),
 }
 
 /// A `[[designs]]` entry's result.
 #[derive(Debug, Serialize)]
 pub struct DesignResult {
+    /// The entry's `name`.
     pub name: String,
     /// The method as the entry names it.
     pub method: String,
@@ -209,6 +233,7 @@ pub struct DesignResult {
     pub model: String,
     /// The verification passed.
     pub passed: bool,
+    /// What the design (or Example 3) produced, with its checks.
     pub report: DesignOutcome,
     /// Files drawn from this design by the caller (the eigenvalue map).
     pub files: Vec<String>,

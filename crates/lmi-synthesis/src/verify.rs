@@ -15,7 +15,9 @@ use ftc_core::ActuatorFault;
 /// `Δ = 0` (the nominal model) is always checked in addition.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DeltaSample {
+    /// `Δ1`, `k1 x k1` (`k1` the columns of `E1`).
     pub delta1: Mat<f64>,
+    /// `Δ2`, `k2 x k2` (`k2` the columns of `E2`).
     pub delta2: Mat<f64>,
     /// Where it came from (e.g. "vertex", "random"), for reports.
     pub origin: String,
@@ -26,6 +28,7 @@ pub struct DeltaSample {
 pub struct LmiBlockCheck {
     /// Which inequality, e.g. "(4.24) at eps = [0.9]".
     pub name: String,
+    /// Order of the block.
     pub size: usize,
     /// `true` for `M ⪯ 0` / `M ≺ 0` blocks, `false` for `M ⪰ 0` / `M ≻ 0` blocks.
     pub negative: bool,
@@ -37,6 +40,7 @@ pub struct LmiBlockCheck {
     pub tolerance: f64,
     /// Strict blocks need `margin > tolerance`; non-strict ones `margin > -tolerance`.
     pub strict: bool,
+    /// The block satisfies its claim (`margin > tolerance`, or `> -tolerance` when not strict).
     pub holds: bool,
 }
 
@@ -152,19 +156,23 @@ pub fn delta_samples(
 /// The closed-loop spectrum over a fault grid and uncertainty samples.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SpectrumCheck {
+    /// Points per faulty actuator on `[0, ε_max]` (ends included).
     pub fault_grid_points: usize,
     /// Models checked: Δ cases (`Δ = 0` included) for norm-bounded designs, polytope
     /// vertices for polytopic ones.
     pub model_cases: usize,
     /// Of which from the caller's Δ sampler (vertices and random draws of the Δ box).
     pub model_cases_from_sampler: usize,
+    /// Closed loops checked: fault grid points times model cases.
     pub cases: usize,
+    /// Largest real part of the closed-loop eigenvalues over all cases (1/s).
     pub max_real_part: f64,
     /// The `ε` (one per faulty actuator) of the worst case.
     pub worst_eps: Vec<f64>,
     /// Index of the worst model: for Δ cases 0 is `Δ = 0` and `k` is sample `k - 1`; for a
     /// polytope the vertex index.
     pub worst_model_case: usize,
+    /// `max_real_part < 0`: every case checked is stable.
     pub stable: bool,
     /// The closed-loop eigenvalues of the first model case (`Δ = 0`, or the first vertex) at
     /// every point of the fault grid: `(ε, eigenvalues)`. Thesis Figure 4.4 plots these.
@@ -334,6 +342,7 @@ pub(crate) fn summarize(blocks: &[LmiBlockCheck]) -> (f64, bool) {
 /// `x0' Y⁻¹ x0`, or for every unit initial state, `λ_max(Y⁻¹) = 1 / λ_min(Y)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CertificateBound {
+    /// The bound: `x0' Y⁻¹ x0`, or `λ_max(Y⁻¹)` without `x0`.
     pub value: f64,
     /// `"x0'Y^-1x0"` or `"lambda_max(Y^-1)"`.
     pub kind: &'static str,

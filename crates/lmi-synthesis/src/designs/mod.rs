@@ -43,7 +43,10 @@ pub enum DesignError {
     #[error("{source}{state}")]
     Riccati {
         #[source]
+        /// The solver's error.
         source: RiccatiError,
+        /// ` (state k is `name`)` when the error names a dominant state and the model names it,
+        /// else empty.
         state: String,
     },
     /// An LMI design failed (solver status, infeasibility, bad data).
@@ -110,13 +113,17 @@ impl DesignMethod {
 /// What a design is asked to do (the model comes separately).
 #[derive(Debug, Clone)]
 pub struct DesignRequest {
+    /// Which design to run.
     pub method: DesignMethod,
     /// Faulty actuators by input name.
     pub actuators: Vec<String>,
     /// The worst loss of effectiveness of each (or one for all), in `[0, 1]`.
     pub faults: Vec<f64>,
+    /// Diagonal of the state weight `Q` (one value for all states, or one per state).
     pub q_diag: Vec<f64>,
+    /// Diagonal of the input weight `R` (one value for all inputs, or one per input).
     pub r_diag: Vec<f64>,
+    /// Initial state for the cost bound `x0'Xx0` (`n` values); `None`: the worst unit-norm `x0`.
     pub x0: Option<Vec<f64>>,
     /// Points per actuator of the verification's fault grid.
     pub grid_points: usize,

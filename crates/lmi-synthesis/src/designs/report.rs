@@ -8,15 +8,23 @@ use std::fmt::Write;
 /// An LQR solution as `ftc care --json` shows it.
 #[derive(Debug, Serialize)]
 pub struct LqrReport {
+    /// Stabilizing CARE solution `X` (`n x n`), as rows.
     #[serde(rename = "X")]
     pub x: Vec<Vec<f64>>,
+    /// Gain `K = -R⁻¹B'X` (`m x n`, `u = Kx`), as rows.
     #[serde(rename = "K")]
     pub k: Vec<Vec<f64>>,
+    /// Eigenvalues of `A + BK` as `[re, im]` (rad/s), sorted by real part.
     pub closed_loop_poles: Vec<[f64; 2]>,
+    /// [`riccati::CareReport::relative_residual`], recomputed on the original data.
     pub relative_residual: f64,
+    /// Largest real part of `closed_loop_poles` (negative: stabilizing).
     pub max_closed_loop_real_part: f64,
+    /// The algorithm (sign function with Newton-Kleinman refinement).
     pub method: String,
+    /// Matrix-sign-function iterations.
     pub sign_iterations: usize,
+    /// Newton-Kleinman refinement steps.
     pub newton_steps: usize,
 }
 
@@ -36,6 +44,7 @@ impl From<&riccati::LqrSolution> for LqrReport {
 }
 
 impl LqrReport {
+    /// The text of `ftc care`: `X`, `K` with signal labels, the residual and the poles.
     pub fn to_text(&self) -> String {
         let n = self.x.len();
         let m = self.k.len();
@@ -68,9 +77,11 @@ impl LqrReport {
 /// One faulty actuator in a design report.
 #[derive(Debug, Serialize)]
 pub struct FaultReport {
+    /// The actuator's input name.
     pub actuator: String,
     /// 0-based input index.
     pub input: usize,
+    /// Worst loss of effectiveness `ε_max`, in `[0, 1]`.
     pub eps_max: f64,
 }
 
@@ -83,7 +94,9 @@ pub struct RiccatiVerification {
     pub cost_bound: f64,
     /// `"x0'Xx0"` or `"lambda_max(X)"`.
     pub cost_bound_kind: &'static str,
+    /// `max_real_part < 0` and a finite cost bound (and, with a sweep, the sweep passed).
     pub passed: bool,
+    /// Theorems 2/3: the fault sweep that checks the design.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sweep: Option<SweepReport>,
 }
@@ -91,32 +104,52 @@ pub struct RiccatiVerification {
 /// The fault sweep of a reconfigurable design (Theorems 2/3).
 #[derive(Debug, Serialize)]
 pub struct SweepReport {
+    /// Points per faulty actuator on `[0, ε_max]`.
     pub grid_points_per_actuator: usize,
+    /// Fault vectors `ε` checked.
     pub cases_checked: usize,
+    /// The `ε` of the largest closed-loop real part.
     pub worst_stability_eps: Vec<f64>,
+    /// Largest true cost `x0'P(ε)x0` (or `λ_max(P(ε))`) over the sweep.
     pub max_cost: f64,
+    /// The `ε` of `max_cost`.
     pub worst_cost_eps: Vec<f64>,
+    /// Allowance of `max_cost <= cost_bound + cost_tolerance`.
     pub cost_tolerance: f64,
+    /// `‖P(ε_max) - X‖₂`, the numerical error of `X`.
     pub x_consistency_gap: f64,
+    /// Largest eigenvalue of the Lemma 2 matrix (4.13) over the sweep (`<= 0` in theory).
     pub max_lemma2_eigenvalue: f64,
+    /// Roundoff allowance of that eigenvalue.
     pub lemma2_tolerance: f64,
+    /// (4.13) holds at every corner, hence (affine in `ε`) on the whole box.
     pub lemma2_holds_on_box: bool,
 }
 
 /// `ftc design --json`.
 #[derive(Debug, Serialize)]
 pub struct RiccatiDesignReport {
+    /// The model's name.
     pub model: String,
+    /// The method, e.g. `reconfigurable (Theorem 2)`.
     pub method: String,
+    /// State names, in the order of the columns of `K` and the rows of `X`.
     pub states: Vec<String>,
+    /// Input names, in the order of the rows of `K`.
     pub inputs: Vec<String>,
+    /// The faulty actuators (none for the nominal design).
     pub faults: Vec<FaultReport>,
+    /// Gain `K` (`m x n`, `u = Kx`), as rows.
     #[serde(rename = "K")]
     pub k: Vec<Vec<f64>>,
+    /// Riccati solution `X` (`n x n`), as rows.
     #[serde(rename = "X")]
     pub x: Vec<Vec<f64>>,
+    /// Closed-loop eigenvalues `[re, im]` (rad/s) (at the worst fault for Theorems 2/3).
     pub closed_loop_poles: Vec<[f64; 2]>,
+    /// Relative residual of the CARE.
     pub relative_residual: f64,
+    /// What was checked outside the solver.
     pub verification: RiccatiVerification,
     /// The certified robust margin of `K` over the model's Δ box and the fault box, when
     /// asked for ([`crate::designs::DesignRequest::robust_margin`]).
@@ -172,12 +205,17 @@ fn write_matrix(out: &mut String, m: &[Vec<f64>], row_names: &[String], col_name
 /// One LMI block of the verification.
 #[derive(Debug, Serialize)]
 pub struct LmiBlockReport {
+    /// Which inequality, e.g. `(4.24) at eps = [0.9]`.
     pub name: String,
+    /// Order of the block.
     pub size: usize,
     /// `-λ_max` for `⪯ 0` blocks, `λ_min` for `⪰ 0` blocks.
     pub margin: f64,
+    /// Roundoff allowance for the eigenvalue.
     pub tolerance: f64,
+    /// Strict (`≺`/`≻`) block: needs `margin > tolerance`.
     pub strict: bool,
+    /// The block satisfies its claim.
     pub holds: bool,
 }
 
@@ -197,11 +235,15 @@ impl From<&crate::LmiBlockCheck> for LmiBlockReport {
 /// The closed-loop spectrum part of the verification.
 #[derive(Debug, Serialize)]
 pub struct SpectrumReport {
+    /// Closed loops checked (fault grid points times model cases).
     pub cases: usize,
+    /// Points per faulty actuator on `[0, ε_max]`.
     pub fault_grid_points: usize,
     /// Δ cases (`Δ = 0` and samples) or polytope vertices.
     pub model_cases: usize,
+    /// The `ε` of the largest closed-loop real part.
     pub worst_eps: Vec<f64>,
+    /// Index of the worst model case (0 is `Δ = 0` for norm-bounded designs).
     pub worst_model_case: usize,
     /// Closed-loop poles `[re, im]` of the first model case (`Δ = 0`, or the first vertex) at
     /// each point of the fault grid (thesis Figure 4.4).
@@ -216,30 +258,44 @@ pub struct LmiVerification {
     /// Every LMI block holds with margin beyond roundoff, and the sampled closed loops are
     /// stable (and, for Theorem 6, every sampled cost is below λ).
     pub passed: bool,
+    /// Largest closed-loop real part over every case (1/s).
     pub max_real_part: f64,
+    /// Every LMI block holds with margin beyond roundoff.
     pub lmi_holds: bool,
+    /// Smallest margin over the LMI blocks.
     pub lmi_min_margin: f64,
     /// Theorem 6: the optimal λ. Corollary 1 / Theorem 5: `x0'Y⁻¹x0`, or `λ_max(Y⁻¹)` without
     /// `--x0` (the certificate `X = Y⁻¹` bounds the LQ cost in every case the LMIs cover).
     pub cost_bound: f64,
+    /// `"x0'Y^-1x0"`, `"lambda_max(Y^-1)"` or `"lambda (Theorem 6)"`.
     pub cost_bound_kind: &'static str,
     /// Theorem 6: the largest true cost `x0'P x0` over the sampled cases.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_true_cost: Option<f64>,
+    /// What the LMI check proves, in words.
     pub proved: String,
+    /// What was only sampled, in words.
     pub sampled: String,
+    /// Every LMI block rebuilt densely, with its margin.
     pub lmi_blocks: Vec<LmiBlockReport>,
+    /// The closed-loop spectrum over the fault grid and model cases.
     pub spectrum: SpectrumReport,
 }
 
 /// `ftc design --method polytopic|reliable|guaranteed-cost --json`.
 #[derive(Debug, Serialize)]
 pub struct LmiDesignReport {
+    /// The model's name.
     pub model: String,
+    /// The method, e.g. `reliable (Theorem 5)`.
     pub method: String,
+    /// State names.
     pub states: Vec<String>,
+    /// Input names.
     pub inputs: Vec<String>,
+    /// The faulty actuators.
     pub faults: Vec<FaultReport>,
+    /// Gain `K = -F Y⁻¹` (`m x n`, `u = Kx`), as rows.
     #[serde(rename = "K")]
     pub k: Vec<Vec<f64>>,
     /// The certificate `Y` (`X = Y⁻¹`).
@@ -249,17 +305,26 @@ pub struct LmiDesignReport {
     pub closed_loop_poles: Vec<[f64; 2]>,
     /// Clarabel's status (`"solved"`; anything else is an error, never a gain).
     pub status: String,
+    /// Interior-point iterations (summed over components).
     pub iterations: u32,
+    /// Clarabel's solve time, seconds.
     pub solve_seconds: f64,
+    /// Smallest margin over the rechecked LMI blocks.
     pub lmi_min_margin: f64,
+    /// `as-written`, `condensed` or `decoupled`.
     pub formulation: String,
+    /// The state congruence: `none`, `worst-case-are` or `given`.
     pub scaling: String,
+    /// What was optimized (e.g. `max-margin`).
     pub objective: String,
     /// The solver's margin `t` (or the fixed margin kept by Theorem 6).
     pub margin_t: f64,
+    /// Independent SDPs solved (components of a decoupled solve).
     pub components: usize,
+    /// Anything the reader should know (e.g. a fallback to the full problem).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub note: Option<String>,
+    /// What was checked outside the solver.
     pub verification: LmiVerification,
     /// As [`RiccatiDesignReport::robust_margin`].
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -269,11 +334,16 @@ pub struct LmiDesignReport {
 /// Example 3: the polytopic Lyapunov inequality and its check.
 #[derive(Debug, Serialize)]
 pub struct LyapunovReport {
+    /// Number of vertices `A_i`.
     pub vertices: usize,
+    /// The bound `b` of `A_i'P + PA_i ≺ b·I`.
     pub bound: f64,
+    /// The common Lyapunov matrix `P` (`n x n`), as rows.
     #[serde(rename = "P")]
     pub p: Vec<Vec<f64>>,
+    /// Clarabel's status (`solved`).
     pub status: String,
+    /// Interior-point iterations.
     pub iterations: u32,
     /// The solver's margin `t*` (every vertex block `⪯ -t*I`, `P ⪰ t*I`, `t* ≤ 1`).
     pub margin_t: f64,
@@ -287,16 +357,21 @@ pub struct LyapunovReport {
 /// The dense-eigenvalue check of every block of Example 3's inequality.
 #[derive(Debug, Serialize)]
 pub struct LyapunovCheckReport {
+    /// Every block holds (`P ≻ 0` and each vertex inequality).
     pub passed: bool,
+    /// Smallest margin over the blocks.
     pub min_margin: f64,
+    /// Each block with its margin.
     pub blocks: Vec<LmiBlockReport>,
 }
 
 /// The same check at a given `P`.
 #[derive(Debug, Serialize)]
 pub struct GivenPReport {
+    /// The given `P`, as rows.
     #[serde(rename = "P")]
     pub p: Vec<Vec<f64>>,
+    /// The dense check at it.
     pub check: LyapunovCheckReport,
 }
 
@@ -361,6 +436,7 @@ impl DesignReport {
             DesignReport::Lmi(r) => &r.method,
         }
     }
+    /// The text of `ftc design`: the report of either kind, then the robust margin if any.
     pub fn to_text(&self) -> String {
         let (mut text, margin) = match self {
             DesignReport::Riccati(r) => (r.to_text(), &r.robust_margin),
@@ -388,6 +464,7 @@ impl DesignReport {
             DesignReport::Lmi(r) => &r.faults,
         }
     }
+    /// The certified robust margin of `K`, when it was asked for.
     pub fn robust_margin(&self) -> Option<&crate::MarginSummary> {
         match self {
             DesignReport::Riccati(r) => r.robust_margin.as_ref(),
@@ -422,6 +499,7 @@ impl DesignReport {
 }
 
 impl RiccatiDesignReport {
+    /// The text of `ftc design` for a Riccati design: signals, `K`, `X`, poles and checks.
     pub fn to_text(&self) -> String {
         let mut out = String::new();
         let _ = writeln!(out, "model: {}", self.model);
@@ -498,6 +576,7 @@ impl RiccatiDesignReport {
 }
 
 impl LmiDesignReport {
+    /// The text of `ftc design` for an LMI design: signals, `K`, `Y`, solver and checks.
     pub fn to_text(&self) -> String {
         let mut out = String::new();
         let _ = writeln!(out, "model: {}", self.model);
