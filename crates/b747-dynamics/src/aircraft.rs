@@ -7,15 +7,25 @@ use ftc_core::plant::Plant;
 
 /// Index of each of the thesis's 10 states in a state vector.
 pub mod state {
+    /// Roll rate `p`, rad/s (body axes).
     pub const P: usize = 0;
+    /// Pitch rate `q`, rad/s.
     pub const Q: usize = 1;
+    /// Yaw rate `r`, rad/s.
     pub const R: usize = 2;
+    /// True airspeed `V_TAS`, m/s.
     pub const V: usize = 3;
+    /// Angle of attack `α`, rad.
     pub const ALPHA: usize = 4;
+    /// Sideslip angle `β`, rad.
     pub const BETA: usize = 5;
+    /// Bank angle `φ`, rad.
     pub const PHI: usize = 6;
+    /// Pitch angle `θ`, rad.
     pub const THETA: usize = 7;
+    /// Heading `ψ`, rad.
     pub const PSI: usize = 8;
+    /// Altitude `h`, m.
     pub const H: usize = 9;
     /// Names, in order, as in `configs/models/b747_appendix_b.toml`.
     pub const NAMES: [&str; 10] = [
@@ -25,12 +35,17 @@ pub mod state {
 
 /// Index of each of the 8 inputs (Appendix B order).
 pub mod input {
+    /// Elevator deflection, rad (positive: trailing edge up, nose-up moment).
     pub const ELEVATOR: usize = 0;
+    /// Aileron deflection, rad (positive: right wing down).
     pub const AILERON: usize = 1;
+    /// Rudder deflection, rad (positive: nose-left moment).
     pub const RUDDER: usize = 2;
+    /// Horizontal stabilizer deflection, rad (positive: nose-up moment).
     pub const STABILIZER: usize = 3;
     /// Engines 1..4 are inputs 4..7 (left outboard, left inboard, right inboard, right outboard).
     pub const ENGINE1: usize = 4;
+    /// Names, in order, as in `configs/models/b747_appendix_b.toml`.
     pub const NAMES: [&str; 8] = [
         "elevator",
         "aileron",
@@ -51,38 +66,71 @@ pub const N_INPUTS: usize = 8;
 /// Aerodynamic coefficients (per radian), the `[aerodynamics]` table of the data file.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AeroCoefficients {
+    /// `CL0`: lift coefficient at `α = 0`, zero deflections and the reference Mach.
     pub lift_0: f64,
+    /// `CL_alpha`: lift slope `∂CL/∂α`, per rad.
     pub lift_alpha: f64,
+    /// `CL_M`: `∂CL/∂M`, per unit Mach deviation from the reference.
     pub lift_mach: f64,
+    /// `CL_q`: pitch-rate lift derivative, per unit `q c̄/(2V)`.
     pub lift_q: f64,
+    /// `CL_de`: elevator lift derivative, per rad.
     pub lift_elevator: f64,
+    /// `CL_ih`: stabilizer lift derivative, per rad.
     pub lift_stabilizer: f64,
+    /// `CD0`: zero-lift drag coefficient.
     pub drag_0: f64,
+    /// `CD_K`: induced-drag factor of the polar `CD0 + CD_K CL²`.
     pub drag_k: f64,
+    /// `CD_q`: pitch-rate drag derivative, per unit `q c̄/(2V)`.
     pub drag_q: f64,
+    /// `CD_M`: `∂CD/∂M`, per unit Mach deviation.
     pub drag_mach: f64,
+    /// `Cm0`: pitching-moment coefficient at `α = 0`, zero deflections.
     pub pitch_0: f64,
+    /// `Cm_alpha`: pitch stiffness `∂Cm/∂α`, per rad.
     pub pitch_alpha: f64,
+    /// `Cm_M`: `∂Cm/∂M`, per unit Mach deviation.
     pub pitch_mach: f64,
+    /// `Cm_q`: pitch damping, per unit `q c̄/(2V)`.
     pub pitch_q: f64,
+    /// `Cm_alphadot`: `∂Cm/∂α̇`, per unit `α̇ c̄/(2V)`.
     pub pitch_alphadot: f64,
+    /// `Cm_de`: elevator pitch control power, per rad.
     pub pitch_elevator: f64,
+    /// `Cm_ih`: stabilizer pitch control power, per rad.
     pub pitch_stabilizer: f64,
+    /// `CY_beta`: side-force derivative `∂CY/∂β`, per rad.
     pub side_beta: f64,
+    /// `CY_p`: roll-rate side-force derivative, per unit `p b/(2V)`.
     pub side_p: f64,
+    /// `CY_r`: yaw-rate side-force derivative, per unit `r b/(2V)`.
     pub side_r: f64,
+    /// `CY_da`: aileron side-force derivative, per rad.
     pub side_aileron: f64,
+    /// `CY_dr`: rudder side-force derivative, per rad.
     pub side_rudder: f64,
+    /// `Cl_beta`: dihedral effect `∂Cl/∂β`, per rad.
     pub roll_beta: f64,
+    /// `Cl_p`: roll damping, per unit `p b/(2V)`.
     pub roll_p: f64,
+    /// `Cl_r`: yaw-rate rolling-moment derivative, per unit `r b/(2V)`.
     pub roll_r: f64,
+    /// `Cl_da`: aileron roll control power, per rad.
     pub roll_aileron: f64,
+    /// `Cl_dr`: rudder rolling-moment derivative, per rad.
     pub roll_rudder: f64,
+    /// `Cn_beta`: weathercock stability `∂Cn/∂β`, per rad.
     pub yaw_beta: f64,
+    /// `Cn_p`: roll-rate yawing-moment derivative, per unit `p b/(2V)`.
     pub yaw_p: f64,
+    /// `Cn_r`: yaw damping, per unit `r b/(2V)`.
     pub yaw_r: f64,
+    /// `Cn_betadot`: `∂Cn/∂β̇`, per unit `β̇ b/(2V)`.
     pub yaw_betadot: f64,
+    /// `Cn_da`: aileron yawing-moment derivative, per rad.
     pub yaw_aileron: f64,
+    /// `Cn_dr`: rudder yaw control power, per rad.
     pub yaw_rudder: f64,
 }
 
@@ -270,7 +318,9 @@ impl Engines {
 /// (used to check energy conservation).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ForceSwitches {
+    /// Aerodynamic forces and moments act.
     pub aerodynamics: bool,
+    /// Engine thrust acts.
     pub thrust: bool,
 }
 
@@ -283,6 +333,7 @@ pub struct ForceSwitches {
 /// clamps, which trim and linearization use.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Aircraft {
+    /// The data file's `name`.
     pub name: String,
     /// Mass, kg.
     pub mass: f64,
@@ -290,16 +341,21 @@ pub struct Aircraft {
     pub inertia: [f64; 4],
     /// Wing area (m²), span (m), mean aerodynamic chord (m).
     pub wing_area: f64,
+    /// Wing span `b`, m.
     pub span: f64,
+    /// Mean aerodynamic chord `c̄`, m.
     pub chord: f64,
+    /// The aerodynamic coefficients of the data file.
     pub aero: AeroCoefficients,
     /// Mach number at the reference condition (the Mach derivatives expand about it).
     pub reference_mach: f64,
+    /// Thrust unit, limits, lag and locations of the four engines.
     pub engines: Engines,
     /// Elevator, aileron, rudder, stabilizer.
     pub actuators: [ActuatorSpec; 4],
     /// Gravitational acceleration, m/s² (flat, non-rotating earth).
     pub gravity: f64,
+    /// Which forces act (both, except in energy-conservation checks).
     pub forces: ForceSwitches,
     /// The reference (calibration) condition of the data file: V (m/s), h (m), gamma (rad),
     /// stabilizer (rad).
@@ -309,9 +365,13 @@ pub struct Aircraft {
 /// The condition about which the data were calibrated (Appendix B's envelope centre).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReferenceCondition {
+    /// True airspeed, m/s.
     pub speed: f64,
+    /// Altitude, m.
     pub altitude: f64,
+    /// Flight-path angle, rad.
     pub gamma: f64,
+    /// Stabilizer setting held while trimming, rad.
     pub stabilizer: f64,
 }
 
@@ -689,6 +749,7 @@ impl Plant for Aircraft {
 /// first-order lag.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ActuatedB747 {
+    /// The rigid-body aircraft the actuators and engines drive.
     pub aircraft: Aircraft,
 }
 
@@ -696,6 +757,7 @@ pub struct ActuatedB747 {
 pub const N_ACTUATED_STATES: usize = 18;
 
 impl ActuatedB747 {
+    /// The aircraft with its surfaces' and engines' dynamics from its data.
     pub fn new(aircraft: Aircraft) -> Self {
         Self { aircraft }
     }
@@ -779,8 +841,11 @@ impl Constrained for ActuatedB747 {
 /// written for it (`u = K x`) flies the nonlinear aircraft unchanged through this wrapper.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DeviationPlant<P> {
+    /// The plant in absolute coordinates.
     pub plant: P,
+    /// The operating point's state `x*` (the plant's state dimension).
     pub x_trim: Vec<f64>,
+    /// The operating point's input `u*` (the plant's input dimension).
     pub u_trim: Vec<f64>,
 }
 

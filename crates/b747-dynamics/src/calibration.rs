@@ -76,19 +76,35 @@ pub const TARGETS: [(&str, Target); 30] = [
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum CalibrationError {
+    /// A Newton iterate could not be trimmed at the reference condition.
     #[error("trim at the reference condition failed during calibration: {0}")]
     Trim(#[from] TrimError),
+    /// Newton's method stopped before every target matched.
     #[error("calibration did not converge: largest relative mismatch {mismatch:.3e} after {iterations} iterations")]
-    NoConvergence { iterations: usize, mismatch: f64 },
+    NoConvergence {
+        /// Newton iterations run.
+        iterations: usize,
+        /// Largest relative mismatch left over the targets.
+        mismatch: f64,
+    },
+    /// A coefficient does not move its target entry (a zero column of the Jacobian).
     #[error(
         "the calibration Jacobian is singular (coefficient {key} has no effect on its target)"
     )]
-    Singular { key: &'static str },
+    Singular {
+        /// The data-file key of the coefficient.
+        key: &'static str,
+    },
+    /// The target `A0`/`B0` do not have the Appendix B shapes.
     #[error("A0 must be 10x10 and B0 10x8; found {a_rows}x{a_cols} and {b_rows}x{b_cols}")]
     Dimension {
+        /// Rows of the given `A0`.
         a_rows: usize,
+        /// Columns of the given `A0`.
         a_cols: usize,
+        /// Rows of the given `B0`.
         b_rows: usize,
+        /// Columns of the given `B0`.
         b_cols: usize,
     },
 }
@@ -96,7 +112,9 @@ pub enum CalibrationError {
 /// The calibrated aircraft and how well it fits.
 #[derive(Debug, Clone)]
 pub struct Calibration {
+    /// The aircraft with the calibrated coefficients.
     pub aircraft: Aircraft,
+    /// Newton iterations taken.
     pub iterations: usize,
     /// Largest |model - target| / |target| over the targets (trim elevator: |δe| / 1 mrad).
     pub max_relative_mismatch: f64,

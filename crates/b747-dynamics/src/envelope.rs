@@ -60,9 +60,13 @@ impl EnvelopeGrid {
 /// One linearized grid point.
 #[derive(Debug, Clone)]
 pub struct EnvelopePoint {
+    /// True airspeed, m/s.
     pub speed: f64,
+    /// Flight-path angle, rad.
     pub gamma: f64,
+    /// Altitude, m.
     pub altitude: f64,
+    /// The trim and the linearization `(A, B)` there.
     pub model: Linearization,
 }
 
@@ -70,13 +74,19 @@ pub struct EnvelopePoint {
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum EnvelopeError {
+    /// A grid point could not be trimmed.
     #[error("no trim at V = {speed} m/s, gamma = {gamma_deg:.2} deg, h = {altitude} m: {source}")]
     Trim {
+        /// True airspeed of the point, m/s.
         speed: f64,
+        /// Flight-path angle of the point, degrees.
         gamma_deg: f64,
+        /// Altitude of the point, m.
         altitude: f64,
+        /// Why the trim failed.
         source: TrimError,
     },
+    /// An axis of the grid has no points: `(speed, gamma, altitude)` counts.
     #[error("the grid needs at least one point per axis, it has {0:?}")]
     EmptyGrid((usize, usize, usize)),
     /// Section 2.3.1 refused the grid's linearizations.
@@ -123,24 +133,36 @@ pub fn sweep(ac: &Aircraft, grid: &EnvelopeGrid) -> Result<Vec<EnvelopePoint>, E
 /// One grid model of the envelope report.
 #[derive(Debug, Serialize)]
 pub struct EnvelopeModelReport {
+    /// True airspeed, m/s.
     pub speed: f64,
+    /// Flight-path angle, degrees.
     pub gamma_deg: f64,
+    /// Altitude, m.
     pub altitude: f64,
+    /// The linearization's `A` (10 x 10), as rows.
     #[serde(rename = "A")]
     pub a: Vec<Vec<f64>>,
+    /// The linearization's `B` (10 x 8), as rows.
     #[serde(rename = "B")]
     pub b: Vec<Vec<f64>>,
+    /// Trim angle of attack, degrees.
     pub alpha_deg: f64,
+    /// Trim thrust of one engine, N.
     pub thrust_per_engine_n: f64,
 }
 
 /// The grid: points per axis and the ranges.
 #[derive(Debug, Serialize)]
 pub struct EnvelopeParameters {
+    /// Points along speed, flight-path angle and altitude.
     pub grid: [usize; 3],
+    /// `[min, max]` true airspeed, m/s.
     pub speed_range: [f64; 2],
+    /// `[min, max]` flight-path angle, degrees.
     pub gamma_deg_range: [f64; 2],
+    /// `[min, max]` altitude, m.
     pub altitude_range: [f64; 2],
+    /// Whether trims had to respect the engines' thrust limits (the sweep does not).
     pub thrust_limit_enforced: bool,
 }
 
@@ -148,6 +170,7 @@ pub struct EnvelopeParameters {
 /// the JSON of `ftc envelope --json`.
 #[derive(Debug, Serialize)]
 pub struct EnvelopeReport {
+    /// The grid swept.
     pub grid: EnvelopeParameters,
     /// The identified model's matrices.
     #[serde(flatten)]
@@ -158,9 +181,11 @@ pub struct EnvelopeReport {
     pub certainty_absolute: f64,
     /// Largest error reproducing a grid model from its fitted δ (A, B).
     pub max_reproduction_error: [f64; 2],
+    /// Every grid point's trim and linearization.
     pub models: Vec<EnvelopeModelReport>,
     /// Element-wise spread over the grid: (max - min) / 2 of every entry of A and B.
     pub a_half_range: Vec<Vec<f64>>,
+    /// The same for `B` (10 x 8), as rows.
     pub b_half_range: Vec<Vec<f64>>,
 }
 
@@ -168,8 +193,11 @@ pub struct EnvelopeReport {
 /// linearizations `(A_i, B_i)` it was identified from.
 #[derive(Debug)]
 pub struct EnvelopeIdentification {
+    /// What `ftc envelope --json` prints.
     pub report: EnvelopeReport,
+    /// The identified model `A0 + E1 Δ1 F1`, `B0 + E2 Δ2 F2` (Section 2.3.1).
     pub model: NormBoundedModel,
+    /// The grid's `(A_i, B_i)` (10 x 10 and 10 x 8), in grid order.
     pub linearizations: Vec<(faer::Mat<f64>, faer::Mat<f64>)>,
 }
 

@@ -43,6 +43,7 @@
 //! assert!((m[0].natural_frequency - 1.247).abs() < 0.1);
 //! ```
 
+#![warn(missing_docs)]
 // Index loops mirror the matrix formulas (Gaussian elimination, RK4 stages).
 #![allow(clippy::needless_range_loop)]
 

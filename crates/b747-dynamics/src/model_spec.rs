@@ -14,9 +14,13 @@ use thiserror::Error;
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModelSpec {
+    /// A model compiled into the crate: `appendix_b` (thesis Appendix B).
     pub builtin: Option<String>,
+    /// A linear model TOML file, relative to the scenario file.
     pub file: Option<PathBuf>,
+    /// The nonlinear aircraft to trim and linearize: `b747`.
     pub aircraft: Option<String>,
+    /// Where to trim `aircraft` (required with it).
     pub trim: Option<TrimSpec>,
 }
 
@@ -24,8 +28,11 @@ pub struct ModelSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrimSpec {
+    /// True airspeed, m/s.
     pub speed: f64,
+    /// Altitude, m.
     pub altitude: f64,
+    /// Flight-path angle, degrees (default 0: level flight).
     #[serde(default)]
     pub gamma_deg: f64,
 }

@@ -9,9 +9,13 @@ use thiserror::Error;
 /// (1 for a stable real mode, negative when unstable).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Mode {
+    /// `short period`, `phugoid`, `dutch roll`, `roll` or `spiral`.
     pub name: &'static str,
+    /// The eigenvalue `λ` (of the upper half plane for an oscillatory mode), rad/s.
     pub eigenvalue: c64,
+    /// `|λ|`, rad/s.
     pub natural_frequency: f64,
+    /// `-Re λ / |λ|` (0 when `λ = 0`).
     pub damping: f64,
 }
 
@@ -31,15 +35,28 @@ impl Mode {
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum ModeError {
+    /// A block does not have the number of oscillatory modes the classification needs
+    /// (two longitudinal pairs, one lateral pair).
     #[error("the {block} block has {complex} complex pairs, expected {expected}: eigenvalues {eigenvalues:?}")]
     Shape {
+        /// `longitudinal` or `lateral`.
         block: &'static str,
+        /// Complex pairs found.
         complex: usize,
+        /// Complex pairs needed.
         expected: usize,
+        /// The block's eigenvalues as `(re, im)`, rad/s.
         eigenvalues: Vec<(f64, f64)>,
     },
+    /// `A` is not the 10 x 10 matrix of the thesis's states.
     #[error("A must be 10x10, it is {rows}x{cols}")]
-    Dimension { rows: usize, cols: usize },
+    Dimension {
+        /// Rows of `A`.
+        rows: usize,
+        /// Columns of `A`.
+        cols: usize,
+    },
+    /// The eigenvalue solver failed on a block; which one.
     #[error("eigenvalue computation failed for the {0} block")]
     Eigen(&'static str),
 }

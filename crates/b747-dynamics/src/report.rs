@@ -9,21 +9,31 @@ use std::fmt::Write;
 /// A trim point as `ftc trim --json` shows it.
 #[derive(Debug, Serialize)]
 pub struct TrimReport {
+    /// True airspeed asked for, m/s.
     pub speed: f64,
+    /// Altitude asked for, m.
     pub altitude: f64,
+    /// Flight-path angle asked for, degrees.
     pub gamma_deg: f64,
+    /// The names of the 10 states, in the order of `x`.
     pub states: Vec<&'static str>,
+    /// The names of the 8 inputs, in the order of `u`.
     pub inputs: Vec<&'static str>,
     /// The 10 thesis states (SI, rad).
     pub x: Vec<f64>,
     /// The 8 inputs (surfaces rad, engines in B0's unit, 0.01 N).
     pub u: Vec<f64>,
+    /// Trim angle of attack, degrees.
     pub alpha_deg: f64,
+    /// Trim pitch angle, degrees.
     pub theta_deg: f64,
+    /// Trim elevator, degrees.
     pub elevator_deg: f64,
+    /// Trim thrust of one engine, N.
     pub thrust_per_engine_n: f64,
     /// Largest |xdot| of the force and moment equations at the trim.
     pub residual: f64,
+    /// Newton iterations of the trim.
     pub iterations: usize,
 }
 
@@ -48,6 +58,7 @@ impl TrimReport {
         }
     }
 
+    /// The text of `ftc trim`: the condition, the trim angles and thrust, `x` and `u`.
     pub fn to_text(&self) -> String {
         let mut out = String::new();
         let _ = writeln!(
@@ -80,29 +91,44 @@ impl TrimReport {
 /// One mode in a report.
 #[derive(Debug, Serialize)]
 pub struct ModeReport {
+    /// `short period`, `phugoid`, `dutch roll`, `roll` or `spiral`.
     pub name: &'static str,
+    /// The eigenvalue as `[re, im]`, rad/s.
     pub eigenvalue: [f64; 2],
+    /// `|λ|`, rad/s.
     pub natural_frequency: f64,
+    /// Damping ratio `-Re λ / |λ|`.
     pub damping: f64,
 }
 
 /// A linearization as `ftc linearize --json` shows it.
 #[derive(Debug, Serialize)]
 pub struct LinearizationReport {
+    /// True airspeed, m/s.
     pub speed: f64,
+    /// Altitude, m.
     pub altitude: f64,
+    /// Flight-path angle, degrees.
     pub gamma_deg: f64,
+    /// The names of the 10 states (rows and columns of `A`).
     pub states: Vec<&'static str>,
+    /// The names of the 8 inputs (columns of `B`).
     pub inputs: Vec<&'static str>,
+    /// `∂f/∂x` at the trim (10 x 10), as rows.
     #[serde(rename = "A")]
     pub a: Vec<Vec<f64>>,
+    /// `∂f/∂u` at the trim (10 x 8), as rows.
     #[serde(rename = "B")]
     pub b: Vec<Vec<f64>>,
+    /// The trim state (SI, rad).
     pub x_trim: Vec<f64>,
+    /// The trim input (surfaces rad, engines in B0's unit).
     pub u_trim: Vec<f64>,
+    /// Largest |xdot| of the force and moment equations at the trim.
     pub trim_residual: f64,
     /// Truncation-error estimate of the central differences (relative).
     pub max_relative_error_estimate: f64,
+    /// The five classical modes of `A` (short period, phugoid, dutch roll, roll, spiral).
     pub modes: Vec<ModeReport>,
 }
 
@@ -140,6 +166,7 @@ impl LinearizationReport {
         })
     }
 
+    /// The text of `ftc linearize`: the condition, `A` and `B` with names, and the modes.
     pub fn to_text(&self) -> String {
         let mut out = String::new();
         let _ = writeln!(

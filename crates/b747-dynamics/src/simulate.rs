@@ -8,16 +8,32 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum SimError {
+    /// A vector does not have the plant's dimension.
     #[error("{what}: expected {expected}, found {found}")]
     Dimension {
+        /// Which vector (e.g. `initial state`, `operating point`).
         what: &'static str,
+        /// The dimension needed, in words.
         expected: String,
+        /// The dimension given, in words.
         found: String,
     },
+    /// A step `dt` or final time `t_end` that is zero, negative or not finite.
     #[error("{what} = {value} must be positive and finite")]
-    BadStep { what: &'static str, value: f64 },
+    BadStep {
+        /// Which option (`dt` or `t_end`).
+        what: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// The state became NaN or infinite.
     #[error("the state became non-finite at t = {time} s (state {index})")]
-    Diverged { time: f64, index: usize },
+    Diverged {
+        /// Time of the first non-finite state, s.
+        time: f64,
+        /// 0-based index of the first non-finite state entry.
+        index: usize,
+    },
 }
 
 /// How to fly.
@@ -34,6 +50,7 @@ pub struct SimOptions {
 /// A flown trajectory.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Trajectory {
+    /// Recorded times, s, from 0.
     pub time: Vec<f64>,
     /// States, one row per recorded time.
     pub states: Vec<Vec<f64>>,
@@ -113,6 +130,7 @@ pub struct Rk4 {
 }
 
 impl Rk4 {
+    /// Work buffers for a state of `n` entries.
     pub fn new(n: usize) -> Self {
         Self {
             k1: vec![0.0; n],

@@ -63,32 +63,60 @@ impl TrimPoint {
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum TrimError {
+    /// A requested condition outside the range where the model is defined.
     #[error("{what} = {value} is outside the range [{min}, {max}] where the model is defined")]
     OutOfRange {
+        /// Which quantity (speed, altitude, flight-path angle, ...).
         what: &'static str,
+        /// The value asked for (in the unit of the range).
         value: f64,
+        /// Lower end of the range.
         min: f64,
+        /// Upper end of the range.
         max: f64,
     },
+    /// Newton's method did not bring the force and moment residual to zero.
     #[error("trim did not converge: residual {residual:.3e} after {iterations} Newton iterations")]
-    NoConvergence { iterations: usize, residual: f64 },
+    NoConvergence {
+        /// Newton iterations run.
+        iterations: usize,
+        /// Largest |xdot| of the trimmed equations left.
+        residual: f64,
+    },
+    /// The trim needs a surface beyond its Table A.1 range.
     #[error("no trim within the surface limits: the {surface} would need {required_deg:.2} deg, Table A.1 allows [{min_deg}, {max_deg}] deg")]
     SurfaceLimit {
+        /// The surface, e.g. `elevator`.
         surface: &'static str,
+        /// The deflection the trim needs, degrees.
         required_deg: f64,
+        /// Lower limit, degrees.
         min_deg: f64,
+        /// Upper limit, degrees.
         max_deg: f64,
     },
+    /// The trim needs more thrust than the engines give at this altitude.
     #[error("no trim within the engines' thrust: {required_n:.0} N needed, {available_n:.0} N available at {altitude} m (all four engines)")]
     ThrustLimit {
+        /// Total thrust needed, N.
         required_n: f64,
+        /// Total maximum thrust of the four engines at `altitude`, N.
         available_n: f64,
+        /// Altitude, m.
         altitude: f64,
     },
+    /// The trim needs negative thrust (a descent steeper than drag allows).
     #[error("no trim with engines alone: the descent needs {required_n:.0} N of thrust, i.e. more drag than the clean aircraft has (the model has no speed brakes)")]
-    NegativeThrust { required_n: f64 },
+    NegativeThrust {
+        /// Total thrust needed (negative), N.
+        required_n: f64,
+    },
+    /// The trim angle of attack is outside the range of the linear aerodynamics.
     #[error("trim needs alpha = {alpha_deg:.2} deg, outside the [-5, 15] deg where the linear aerodynamic expansion holds")]
-    AngleOfAttack { alpha_deg: f64 },
+    AngleOfAttack {
+        /// The trim angle of attack, degrees.
+        alpha_deg: f64,
+    },
 }
 
 const THRUST_SCALE: f64 = 1e5;
@@ -281,8 +309,11 @@ pub fn trim(ac: &Aircraft, req: &TrimRequest) -> Result<TrimPoint, TrimError> {
 /// The linear model `xdot = A x + B u` (deviations) about a trim point.
 #[derive(Debug, Clone)]
 pub struct Linearization {
+    /// `∂f/∂x` at the trim (10 x 10), central differences.
     pub a: Mat<f64>,
+    /// `∂f/∂u` at the trim (10 x 8), central differences.
     pub b: Mat<f64>,
+    /// The operating point `(x*, u*)`.
     pub trim: TrimPoint,
     /// The Jacobians' truncation-error estimate (see [`crate::linearize::Jacobians`]).
     pub max_relative_error_estimate: f64,
