@@ -37,7 +37,7 @@ pub enum LftError {
         size: usize,
         /// Its smallest singular value.
         sigma_min: f64,
-        /// The bound it must exceed: `1e-12 (1 + ‖M22 Δ‖₂)` (relative to the product's size).
+        /// The bound it must exceed: `1e-12 (1 + ‖M Δ‖₂)`, `M` the block that `Δ` closes.
         threshold: f64,
     },
     /// A Δ does not have the block-diagonal structure it must have.
