@@ -40,6 +40,7 @@ fn spec(fault_levels: Vec<f64>, controller_levels: Vec<f64>, trials: u64) -> Swi
         plant: Default::default(),
         design_model: None,
         search: None,
+        rare_event: None,
         replay: None,
         fdi: Default::default(),
         observer: None,
@@ -90,6 +91,7 @@ fn campaigns(c: &mut Criterion) {
         seed: plan.seed,
         stream: 0,
         space: search_space(&plan),
+        fresh_streams: None,
     };
     group.bench_function("search_40", |b| {
         let settings = CemSettings {

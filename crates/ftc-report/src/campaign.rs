@@ -394,3 +394,258 @@ where
     }
     Ok(())
 }
+
+/// The margins of one cell's flights, for [`render_margins`].
+pub struct CellMargins {
+    /// The cell's label on the axis (`100 % / elevator_100`).
+    pub label: String,
+    /// Every flight's robustness margin.
+    pub margins: Vec<f64>,
+}
+
+/// The lower quartile, median and upper quartile of sorted values (linear interpolation).
+fn quartiles(sorted: &[f64]) -> [f64; 3] {
+    let at = |q: f64| {
+        let pos = q * (sorted.len() - 1) as f64;
+        let (i, f) = (pos.floor() as usize, pos - pos.floor());
+        let j = (i + 1).min(sorted.len() - 1);
+        sorted[i] + f * (sorted[j] - sorted[i])
+    };
+    [at(0.25), at(0.5), at(0.75)]
+}
+
+/// `margins` (SVG and PNG): every flight's robustness margin per cell, as points spread
+/// across the cell's column, with the cell's quartile box and its range; the margin 0 (the
+/// boundary of stable and safe) is a red line, failures are red points.
+pub fn render_margins(
+    cells: &[CellMargins],
+    title: &str,
+    out: &Path,
+) -> Result<Vec<String>, ReportError> {
+    register_font();
+    let width = (240 + 90 * cells.len() as u32).clamp(700, 2400);
+    Ok(svg_and_png!(out, "margins", (width, 640), |root| {
+        draw_margins(&root, cells, title)
+    }))
+}
+
+fn draw_margins<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    cells: &[CellMargins],
+    title: &str,
+) -> Result<(), DrawError>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(draw_error)?;
+    let (mut lo, mut hi) = (0.0f64, 0.0f64);
+    for c in cells {
+        for &m in &c.margins {
+            if m.is_finite() {
+                lo = lo.min(m);
+                hi = hi.max(m);
+            }
+        }
+    }
+    let pad = ((hi - lo) * 0.06).max(1e-3);
+    let n = cells.len().max(1);
+    let caption = if title.is_empty() {
+        "robustness margin per cell".to_string()
+    } else {
+        format!("{title}: robustness margin of every flight, per cell")
+    };
+    let mut chart = ChartBuilder::on(root)
+        .caption(caption, ("sans-serif", 17))
+        .margin(14)
+        .x_label_area_size(if n > 6 { 110 } else { 50 })
+        .y_label_area_size(70)
+        .build_cartesian_2d(0f64..n as f64, (lo - pad)..(hi + pad))
+        .map_err(draw_error)?;
+    let labels: Vec<String> = cells.iter().map(|c| c.label.clone()).collect();
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_labels(2 * n + 1)
+        .x_label_formatter(&|v| {
+            let k = (*v - 0.5).round();
+            if (v - 0.5 - k).abs() < 1e-6 && k >= 0.0 {
+                labels.get(k as usize).cloned().unwrap_or_default()
+            } else {
+                String::new()
+            }
+        })
+        .x_label_style(
+            ("sans-serif", 12)
+                .into_font()
+                .transform(if n > 6 {
+                    FontTransform::Rotate90
+                } else {
+                    FontTransform::None
+                }),
+        )
+        .y_label_style(("sans-serif", 12))
+        .x_desc("cell: actual loss of effectiveness / controller flying after the switch")
+        .y_desc("margin (dimensionless; < 0: not stable and safe)")
+        .axis_desc_style(("sans-serif", 14))
+        .draw()
+        .map_err(draw_error)?;
+    chart
+        .draw_series(std::iter::once(PathElement::new(
+            vec![(0.0, 0.0), (n as f64, 0.0)],
+            RGBColor(214, 39, 40).stroke_width(2),
+        )))
+        .map_err(draw_error)?;
+    let blue = LINE_COLORS[0];
+    let red = LINE_COLORS[1];
+    for (i, c) in cells.iter().enumerate() {
+        let x0 = i as f64;
+        // Points spread over the middle 60 % of the column by a low-discrepancy sequence
+        // (the same picture on every run).
+        chart
+            .draw_series(c.margins.iter().enumerate().filter(|(_, m)| m.is_finite()).map(
+                |(k, &m)| {
+                    let u = (k as f64 * 0.618_033_988_749_895).fract();
+                    let color = if m < 0.0 { red } else { blue };
+                    Circle::new((x0 + 0.2 + 0.6 * u, m), 2, color.mix(0.55).filled())
+                },
+            ))
+            .map_err(draw_error)?;
+        let mut sorted: Vec<f64> = c.margins.iter().copied().filter(|m| m.is_finite()).collect();
+        if sorted.is_empty() {
+            continue;
+        }
+        sorted.sort_by(f64::total_cmp);
+        let [q1, q2, q3] = quartiles(&sorted);
+        let (min, max) = (sorted[0], sorted[sorted.len() - 1]);
+        let ink = BLACK.stroke_width(2);
+        chart
+            .draw_series([
+                PathElement::new(vec![(x0 + 0.5, min), (x0 + 0.5, q1)], ink),
+                PathElement::new(vec![(x0 + 0.5, q3), (x0 + 0.5, max)], ink),
+                PathElement::new(vec![(x0 + 0.4, min), (x0 + 0.6, min)], ink),
+                PathElement::new(vec![(x0 + 0.4, max), (x0 + 0.6, max)], ink),
+                PathElement::new(vec![(x0 + 0.25, q2), (x0 + 0.75, q2)], BLACK.stroke_width(3)),
+            ])
+            .map_err(draw_error)?;
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(x0 + 0.25, q1), (x0 + 0.75, q3)],
+                ink,
+            )))
+            .map_err(draw_error)?;
+    }
+    Ok(())
+}
+
+/// `search_progress` (SVG and PNG): a worst-case search's margins against the flights it
+/// spent: every candidate's margin (points), the lowest so far (a step line), the cell's
+/// lowest Monte Carlo margin (dashed) and 0 (red).
+pub fn render_search_progress(
+    candidates: &[f64],
+    monte_carlo_worst: f64,
+    title: &str,
+    out: &Path,
+) -> Result<Vec<String>, ReportError> {
+    register_font();
+    Ok(svg_and_png!(out, "search_progress", (1000, 600), |root| {
+        draw_search_progress(&root, candidates, monte_carlo_worst, title)
+    }))
+}
+
+fn draw_search_progress<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    candidates: &[f64],
+    monte_carlo_worst: f64,
+    title: &str,
+) -> Result<(), DrawError>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(draw_error)?;
+    let mut best = f64::INFINITY;
+    let lowest: Vec<(f64, f64)> = candidates
+        .iter()
+        .enumerate()
+        .map(|(k, &m)| {
+            best = best.min(m);
+            ((k + 1) as f64, best)
+        })
+        .collect();
+    let (mut lo, mut hi) = (0.0f64, 0.0f64);
+    for &m in candidates.iter().chain([&monte_carlo_worst]) {
+        if m.is_finite() {
+            lo = lo.min(m);
+            hi = hi.max(m);
+        }
+    }
+    let pad = ((hi - lo) * 0.06).max(1e-3);
+    let n = candidates.len().max(1) as f64;
+    let caption = if title.is_empty() {
+        "worst-case search".to_string()
+    } else {
+        format!("{title}: worst-case search")
+    };
+    let mut chart = ChartBuilder::on(root)
+        .caption(caption, ("sans-serif", 17))
+        .margin(14)
+        .x_label_area_size(50)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0f64..n + 1.0, (lo - pad)..(hi + pad))
+        .map_err(draw_error)?;
+    chart
+        .configure_mesh()
+        .x_desc("search flights spent")
+        .y_desc("margin (dimensionless; < 0: not stable and safe)")
+        .label_style(("sans-serif", 12))
+        .axis_desc_style(("sans-serif", 14))
+        .draw()
+        .map_err(draw_error)?;
+    let [blue, red, _, orange] = LINE_COLORS;
+    chart
+        .draw_series(
+            candidates
+                .iter()
+                .enumerate()
+                .filter(|(_, m)| m.is_finite())
+                .map(|(k, &m)| Circle::new(((k + 1) as f64, m), 2, RGBColor(120, 120, 120).mix(0.6).filled())),
+        )
+        .map_err(draw_error)?
+        .label("each flight's margin")
+        .legend(|(x, y)| Circle::new((x + 10, y), 3, RGBColor(120, 120, 120).filled()));
+    chart
+        .draw_series(LineSeries::new(lowest, blue.stroke_width(2)))
+        .map_err(draw_error)?
+        .label("lowest margin so far")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], blue.stroke_width(2)));
+    if monte_carlo_worst.is_finite() {
+        chart
+            .draw_series(DashedLineSeries::new(
+                vec![(0.0, monte_carlo_worst), (n + 1.0, monte_carlo_worst)],
+                8,
+                5,
+                orange.stroke_width(2),
+            ))
+            .map_err(draw_error)?
+            .label("the cell's lowest Monte Carlo margin")
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], orange.stroke_width(2))
+            });
+    }
+    chart
+        .draw_series(std::iter::once(PathElement::new(
+            vec![(0.0, 0.0), (n + 1.0, 0.0)],
+            red.stroke_width(2),
+        )))
+        .map_err(draw_error)?
+        .label("0: the boundary of stable and safe")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], red.stroke_width(2)));
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 12))
+        .draw()
+        .map_err(draw_error)?;
+    Ok(())
+}

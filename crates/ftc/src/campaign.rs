@@ -4,12 +4,19 @@
 
 use crate::scenario::Meta;
 use crate::FtcError;
-use ftc_report::campaign::{render_flights, render_profile, FlightTrace};
+use ftc_report::campaign::{
+    render_flights, render_margins, render_profile, render_search_progress, CellMargins,
+    FlightTrace,
+};
+use montecarlo::campaign::CampaignSummary;
 use montecarlo::campaign::{merge_shards, run_campaign, trial_rng, Cell, Shard};
 use montecarlo::flight::{SwitchingCampaignSpec, SwitchingFlight};
-use montecarlo::search::{search_campaign, Replay};
+use montecarlo::rare_event::estimate_campaign;
+use montecarlo::search::{margins_by_cell, search_campaign, Replay};
 pub use montecarlo::study::{CampaignReport, FlightReport};
-use montecarlo::study::{CampaignStudy, RecordedFlight, ReportSpec, SearchReport};
+use montecarlo::study::{
+    CampaignStudy, RareEventReport, RecordedFlight, ReportSpec, SearchReport,
+};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
@@ -39,6 +46,7 @@ fn worst_case_scenario(
     };
     let mut campaign = scenario.campaign.clone();
     campaign.search = None;
+    campaign.rare_event = None;
     campaign.replay = Some(replay.clone());
     let mut meta = toml::Table::new();
     meta.insert(
@@ -105,6 +113,7 @@ pub fn run_checked(
     let mut files = vec![];
     let mut summary = None;
     let mut search = None;
+    let mut rare_event = None;
     let mut margin = None;
     let mut traces = vec![];
     let replay = scenario.campaign.replay.as_ref();
@@ -140,6 +149,7 @@ pub fn run_checked(
         let whole = shard.is_none_or(|s| s.count == 1);
         if whole {
             files.extend(render_profile(&s, &scenario.scenario.title, out)?);
+            files.extend(margin_figure(&s, &scenario.scenario.title, out)?);
         }
         if let Some(r) = replay {
             margin = s.profile.first().and_then(|c| c.worst_margin);
@@ -159,10 +169,37 @@ pub fn run_checked(
             let path = out.join(WORST_CASE_FILE);
             std::fs::write(&path, text).map_err(FtcError::io("write", &path))?;
             files.push(WORST_CASE_FILE.into());
-            search = Some(SearchReport::new(
+            let seconds = started.elapsed().as_secs_f64();
+            files.push(write_search_history(&found.result.margins, out)?);
+            files.extend(render_search_progress(
+                &found.result.margins,
+                found.monte_carlo_worst_margin,
+                &scenario.scenario.title,
+                out,
+            )?);
+            // The worst case's time histories: flown once more (the same bits as in the
+            // search), drawn apart from the [[flights]].
+            let mut trace = FlightTrace::new(&format!("worst case, margin {margin:.4}"));
+            found
+                .replay
+                .fly(flight, seed, &mut |x| trace.push(x))
+                .map_err(|e| FtcError::Input(format!("campaign.search: the worst case: {e}")))?;
+            files.extend(render_flights(
+                &[trace],
+                &scenario.campaign.judge,
+                &format!("{}, worst case found", scenario.scenario.title),
+                &format!("{}_worst_case", scenario.scenario.name),
+                out,
+            )?);
+            search = Some(SearchReport::new(spec, &found, WORST_CASE_FILE, seconds));
+        }
+        if let (Some(spec), true) = (&scenario.campaign.rare_event, whole) {
+            let started = std::time::Instant::now();
+            let cells = estimate_campaign(flight, &plan, &s, spec)
+                .map_err(|e| FtcError::Input(format!("campaign.rare_event: {e}")))?;
+            rare_event = Some(RareEventReport::new(
                 spec,
-                &found,
-                WORST_CASE_FILE,
+                cells,
                 started.elapsed().as_secs_f64(),
             ));
         }
@@ -202,9 +239,65 @@ pub fn run_checked(
         summary,
         flights,
         search,
+        rare_event,
         margin,
         files,
     })
+}
+
+/// The file of a search's history: every flight's margin in the order flown.
+pub const SEARCH_HISTORY_FILE: &str = "search_history.csv";
+
+fn write_search_history(margins: &[f64], out: &Path) -> Result<String, FtcError> {
+    let mut text = String::from("flight,margin,lowest_margin\n");
+    let mut lowest = f64::INFINITY;
+    for (k, m) in margins.iter().enumerate() {
+        lowest = lowest.min(*m);
+        text.push_str(&format!("{},{m:e},{lowest:e}\n", k + 1));
+    }
+    let path = out.join(SEARCH_HISTORY_FILE);
+    std::fs::write(&path, text).map_err(FtcError::io("write", &path))?;
+    Ok(SEARCH_HISTORY_FILE.into())
+}
+
+/// The most cells the margin figure shows; a larger profile shows the cells with the
+/// lowest worst margins.
+const MARGIN_FIGURE_CELLS: usize = 24;
+
+/// `margins.svg/png`: every flight's margin per cell, read back from `trials.jsonl`.
+fn margin_figure(s: &CampaignSummary, title: &str, out: &Path) -> Result<Vec<String>, FtcError> {
+    let margins = margins_by_cell(&out.join("trials.jsonl"), s.profile.len())
+        .map_err(|e| FtcError::Input(format!("the margin figure: {e}")))?;
+    let mut shown: Vec<usize> = (0..s.profile.len()).collect();
+    let mut title = title.to_owned();
+    if shown.len() > MARGIN_FIGURE_CELLS {
+        shown.sort_by(|&a, &b| {
+            let m = |i: usize| s.profile[i].worst_margin.unwrap_or(f64::INFINITY);
+            m(a).total_cmp(&m(b)).then(a.cmp(&b))
+        });
+        shown.truncate(MARGIN_FIGURE_CELLS);
+        shown.sort_unstable();
+        title = format!(
+            "{title} ({MARGIN_FIGURE_CELLS} of {} cells: the lowest worst margins)",
+            s.profile.len()
+        );
+    }
+    let cells: Vec<CellMargins> = shown
+        .into_iter()
+        .map(|i| CellMargins {
+            label: format!(
+                "{:.0} % / {}",
+                s.profile[i].fault * 100.0,
+                s.profile[i].controller
+            ),
+            margins: margins_of(&margins, i),
+        })
+        .collect();
+    Ok(render_margins(&cells, &title, out)?)
+}
+
+fn margins_of(all: &[Vec<f64>], i: usize) -> Vec<f64> {
+    all.get(i).cloned().unwrap_or_default()
 }
 
 /// `ftc merge FILE --out DIR SHARD_DIR...`.
@@ -217,12 +310,14 @@ pub fn merge(path: &Path, out: &Path, shards: &[PathBuf]) -> Result<CampaignRepo
         .map(String::from)
         .to_vec();
     files.extend(render_profile(&s, &scenario.scenario.title, out)?);
+    files.extend(margin_figure(&s, &scenario.scenario.title, out)?);
     Ok(CampaignReport {
         scenario: scenario.scenario.name,
         thesis: scenario.scenario.thesis,
         summary: Some(s),
         flights: vec![],
         search: None,
+        rare_event: None,
         margin: None,
         files,
     })

@@ -44,6 +44,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         plant: PlantKind::NonlinearB747,
         design_model: None,
         search: None,
+        rare_event: None,
         replay: None,
         fdi: Default::default(),
         observer: None,

@@ -91,6 +91,10 @@ pub struct SwitchingCampaignSpec {
     /// plan, so that it never changes the records.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub search: Option<crate::search::SearchSpec>,
+    /// Importance-sampling estimates of cells' failure probabilities after the Monte Carlo
+    /// (`montecarlo::rare_event`); not part of the plan either.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rare_event: Option<crate::rare_event::RareEventSpec>,
     /// Fly one trial with pinned draws instead of the campaign (a search's worst case).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub replay: Option<crate::search::Replay>,
@@ -424,6 +428,7 @@ impl SwitchingFlight {
             .collect();
         let mut spec = self.spec.clone();
         spec.search = None;
+        spec.rare_event = None;
         let experiment = serde_json::json!({
             "spec": spec,
             "design_model_fnv1a": text_fingerprint(self.design_model().toml()),
@@ -461,9 +466,16 @@ impl SwitchingFlight {
             "switched_to".into(),
             [0.0, self.bank.len().saturating_sub(1) as f64],
         );
-        if self.uncertain.is_some() {
+        if let Some(model) = &self.uncertain {
             ranges.insert("delta1_max_abs".into(), [0.0, 1.0]);
             ranges.insert("delta2_max_abs".into(), [0.0, 1.0]);
+            if model.delta1().is_all_scalar() && model.delta2().is_all_scalar() {
+                for (which, s) in [("delta1", model.delta1()), ("delta2", model.delta2())] {
+                    for k in 1..=s.n_scalar_parameters() {
+                        ranges.insert(format!("{which}_{k}"), [-1.0, 1.0]);
+                    }
+                }
+            }
         }
         ranges
     }
@@ -557,9 +569,35 @@ impl SwitchingFlight {
         let stepper: Box<dyn Stepper + '_> = match &self.uncertain {
             None => Box::new(Rk4Stepper::new(&self.plant, spec.flight.dt, 1)?),
             Some(model) => {
-                let sample = model
+                let mut sample = model
                     .sample(rng)
                     .map_err(|e| FlightError::Model(e.to_string()))?;
+                // An all-scalar Δ (Appendix B's) is a box of δ's: each is a drawn value that
+                // a search or a replay may pin.
+                if let (Some(mut d1), Some(mut d2)) = (
+                    scalar_deltas(model.delta1(), &sample.delta1),
+                    scalar_deltas(model.delta2(), &sample.delta2),
+                ) {
+                    let mut pinned = false;
+                    for (which, d) in [("delta1", &mut d1), ("delta2", &mut d2)] {
+                        for (k, v) in d.iter_mut().enumerate() {
+                            let name = format!("{which}_{}", k + 1);
+                            if let Some(&p) = pins.get(&name) {
+                                *v = p;
+                                pinned = true;
+                            }
+                            drawn.insert(name, *v);
+                        }
+                    }
+                    if pinned {
+                        let err = |e: lft_uncertainty::LftError| FlightError::Model(e.to_string());
+                        sample.delta1 = model.delta1().scalar_delta(&d1).map_err(err)?;
+                        sample.delta2 = model.delta2().scalar_delta(&d2).map_err(err)?;
+                        (sample.a, sample.b) = model
+                            .evaluate(sample.delta1.as_ref(), sample.delta2.as_ref())
+                            .map_err(err)?;
+                    }
+                }
                 drawn.insert("delta1_max_abs".to_string(), sample.delta1.norm_max());
                 drawn.insert("delta2_max_abs".to_string(), sample.delta2.norm_max());
                 Box::new(ZohStepper::new(
@@ -808,8 +846,15 @@ pub const MAX_CAMPAIGN_STEPS: u64 = 100_000_000_000;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct WorkEstimate {
     pub cells: u64,
+    /// Monte Carlo flights.
     pub flights: u64,
+    /// Flights of `[campaign] search` (its budget).
+    pub search_flights: u64,
+    /// Flights `[campaign] rare_event` may fly at most (its budget per cell, for every cell
+    /// unless it names one).
+    pub rare_event_flights: u64,
     pub steps_per_flight: u64,
+    /// Steps of all the flights together (Monte Carlo, search and rare-event).
     pub steps: u64,
 }
 
@@ -832,12 +877,23 @@ pub fn estimate_work(spec: &SwitchingCampaignSpec) -> Result<WorkEstimate, Fligh
         .len()
         .saturating_mul(spec.controller_levels.len() + 1);
     let flights = crate::campaign::check_trial_count(cells, spec.trials_per_cell)?;
-    let steps = flights.saturating_mul(steps_per_flight);
+    let search_flights = spec.search.as_ref().map_or(0, |s| s.budget);
+    // Which cells have no failure is known only after the Monte Carlo: every cell counts.
+    let rare_event_flights = spec.rare_event.as_ref().map_or(0, |r| {
+        match (r.fault, &r.controller) {
+            (Some(_), Some(_)) => r.budget,
+            _ => r.budget.saturating_mul(cells as u64),
+        }
+    });
+    let all = flights
+        .saturating_add(search_flights)
+        .saturating_add(rare_event_flights);
+    let steps = all.saturating_mul(steps_per_flight);
     if steps > MAX_CAMPAIGN_STEPS {
         return Err(FlightError::TooMuchWork {
             what: "the campaign",
             estimate: format!(
-                "{flights} flights x {steps_per_flight} steps = {steps:.3e} steps",
+                "{all} flights ({flights} Monte Carlo, {search_flights} search, {rare_event_flights} rare-event at most) x {steps_per_flight} steps = {steps:.3e} steps",
                 steps = steps as f64
             ),
             limit: format!("{MAX_CAMPAIGN_STEPS:.0e} steps"),
@@ -846,6 +902,8 @@ pub fn estimate_work(spec: &SwitchingCampaignSpec) -> Result<WorkEstimate, Fligh
     Ok(WorkEstimate {
         cells: cells as u64,
         flights,
+        search_flights,
+        rare_event_flights,
         steps_per_flight,
         steps,
     })
@@ -959,4 +1017,13 @@ fn check_spec(spec: &SwitchingCampaignSpec) -> Result<(), FlightError> {
     )?;
     estimate_work(spec)?;
     Ok(())
+}
+
+/// The δ of each block of a drawn `delta` whose structure `s` is all scalar (the diagonal
+/// entry at each block's offset), `None` when `s` has a full block.
+fn scalar_deltas(s: &lft_uncertainty::DeltaStructure, delta: &Mat<f64>) -> Option<Vec<f64>> {
+    if !s.is_all_scalar() {
+        return None;
+    }
+    Some(s.offsets().into_iter().map(|o| delta[(o, o)]).collect())
 }

@@ -23,7 +23,9 @@
 //! the campaigns draw their initial deviations and detection delays); for a campaign cell it
 //! is conditional on the draws the objective holds fixed (the stream of one trial).
 
-use crate::search::{Objective, SearchError};
+use crate::campaign::{CampaignPlan, CampaignSummary};
+use crate::flight::SwitchingFlight;
+use crate::search::{search_space, CampaignSearchError, FlightObjective, Objective, SearchError};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -35,7 +37,7 @@ use serde::{Deserialize, Serialize};
 pub struct RareEventSettings {
     /// Flights per adaptive level (default 200).
     pub per_level: usize,
-    /// Flights of the final estimate (default 1000).
+    /// Flights of the final estimate (default 1000); with a `budget`, the fewest it may have.
     pub final_flights: usize,
     /// The elite share of a level (default 0.1).
     pub rho: f64,
@@ -43,9 +45,15 @@ pub struct RareEventSettings {
     pub defensive: f64,
     /// Adaptive levels at most (default 10).
     pub max_levels: usize,
+    /// Keys the proposals' random streams (one per level and one for the final sample).
     pub seed: u64,
     /// Two-sided confidence of the interval (default 0.95).
     pub confidence: f64,
+    /// Flights in all, levels and final sample (default none: the final sample is
+    /// `final_flights`). With a budget the levels stop when one more would leave fewer than
+    /// `final_flights` for the final sample, and the final sample takes what is left, so the
+    /// estimate spends exactly `budget` flights.
+    pub budget: Option<u64>,
 }
 
 impl Default for RareEventSettings {
@@ -58,27 +66,56 @@ impl Default for RareEventSettings {
             max_levels: 10,
             seed: 0,
             confidence: 0.95,
+            budget: None,
         }
     }
+}
+
+/// How an estimate ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum RareEventStatus {
+    /// The levels reached the failures (threshold 0) and the final sample holds failures:
+    /// the normal-theory interval.
+    Reached,
+    /// The levels ran out before the threshold reached 0; the final sample holds failures.
+    /// The estimate is unbiased, but rests on a proposal that did not reach the failure
+    /// region: it can be far too low (docs/montecarlo.md, "Rare-event estimates").
+    LevelsExhausted,
+    /// The final sample holds no failure: the estimate is 0 and the interval is the bound
+    /// `[0, u / λ]`, `u` the Clopper-Pearson upper bound of 0 failures in the final sample
+    /// (the weights are at most `1 / λ`, so `p <= q(F) / λ`).
+    NoFailure,
 }
 
 /// An importance-sampling estimate of `P(margin < 0)`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RareEventEstimate {
+    /// The estimate `mean(w · 1[margin < 0])` over the final sample.
     pub probability: f64,
     /// Standard error of `probability`.
     pub standard_error: f64,
-    /// `probability ± z · standard_error`, clipped to [0, 1].
+    /// `probability ± z · standard_error`, clipped to [0, 1] (for
+    /// [`RareEventStatus::NoFailure`], the bound that status names).
     pub interval: [f64; 2],
+    /// The interval's two-sided confidence.
     pub confidence: f64,
+    /// How the estimate ended.
+    pub status: RareEventStatus,
     /// Flights flown in all (levels and final sample).
     pub flights: u64,
+    /// Adaptive levels flown.
     pub levels: usize,
     /// Failures in the final sample.
     pub failures: u64,
+    /// Flights of the final sample.
+    pub final_flights: u64,
     /// The last level's threshold: 0 when the proposal reached the failures, above 0 when the
     /// levels ran out first (the estimate is then still unbiased, but rests on few failures).
     pub threshold: f64,
+    /// Each level's threshold (its `ρ`-quantile of the margins, at least 0), in order.
+    pub level_thresholds: Vec<f64>,
     /// The sub-box of the final proposal.
     pub proposal: Vec<[f64; 2]>,
 }
@@ -162,6 +199,25 @@ fn check(s: &RareEventSettings) -> Result<(), SearchError> {
     if !(s.confidence > 0.0 && s.confidence < 1.0) {
         return bad("confidence", s.confidence.to_string(), "must be in (0, 1)");
     }
+    if s.max_levels > 1000 {
+        return bad("max_levels", s.max_levels.to_string(), "at most 1000 levels");
+    }
+    if let Some(b) = s.budget {
+        if b < s.final_flights as u64 {
+            return bad(
+                "budget",
+                b.to_string(),
+                "fewer flights than the final sample needs (final_flights)",
+            );
+        }
+        if b > crate::search::MAX_SEARCH_FLIGHTS {
+            return bad(
+                "budget",
+                b.to_string(),
+                "more flights than a campaign may plan (1000000)",
+            );
+        }
+    }
     Ok(())
 }
 
@@ -203,17 +259,19 @@ fn draw(
         .collect()
 }
 
+/// The margins of `points`, point `k` as sample `first + k` of the estimator.
 fn margins<O: Objective>(
     objective: &O,
     points: &[(Vec<f64>, f64)],
     level: usize,
+    first: u64,
 ) -> Result<Vec<f64>, SearchError> {
     points
         .par_iter()
         .enumerate()
         .map(|(candidate, (x, _))| {
             let (m, _) = objective
-                .evaluate(x)
+                .evaluate_draw(x, first + candidate as u64)
                 .map_err(|reason| SearchError::Evaluation {
                     generation: level,
                     candidate,
@@ -228,7 +286,10 @@ fn margins<O: Objective>(
         .collect()
 }
 
-/// Estimates `P(margin < 0)` for parameters uniform on the objective's box.
+/// Estimates `P(margin < 0)` for parameters uniform on the objective's box. Sample `k` of
+/// level `l` is [`Objective::evaluate_draw`]'s draw `l · per_level + k`, sample `k` of the
+/// final sample its draw `max_levels · per_level + k`: distinct draws, the same for any
+/// thread count.
 pub fn importance_sampling<O: Objective>(
     objective: &O,
     settings: &RareEventSettings,
@@ -244,11 +305,18 @@ pub fn importance_sampling<O: Objective>(
         }
     }
     let lambda = settings.defensive;
+    let per_level = settings.per_level as u64;
     let mut sub = bounds.clone();
     let mut flights = 0u64;
     let mut levels = 0usize;
     let mut threshold = f64::INFINITY;
-    while levels < settings.max_levels {
+    let mut level_thresholds = vec![];
+    let room = |flights: u64| {
+        settings
+            .budget
+            .is_none_or(|b| flights + per_level + settings.final_flights as u64 <= b)
+    };
+    while levels < settings.max_levels && room(flights) {
         let points = draw(
             &bounds,
             &sub,
@@ -257,13 +325,14 @@ pub fn importance_sampling<O: Objective>(
             settings.seed,
             levels as u64,
         );
-        let m = margins(objective, &points, levels)?;
+        let m = margins(objective, &points, levels, levels as u64 * per_level)?;
         flights += points.len() as u64;
         levels += 1;
         let mut order: Vec<usize> = (0..m.len()).collect();
         order.sort_by(|&a, &b| m[a].total_cmp(&m[b]).then(a.cmp(&b)));
         let elite = ((settings.rho * m.len() as f64).ceil() as usize).max(1);
         threshold = m[order[elite - 1]].max(0.0);
+        level_thresholds.push(threshold);
         // The elites: the ρ share, or every failure when there are more.
         let chosen: Vec<usize> = if threshold == 0.0 {
             order.iter().copied().filter(|&i| m[i] < 0.0).collect()
@@ -287,15 +356,17 @@ pub fn importance_sampling<O: Objective>(
             break;
         }
     }
-    let points = draw(
-        &bounds,
-        &sub,
-        lambda,
-        settings.final_flights,
-        settings.seed,
-        u64::MAX,
-    );
-    let m = margins(objective, &points, levels)?;
+    let final_size = match settings.budget {
+        Some(b) => (b - flights) as usize,
+        None => settings.final_flights,
+    };
+    let points = draw(&bounds, &sub, lambda, final_size, settings.seed, u64::MAX);
+    let m = margins(
+        objective,
+        &points,
+        levels,
+        settings.max_levels as u64 * per_level,
+    )?;
     flights += points.len() as u64;
     let n = points.len() as f64;
     let terms: Vec<f64> = points
@@ -308,17 +379,241 @@ pub fn importance_sampling<O: Objective>(
     let var = terms.iter().map(|t| (t - p).powi(2)).sum::<f64>() / (n - 1.0);
     let se = (var / n).sqrt();
     let z = normal_quantile(0.5 + 0.5 * settings.confidence);
+    let (status, interval) = if failures == 0 {
+        // `check` keeps the counts and the confidence valid: the bound exists.
+        let u = crate::stats::clopper_pearson(0, points.len() as u64, settings.confidence)
+            .map_or(1.0, |i| i.upper);
+        (RareEventStatus::NoFailure, [0.0, (u / lambda).min(1.0)])
+    } else {
+        let status = if threshold == 0.0 {
+            RareEventStatus::Reached
+        } else {
+            RareEventStatus::LevelsExhausted
+        };
+        (status, [(p - z * se).max(0.0), (p + z * se).min(1.0)])
+    };
     Ok(RareEventEstimate {
         probability: p,
         standard_error: se,
-        interval: [(p - z * se).max(0.0), (p + z * se).min(1.0)],
+        interval,
         confidence: settings.confidence,
+        status,
         flights,
         levels,
         failures,
+        final_flights: points.len() as u64,
         threshold,
+        level_thresholds,
         proposal: sub,
     })
+}
+
+/// `[campaign] rare_event = { ... }`: importance-sampling estimates of a cell's failure
+/// probability after the Monte Carlo.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RareEventSpec {
+    /// Flights one cell's estimate flies (levels and final sample).
+    pub budget: u64,
+    /// `cem_is` (cross-entropy importance sampling), the only one.
+    #[serde(default = "default_method")]
+    pub method: String,
+    /// Keys the proposals (cell `i` of the plan uses `seed + i`).
+    #[serde(default)]
+    pub seed: u64,
+    /// Flights per adaptive level (default 200).
+    #[serde(default = "default_per_level")]
+    pub per_level: usize,
+    /// The fewest flights of the final sample (default 1000).
+    #[serde(default = "default_final_flights")]
+    pub final_flights: usize,
+    /// Adaptive levels at most (default 10).
+    #[serde(default = "default_max_levels")]
+    pub max_levels: usize,
+    /// The elite share of a level (default 0.1).
+    #[serde(default = "default_rho")]
+    pub rho: f64,
+    /// The nominal box's weight in the proposal (default 0.1).
+    #[serde(default = "default_defensive")]
+    pub defensive: f64,
+    /// The interval's confidence (default: `[report] confidence`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub confidence: Option<f64>,
+    /// The cell to estimate, by fault level and controller (give both); default every cell
+    /// whose Monte Carlo sample has no failure.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fault: Option<f64>,
+    /// See `fault`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller: Option<String>,
+}
+
+fn default_method() -> String {
+    "cem_is".into()
+}
+fn default_per_level() -> usize {
+    200
+}
+fn default_final_flights() -> usize {
+    1000
+}
+fn default_max_levels() -> usize {
+    10
+}
+fn default_rho() -> f64 {
+    0.1
+}
+fn default_defensive() -> f64 {
+    0.1
+}
+
+impl RareEventSpec {
+    /// The estimator's settings for cell `cell` at confidence `confidence` (the spec's own
+    /// when it has one), after refusing an unknown method and settings the estimator
+    /// cannot use, with the numbers.
+    pub fn settings(
+        &self,
+        cell: usize,
+        confidence: f64,
+    ) -> Result<RareEventSettings, CampaignSearchError> {
+        if self.method != "cem_is" {
+            return Err(CampaignSearchError::Search(SearchError::Invalid {
+                what: "method",
+                value: self.method.clone(),
+                reason: "the only method is `cem_is` (cross-entropy importance sampling)",
+            }));
+        }
+        let settings = RareEventSettings {
+            per_level: self.per_level,
+            final_flights: self.final_flights,
+            rho: self.rho,
+            defensive: self.defensive,
+            max_levels: self.max_levels,
+            seed: self.seed.wrapping_add(cell as u64),
+            confidence: self.confidence.unwrap_or(confidence),
+            budget: Some(self.budget),
+        };
+        check(&settings)?;
+        Ok(settings)
+    }
+
+    /// The cell this spec names in `plan`, if it names one (both keys, or neither).
+    pub fn cell(&self, plan: &CampaignPlan) -> Result<Option<usize>, CampaignSearchError> {
+        match (self.fault, &self.controller) {
+            (None, None) => Ok(None),
+            (fault, controller) => {
+                let fault = fault.unwrap_or(f64::NAN);
+                let controller = controller.clone().unwrap_or_default();
+                plan.cells
+                    .iter()
+                    .position(|c| {
+                        c.fault.to_bits() == fault.to_bits() && c.controller == controller
+                    })
+                    .map(Some)
+                    .ok_or(CampaignSearchError::NoSuchCell {
+                        what: "rare_event (give both fault and controller)",
+                        fault,
+                        controller,
+                    })
+            }
+        }
+    }
+
+    /// The most flights the estimates may fly in `plan`: `budget` for the named cell, or
+    /// for every cell (which cells have no failure is known only after the Monte Carlo).
+    pub fn most_flights(&self, plan: &CampaignPlan) -> u64 {
+        match self.cell(plan) {
+            Ok(Some(_)) => self.budget,
+            _ => self.budget.saturating_mul(plan.cells.len() as u64),
+        }
+    }
+}
+
+/// The stream of the first flight of cell `cell`'s estimate: past every trial of the plan,
+/// 2^32 streams per cell, so no two estimates and no Monte Carlo trial share a stream.
+pub fn first_stream(plan: &CampaignPlan, cell: usize) -> u64 {
+    plan.total_trials()
+        .wrapping_add((cell as u64 + 1) << 32)
+}
+
+/// One cell's estimate beside its Monte Carlo sample.
+#[derive(Debug, Clone, Serialize)]
+pub struct CellEstimate {
+    /// The cell's loss of effectiveness.
+    pub fault: f64,
+    /// The cell's controller.
+    pub controller: String,
+    /// The importance-sampling estimate of `P(margin < 0)`.
+    pub estimate: RareEventEstimate,
+    /// Monte Carlo flights of the cell.
+    pub monte_carlo_flights: u64,
+    /// Of them, not stable and safe (margin below 0).
+    pub monte_carlo_failures: u64,
+    /// The Clopper-Pearson interval of the failure rate of the Monte Carlo sample, at the
+    /// estimate's confidence.
+    pub monte_carlo_interval: [f64; 2],
+    /// Whether the estimate's interval and the Monte Carlo interval overlap: a check of the
+    /// estimate made outside it (with no failure in either, a weak one).
+    pub agrees_with_monte_carlo: bool,
+    /// Wall-clock seconds of this estimate.
+    pub seconds: f64,
+}
+
+/// Estimates the failure probability of the cells of a finished campaign (`summary` its
+/// profile): the cell `spec` names, or every cell with no failure in the sample, one after
+/// the other, each estimate's flights in parallel. Cell `i` flies on the streams from
+/// [`first_stream`]`(plan, i)`, its proposals keyed by `spec.seed + i`.
+pub fn estimate_campaign(
+    flight: &SwitchingFlight,
+    plan: &CampaignPlan,
+    summary: &CampaignSummary,
+    spec: &RareEventSpec,
+) -> Result<Vec<CellEstimate>, CampaignSearchError> {
+    let cells: Vec<usize> = match spec.cell(plan)? {
+        Some(i) => vec![i],
+        None => summary
+            .profile
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| c.n > 0 && c.stable_safe == c.n)
+            .map(|(i, _)| i)
+            .collect(),
+    };
+    let space = search_space(plan);
+    let mut out = vec![];
+    for i in cells {
+        let started = std::time::Instant::now();
+        let c = summary
+            .profile
+            .get(i)
+            .filter(|c| c.n > 0)
+            .ok_or(CampaignSearchError::NoSample)?;
+        let settings = spec.settings(i, summary.confidence)?;
+        let objective = FlightObjective {
+            flight,
+            cell: plan.cells[i].clone(),
+            seed: plan.seed,
+            stream: first_stream(plan, i),
+            space: space.clone(),
+            fresh_streams: Some(first_stream(plan, i)),
+        };
+        let estimate = importance_sampling(&objective, &settings)?;
+        let failures = c.n - c.stable_safe;
+        let mc = crate::stats::clopper_pearson(failures, c.n, settings.confidence)
+            .map_err(|_| CampaignSearchError::NoSample)?;
+        let [lo, hi] = estimate.interval;
+        out.push(CellEstimate {
+            fault: c.fault,
+            controller: c.controller.clone(),
+            monte_carlo_flights: c.n,
+            monte_carlo_failures: failures,
+            monte_carlo_interval: [mc.lower, mc.upper],
+            agrees_with_monte_carlo: lo <= mc.upper && mc.lower <= hi,
+            estimate,
+            seconds: started.elapsed().as_secs_f64(),
+        });
+    }
+    Ok(out)
 }
 
 #[cfg(test)]

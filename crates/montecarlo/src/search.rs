@@ -12,10 +12,11 @@
 //!
 //! [`FlightObjective`] is the objective of a campaign cell: the parameters are the draws of
 //! [`SwitchingFlight::fly`] that are continuous (the initial deviations with a non-zero
-//! half-width, the detection delay when its interval is not a point); the rest of a flight
-//! (improper switching, the model drawn for the linear plant) comes from the random stream
-//! of one trial, the cell's worst Monte Carlo trial. A [`Replay`] pins the same values on the
-//! same stream, so the worst case flies again to the same bits.
+//! half-width, the detection delay when its interval is not a point, the δ's of an
+//! all-scalar Δ of the linear uncertain plant); the rest of a flight (improper switching, a
+//! Δ with full blocks) comes from the random stream of one trial, the cell's worst Monte
+//! Carlo trial. A [`Replay`] pins the same values on the same stream, so the worst case flies
+//! again to the same bits.
 //!
 //! A search that finds no failure is not a proof that there is none: the method is a local,
 //! stochastic optimizer over a finite budget of flights (docs/montecarlo.md).
@@ -113,6 +114,14 @@ pub trait Objective: Sync {
     fn bounds(&self) -> Vec<[f64; 2]>;
     /// The margin at `x` (inside the bounds) and its outcome; a pure function of `x`.
     fn evaluate(&self, x: &[f64]) -> Result<(f64, Self::Outcome), String>;
+    /// The margin at `x` for the `draw`-th sample of an estimator: an objective whose
+    /// flights hold random values besides `x` (the stream of a trial) draws them anew for
+    /// each `draw`, so an estimate averages over them too; a pure function of `(x, draw)`.
+    /// The default is [`Objective::evaluate`].
+    fn evaluate_draw(&self, x: &[f64], draw: u64) -> Result<(f64, Self::Outcome), String> {
+        let _ = draw;
+        self.evaluate(x)
+    }
 }
 
 /// The cross-entropy method's settings.
@@ -188,6 +197,9 @@ pub struct SearchResult<O> {
     pub generations: usize,
     /// After each generation: (flights so far, lowest margin so far).
     pub progress: Vec<(u64, f64)>,
+    /// Every flight's margin, in the order flown (generation by generation, candidates in
+    /// their order).
+    pub margins: Vec<f64>,
 }
 
 /// A standard normal draw (Box-Muller; one uniform pair per draw keeps the stream simple).
@@ -246,6 +258,7 @@ pub fn cross_entropy<O: Objective>(
     let mut best: Option<(f64, Vec<f64>, O::Outcome)> = None;
     let mut flights = 0u64;
     let mut progress = vec![];
+    let mut margins = Vec::with_capacity(settings.budget.min(1 << 20) as usize);
     let mut generation = 0usize;
     while flights < settings.budget {
         let size = (settings.budget - flights).min(settings.population as u64) as usize;
@@ -284,6 +297,7 @@ pub fn cross_entropy<O: Objective>(
         let mut scored = Vec::with_capacity(size);
         for (k, (r, x)) in results.into_iter().zip(candidates).enumerate() {
             let (m, o) = r?;
+            margins.push(m);
             scored.push((m, k, x, Some(o)));
         }
         scored.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
@@ -324,15 +338,22 @@ pub fn cross_entropy<O: Objective>(
         flights,
         generations: generation,
         progress,
+        margins,
     })
 }
 
 /// The search space of a campaign: the names of its continuous draws and their intervals,
-/// in the order of `drawn_ranges` (alphabetical).
+/// in the order of `drawn_ranges` (alphabetical): the initial deviations, the detection
+/// delay, and for `plant = "linear_uncertain"` with an all-scalar Δ every δ of Δ1 and Δ2
+/// (`delta1_<k>`, `delta2_<k>`, each in `[-1, 1]`).
 pub fn search_space(plan: &CampaignPlan) -> Vec<(String, [f64; 2])> {
     plan.drawn_ranges
         .iter()
-        .filter(|(k, [lo, hi])| (k.starts_with("x0_") || *k == "detection_delay") && hi > lo)
+        .filter(|(k, [lo, hi])| {
+            let delta = (k.starts_with("delta1_") || k.starts_with("delta2_"))
+                && !k.ends_with("_max_abs");
+            (k.starts_with("x0_") || *k == "detection_delay" || delta) && hi > lo
+        })
         .map(|(k, r)| (k.clone(), *r))
         .collect()
 }
@@ -340,11 +361,20 @@ pub fn search_space(plan: &CampaignPlan) -> Vec<(String, [f64; 2])> {
 /// One cell of a campaign as an [`Objective`]: the margin of its flight on the stream of
 /// trial `stream` with the search space's draws pinned to the candidate.
 pub struct FlightObjective<'a> {
+    /// The flight every candidate flies.
     pub flight: &'a SwitchingFlight,
+    /// The cell (fault level and controller) it flies.
     pub cell: Cell,
+    /// The campaign's seed, which keys every trial stream.
     pub seed: u64,
+    /// The trial stream [`Objective::evaluate`] flies on.
     pub stream: u64,
+    /// The searched draws, by name, and their intervals.
     pub space: Vec<(String, [f64; 2])>,
+    /// Where [`Objective::evaluate_draw`] takes its streams: draw `k` flies on stream
+    /// `fresh_streams + k`, so the draws outside `space` (improper switching, the linear
+    /// plant's Δ) follow the campaign's distribution; `None`: on `stream`, like `evaluate`.
+    pub fresh_streams: Option<u64>,
 }
 
 impl FlightObjective<'_> {
@@ -376,6 +406,17 @@ impl Objective for FlightObjective<'_> {
     }
     fn evaluate(&self, x: &[f64]) -> Result<(f64, TrialOutcome), String> {
         let out = self.fly(x, &mut |_| {}).map_err(|e| e.to_string())?;
+        Ok((out.verdict.margin, out))
+    }
+    fn evaluate_draw(&self, x: &[f64], draw: u64) -> Result<(f64, TrialOutcome), String> {
+        let Some(base) = self.fresh_streams else {
+            return self.evaluate(x);
+        };
+        let mut rng = trial_rng(self.seed, base.wrapping_add(draw));
+        let out = self
+            .flight
+            .fly_pinned(&self.cell, &mut rng, &self.pins(x), &mut |_| {})
+            .map_err(|e| e.to_string())?;
         Ok((out.verdict.margin, out))
     }
 }
@@ -418,6 +459,37 @@ pub fn lowest_margin_records(
         kept.truncate(k);
     }
     Ok(kept)
+}
+
+/// Every flight's margin in a campaign's `trials.jsonl`, per cell (`cells` of them), in
+/// the order of the file.
+pub fn margins_by_cell(
+    trials: &std::path::Path,
+    cells: usize,
+) -> Result<Vec<Vec<f64>>, CampaignSearchError> {
+    use std::io::BufRead;
+    let io = |source| CampaignSearchError::Io {
+        path: trials.to_path_buf(),
+        source,
+    };
+    let file = std::fs::File::open(trials).map_err(io)?;
+    let mut out = vec![vec![]; cells];
+    for (n, line) in std::io::BufReader::new(file).lines().enumerate() {
+        let line = line.map_err(io)?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let r: TrialRecord =
+            serde_json::from_str(&line).map_err(|e| CampaignSearchError::BadRecord {
+                path: trials.to_path_buf(),
+                line: n as u64 + 1,
+                reason: e.to_string(),
+            })?;
+        if let Some(v) = out.get_mut(r.cell) {
+            v.push(r.verdict.margin);
+        }
+    }
+    Ok(out)
 }
 
 /// Why a campaign's search or replay cannot run.
@@ -562,6 +634,7 @@ pub fn search_campaign(
         seed: plan.seed,
         stream: first.index,
         space,
+        fresh_streams: None,
     };
     let result = cross_entropy(&objective, &seeds, &settings)?;
     let replay = Replay {

@@ -5,7 +5,8 @@
 
 use crate::campaign::CampaignSummary;
 use crate::flight::{FlightError, SwitchingCampaignSpec, SwitchingFlight};
-use crate::search::{CampaignSearch, SearchSpec};
+use crate::rare_event::{CellEstimate, RareEventSpec};
+use crate::search::{CampaignSearch, CampaignSearchError, SearchError, SearchSpec};
 use ftc_core::values::in_range;
 use ftc_core::ValueError;
 use serde::{Deserialize, Serialize};
@@ -126,6 +127,32 @@ impl CampaignStudy {
                 ));
             }
         }
+        if let Some(rare) = &self.campaign.rare_event {
+            let key = |e: &dyn std::fmt::Display| {
+                invalid("campaign.rare_event".into(), format!("campaign.rare_event.{e}"))
+            };
+            rare.settings(0, self.report.confidence).map_err(|e| match e {
+                CampaignSearchError::Search(SearchError::Invalid {
+                    what,
+                    value,
+                    reason,
+                }) => key(&format!("{what} = {value}: {reason}")),
+                e => in_campaign(&e),
+            })?;
+            rare.cell(&plan()).map_err(|e| in_campaign(&e))?;
+            if !self.report.run_campaign {
+                return Err(invalid("campaign.rare_event".into(),
+                    "campaign.rare_event is checked against the Monte Carlo sample: report.run_campaign must be true".into(),
+                ));
+            }
+            if self.campaign.replay.is_some() {
+                return Err(invalid(
+                    "campaign.rare_event".into(),
+                    "campaign: rare_event and replay do not go together (a replay is one flight)"
+                        .into(),
+                ));
+            }
+        }
         if let Some(replay) = &self.campaign.replay {
             replay.plan(plan()).map_err(|e| in_campaign(&e))?;
         }
@@ -165,6 +192,9 @@ pub struct CampaignReport {
     /// `[campaign] search`: the worst case found.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub search: Option<SearchReport>,
+    /// `[campaign] rare_event`: the importance-sampling estimates.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rare_event: Option<RareEventReport>,
     /// `[campaign] replay`: the replayed flight's margin.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub margin: Option<f64>,
@@ -246,6 +276,97 @@ impl SearchReport {
     }
 }
 
+/// What the rare-event estimates report.
+#[derive(Debug, Serialize)]
+pub struct RareEventReport {
+    /// `cem_is`.
+    pub method: String,
+    /// Flights per estimated cell.
+    pub budget: u64,
+    /// The spec's seed (cell `i` uses `seed + i`).
+    pub seed: u64,
+    /// Flights of every estimate together.
+    pub flights: u64,
+    /// The estimated cells, in profile order (none when every cell has a failure and the
+    /// spec names none).
+    pub cells: Vec<CellEstimate>,
+    /// Wall-clock seconds of all the estimates.
+    pub seconds: f64,
+}
+
+impl RareEventReport {
+    /// The report of `spec`'s estimates `cells`, made in `seconds`.
+    pub fn new(spec: &RareEventSpec, cells: Vec<CellEstimate>, seconds: f64) -> Self {
+        Self {
+            method: spec.method.clone(),
+            budget: spec.budget,
+            seed: spec.seed,
+            flights: cells.iter().map(|c| c.estimate.flights).sum(),
+            cells,
+            seconds,
+        }
+    }
+
+    /// One line per cell: the estimate, its interval and status, beside Monte Carlo's.
+    pub fn lines(&self) -> Vec<String> {
+        if self.cells.is_empty() {
+            return vec!["rare-event estimate: no cell without a Monte Carlo failure, none estimated".into()];
+        }
+        self.cells
+            .iter()
+            .map(|c| {
+                let e = &c.estimate;
+                format!(
+                    "rare-event estimate ({}, {} flights) fault {:.0} %, {}: P(fail) = {:.3e} [{:.3e}, {:.3e}] at {:.0} % ({}, {} failures in the final {}); Monte Carlo {} of {} [{:.3e}, {:.3e}]{}",
+                    self.method,
+                    e.flights,
+                    c.fault * 100.0,
+                    c.controller,
+                    e.probability,
+                    e.interval[0],
+                    e.interval[1],
+                    e.confidence * 100.0,
+                    status_text(e.status),
+                    e.failures,
+                    e.final_flights,
+                    c.monte_carlo_failures,
+                    c.monte_carlo_flights,
+                    c.monte_carlo_interval[0],
+                    c.monte_carlo_interval[1],
+                    if c.agrees_with_monte_carlo { "" } else { "; the intervals do not overlap" }
+                )
+            })
+            .collect()
+    }
+}
+
+fn status_text(s: crate::rare_event::RareEventStatus) -> &'static str {
+    use crate::rare_event::RareEventStatus as S;
+    match s {
+        S::Reached => "reached",
+        S::LevelsExhausted => "levels exhausted: the proposal did not reach the failures",
+        S::NoFailure => "no failure in the final sample: a bound",
+    }
+}
+
+impl SearchReport {
+    /// The search's key numbers in one line.
+    pub fn line(&self) -> String {
+        format!(
+            "worst-case search ({}, {} flights) on fault {:.0} %, {}: margin {:e} ({}, indicator {}), Monte Carlo's worst {:e}; replay: {}",
+            self.method,
+            self.flights,
+            self.fault * 100.0,
+            self.controller,
+            self.worst.margin,
+            self.worst.margin_term,
+            self.worst.indicator,
+            self.monte_carlo_worst_margin,
+            self.worst.scenario
+        )
+    }
+}
+
 impl CampaignReport {
     /// The readable report: the profile table, the replay, the search, the flights.
     pub fn to_text(&self) -> String {
@@ -309,18 +430,14 @@ impl CampaignReport {
             s.push_str(&format!("replayed flight: margin {m:e}\n"));
         }
         if let Some(r) = &self.search {
-            s.push_str(&format!(
-                "worst-case search ({}, {} flights) on fault {:.0} %, {}: margin {:e} ({}, indicator {}), Monte Carlo's worst {:e}; replay: {}\n",
-                r.method,
-                r.flights,
-                r.fault * 100.0,
-                r.controller,
-                r.worst.margin,
-                r.worst.margin_term,
-                r.worst.indicator,
-                r.monte_carlo_worst_margin,
-                r.worst.scenario
-            ));
+            s.push_str(&r.line());
+            s.push('\n');
+        }
+        if let Some(r) = &self.rare_event {
+            for l in r.lines() {
+                s.push_str(&l);
+                s.push('\n');
+            }
         }
         for f in &self.flights {
             s.push_str(&format!(
@@ -351,6 +468,12 @@ impl CampaignReport {
                 sum(|c| c.stable_unsafe),
                 sum(|c| c.unstable)
             ));
+        }
+        if let Some(r) = &self.search {
+            v.push(r.line());
+        }
+        if let Some(r) = &self.rare_event {
+            v.extend(r.lines());
         }
         for f in &self.flights {
             v.push(format!(

@@ -32,6 +32,7 @@ fn spec() -> SwitchingCampaignSpec {
         plant: Default::default(),
         design_model: None,
         search: None,
+        rare_event: None,
         replay: None,
         fdi: Default::default(),
         observer: None,
