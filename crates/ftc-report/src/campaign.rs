@@ -354,6 +354,7 @@ where
         chart
             .configure_mesh()
             .x_desc("time (s)")
+            .x_label_formatter(&|v| format!("{v:.0}"))
             .y_desc(unit)
             .label_style(("sans-serif", 12))
             .draw()
@@ -423,7 +424,7 @@ pub fn render_margins(
     out: &Path,
 ) -> Result<Vec<String>, ReportError> {
     register_font();
-    let width = (240 + 90 * cells.len() as u32).clamp(700, 2400);
+    let width = (240 + 90 * cells.len() as u32).clamp(1000, 2400);
     Ok(svg_and_png!(out, "margins", (width, 640), |root| {
         draw_margins(&root, cells, title)
     }))
@@ -455,7 +456,7 @@ where
         format!("{title}: robustness margin of every flight, per cell")
     };
     let mut chart = ChartBuilder::on(root)
-        .caption(caption, ("sans-serif", 17))
+        .caption(caption, ("sans-serif", 15))
         .margin(14)
         .x_label_area_size(if n > 6 { 110 } else { 50 })
         .y_label_area_size(70)
@@ -474,15 +475,11 @@ where
                 String::new()
             }
         })
-        .x_label_style(
-            ("sans-serif", 12)
-                .into_font()
-                .transform(if n > 6 {
-                    FontTransform::Rotate90
-                } else {
-                    FontTransform::None
-                }),
-        )
+        .x_label_style(("sans-serif", 12).into_font().transform(if n > 6 {
+            FontTransform::Rotate90
+        } else {
+            FontTransform::None
+        }))
         .y_label_style(("sans-serif", 12))
         .x_desc("cell: actual loss of effectiveness / controller flying after the switch")
         .y_desc("margin (dimensionless; < 0: not stable and safe)")
@@ -502,15 +499,24 @@ where
         // Points spread over the middle 60 % of the column by a low-discrepancy sequence
         // (the same picture on every run).
         chart
-            .draw_series(c.margins.iter().enumerate().filter(|(_, m)| m.is_finite()).map(
-                |(k, &m)| {
-                    let u = (k as f64 * 0.618_033_988_749_895).fract();
-                    let color = if m < 0.0 { red } else { blue };
-                    Circle::new((x0 + 0.2 + 0.6 * u, m), 2, color.mix(0.55).filled())
-                },
-            ))
+            .draw_series(
+                c.margins
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, m)| m.is_finite())
+                    .map(|(k, &m)| {
+                        let u = (k as f64 * 0.618_033_988_749_895).fract();
+                        let color = if m < 0.0 { red } else { blue };
+                        Circle::new((x0 + 0.2 + 0.6 * u, m), 2, color.mix(0.55).filled())
+                    }),
+            )
             .map_err(draw_error)?;
-        let mut sorted: Vec<f64> = c.margins.iter().copied().filter(|m| m.is_finite()).collect();
+        let mut sorted: Vec<f64> = c
+            .margins
+            .iter()
+            .copied()
+            .filter(|m| m.is_finite())
+            .collect();
         if sorted.is_empty() {
             continue;
         }
@@ -524,7 +530,10 @@ where
                 PathElement::new(vec![(x0 + 0.5, q3), (x0 + 0.5, max)], ink),
                 PathElement::new(vec![(x0 + 0.4, min), (x0 + 0.6, min)], ink),
                 PathElement::new(vec![(x0 + 0.4, max), (x0 + 0.6, max)], ink),
-                PathElement::new(vec![(x0 + 0.25, q2), (x0 + 0.75, q2)], BLACK.stroke_width(3)),
+                PathElement::new(
+                    vec![(x0 + 0.25, q2), (x0 + 0.75, q2)],
+                    BLACK.stroke_width(3),
+                ),
             ])
             .map_err(draw_error)?;
         chart
@@ -583,7 +592,7 @@ where
     let caption = if title.is_empty() {
         "worst-case search".to_string()
     } else {
-        format!("{title}: worst-case search")
+        format!("{title}: search progress")
     };
     let mut chart = ChartBuilder::on(root)
         .caption(caption, ("sans-serif", 17))
@@ -596,6 +605,7 @@ where
         .configure_mesh()
         .x_desc("search flights spent")
         .y_desc("margin (dimensionless; < 0: not stable and safe)")
+        .x_label_formatter(&|v| format!("{v:.0}"))
         .label_style(("sans-serif", 12))
         .axis_desc_style(("sans-serif", 14))
         .draw()
@@ -607,7 +617,13 @@ where
                 .iter()
                 .enumerate()
                 .filter(|(_, m)| m.is_finite())
-                .map(|(k, &m)| Circle::new(((k + 1) as f64, m), 2, RGBColor(120, 120, 120).mix(0.6).filled())),
+                .map(|(k, &m)| {
+                    Circle::new(
+                        ((k + 1) as f64, m),
+                        2,
+                        RGBColor(120, 120, 120).mix(0.6).filled(),
+                    )
+                }),
         )
         .map_err(draw_error)?
         .label("each flight's margin")

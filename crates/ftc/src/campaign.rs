@@ -14,9 +14,7 @@ use montecarlo::flight::{SwitchingCampaignSpec, SwitchingFlight};
 use montecarlo::rare_event::estimate_campaign;
 use montecarlo::search::{margins_by_cell, search_campaign, Replay};
 pub use montecarlo::study::{CampaignReport, FlightReport};
-use montecarlo::study::{
-    CampaignStudy, RareEventReport, RecordedFlight, ReportSpec, SearchReport,
-};
+use montecarlo::study::{CampaignStudy, RareEventReport, RecordedFlight, ReportSpec, SearchReport};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 

@@ -879,12 +879,13 @@ pub fn estimate_work(spec: &SwitchingCampaignSpec) -> Result<WorkEstimate, Fligh
     let flights = crate::campaign::check_trial_count(cells, spec.trials_per_cell)?;
     let search_flights = spec.search.as_ref().map_or(0, |s| s.budget);
     // Which cells have no failure is known only after the Monte Carlo: every cell counts.
-    let rare_event_flights = spec.rare_event.as_ref().map_or(0, |r| {
-        match (r.fault, &r.controller) {
-            (Some(_), Some(_)) => r.budget,
-            _ => r.budget.saturating_mul(cells as u64),
-        }
-    });
+    let rare_event_flights =
+        spec.rare_event
+            .as_ref()
+            .map_or(0, |r| match (r.fault, &r.controller) {
+                (Some(_), Some(_)) => r.budget,
+                _ => r.budget.saturating_mul(cells as u64),
+            });
     let all = flights
         .saturating_add(search_flights)
         .saturating_add(rare_event_flights);

@@ -200,7 +200,11 @@ fn check(s: &RareEventSettings) -> Result<(), SearchError> {
         return bad("confidence", s.confidence.to_string(), "must be in (0, 1)");
     }
     if s.max_levels > 1000 {
-        return bad("max_levels", s.max_levels.to_string(), "at most 1000 levels");
+        return bad(
+            "max_levels",
+            s.max_levels.to_string(),
+            "at most 1000 levels",
+        );
     }
     if let Some(b) = s.budget {
         if b < s.final_flights as u64 {
@@ -532,8 +536,7 @@ impl RareEventSpec {
 /// The stream of the first flight of cell `cell`'s estimate: past every trial of the plan,
 /// 2^32 streams per cell, so no two estimates and no Monte Carlo trial share a stream.
 pub fn first_stream(plan: &CampaignPlan, cell: usize) -> u64 {
-    plan.total_trials()
-        .wrapping_add((cell as u64 + 1) << 32)
+    plan.total_trials().wrapping_add((cell as u64 + 1) << 32)
 }
 
 /// One cell's estimate beside its Monte Carlo sample.

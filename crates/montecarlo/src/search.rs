@@ -350,8 +350,8 @@ pub fn search_space(plan: &CampaignPlan) -> Vec<(String, [f64; 2])> {
     plan.drawn_ranges
         .iter()
         .filter(|(k, [lo, hi])| {
-            let delta = (k.starts_with("delta1_") || k.starts_with("delta2_"))
-                && !k.ends_with("_max_abs");
+            let delta =
+                (k.starts_with("delta1_") || k.starts_with("delta2_")) && !k.ends_with("_max_abs");
             (k.starts_with("x0_") || *k == "detection_delay" || delta) && hi > lo
         })
         .map(|(k, r)| (k.clone(), *r))

@@ -129,16 +129,20 @@ impl CampaignStudy {
         }
         if let Some(rare) = &self.campaign.rare_event {
             let key = |e: &dyn std::fmt::Display| {
-                invalid("campaign.rare_event".into(), format!("campaign.rare_event.{e}"))
+                invalid(
+                    "campaign.rare_event".into(),
+                    format!("campaign.rare_event.{e}"),
+                )
             };
-            rare.settings(0, self.report.confidence).map_err(|e| match e {
-                CampaignSearchError::Search(SearchError::Invalid {
-                    what,
-                    value,
-                    reason,
-                }) => key(&format!("{what} = {value}: {reason}")),
-                e => in_campaign(&e),
-            })?;
+            rare.settings(0, self.report.confidence)
+                .map_err(|e| match e {
+                    CampaignSearchError::Search(SearchError::Invalid {
+                        what,
+                        value,
+                        reason,
+                    }) => key(&format!("{what} = {value}: {reason}")),
+                    e => in_campaign(&e),
+                })?;
             rare.cell(&plan()).map_err(|e| in_campaign(&e))?;
             if !self.report.run_campaign {
                 return Err(invalid("campaign.rare_event".into(),
@@ -310,7 +314,9 @@ impl RareEventReport {
     /// One line per cell: the estimate, its interval and status, beside Monte Carlo's.
     pub fn lines(&self) -> Vec<String> {
         if self.cells.is_empty() {
-            return vec!["rare-event estimate: no cell without a Monte Carlo failure, none estimated".into()];
+            return vec![
+                "rare-event estimate: no cell without a Monte Carlo failure, none estimated".into(),
+            ];
         }
         self.cells
             .iter()

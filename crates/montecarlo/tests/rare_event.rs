@@ -100,7 +100,12 @@ fn the_importance_sampling_estimate_agrees_with_plain_monte_carlo_on_a_b747_cell
     assert!(failures >= 10, "{failures} failures in {}", cell.n);
     assert_eq!(e.monte_carlo_failures, failures);
     assert_eq!(e.estimate.flights, 2000);
-    assert_eq!(e.estimate.status, RareEventStatus::Reached, "{:?}", e.estimate);
+    assert_eq!(
+        e.estimate.status,
+        RareEventStatus::Reached,
+        "{:?}",
+        e.estimate
+    );
     // The two 95 % intervals overlap, and Monte Carlo's (the wider) holds the estimate.
     let [lo, hi] = e.estimate.interval;
     let [mlo, mhi] = e.monte_carlo_interval;

@@ -69,10 +69,7 @@ fn every_delta_of_the_appendix_b_set_is_a_searched_draw_and_pins_the_flight() {
     // The recorded δ's are the drawn Δ1: its largest entry is `delta1_max_abs`.
     assert_eq!(largest.to_bits(), a.drawn["delta1_max_abs"].to_bits());
     // Every searched value pinned: the same flight on another trial's stream, to the bit.
-    let pins: BTreeMap<String, f64> = space
-        .iter()
-        .map(|(k, _)| (k.clone(), a.drawn[k]))
-        .collect();
+    let pins: BTreeMap<String, f64> = space.iter().map(|(k, _)| (k.clone(), a.drawn[k])).collect();
     let b = flight
         .fly_pinned(&cell, &mut trial_rng(2026, 7), &pins, &mut |_| {})
         .unwrap();
