@@ -330,3 +330,93 @@ fn limits_without_a_scale_for_the_margin_are_refused_by_check() {
         "{err}"
     );
 }
+
+#[test]
+fn a_rare_event_estimate_is_checked_run_and_reported() {
+    let base = fresh_dir("ftc-campaign", "rare");
+    let file = scenario(&base, 3, 12.0);
+    let with = |rare: &str| {
+        let text = std::fs::read_to_string(&file).unwrap().replace(
+            "improper_switching_probability = 0.0",
+            &format!("improper_switching_probability = 0.0\nrare_event = {rare}"),
+        );
+        let path = base.join("rare.toml");
+        std::fs::write(&path, text).unwrap();
+        path
+    };
+    // Bad keys are refused by check, with the key path and the numbers.
+    for (rare, message) in [
+        (
+            "{ budget = 10, seed = 3 }",
+            "campaign.rare_event.budget = 10: fewer flights than the final sample needs (final_flights)",
+        ),
+        (
+            "{ budget = 100, method = \"subset\" }",
+            "campaign.rare_event.method = subset: the only method is `cem_is`",
+        ),
+        (
+            "{ budget = 2000, fault = 0.5, controller = \"nominal\" }",
+            "fault 0.5 with `nominal` is not a cell of this campaign",
+        ),
+        (
+            "{ budget = 100, final_flights = 40, rho = 0.7 }",
+            "campaign.rare_event.rho = 0.7: must be in (0, 0.5)",
+        ),
+    ] {
+        let path = with(rare);
+        let out = ftc(&["check", path.to_str().unwrap()]);
+        assert_eq!(out.status.code(), Some(1), "{rare}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(message), "{rare}: {err}");
+    }
+    // One named cell, 30 flights: 2 levels of 10 at most, the rest in the final sample.
+    let path = with(
+        "{ budget = 30, seed = 1, per_level = 10, final_flights = 10, fault = 1.0, controller = \"nominal\" }",
+    );
+    let out = base.join("out");
+    let text = run_ok(
+        &[
+            "run",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert!(
+        text.contains("rare-event estimate (cem_is, 30 flights) fault 100 %, nominal"),
+        "{text}"
+    );
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let r = &summary["campaign"]["rare_event"];
+    assert_eq!(r["flights"], 30);
+    let cell = &r["cells"][0];
+    assert_eq!(cell["controller"], "nominal");
+    assert_eq!(cell["monte_carlo_flights"], 3);
+    let e = &cell["estimate"];
+    assert_eq!(e["flights"], 30);
+    let (p, lo, hi) = (
+        e["probability"].as_f64().unwrap(),
+        e["interval"][0].as_f64().unwrap(),
+        e["interval"][1].as_f64().unwrap(),
+    );
+    assert!(lo <= p && p <= hi && (0.0..=1.0).contains(&hi), "{e}");
+    assert!(["reached", "levels_exhausted", "no_failure"].contains(&e["status"].as_str().unwrap()));
+    assert!(out.join("margins.png").exists());
+    // The same seed, the same estimate (the flights of a level run in parallel).
+    let again = base.join("again");
+    run_ok(
+        &[
+            "run",
+            path.to_str().unwrap(),
+            "--out",
+            again.to_str().unwrap(),
+        ],
+        &[("RAYON_NUM_THREADS", "1")],
+    );
+    let s2: Value =
+        serde_json::from_str(&std::fs::read_to_string(again.join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(s2["campaign"]["rare_event"]["cells"][0]["estimate"], *e);
+}
