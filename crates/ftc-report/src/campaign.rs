@@ -396,6 +396,58 @@ where
     Ok(())
 }
 
+/// The most cells [`render_profile_margins`] shows; a larger profile shows the cells with
+/// the lowest worst margins.
+pub const MARGIN_FIGURE_CELLS: usize = 24;
+
+/// [`render_margins`] of a campaign's profile: `margins[i]` are the margins of cell `i`'s
+/// flights (as read back from `trials.jsonl`). Above [`MARGIN_FIGURE_CELLS`] cells, the
+/// ones with the lowest worst margins are shown, in profile order, and the title says so.
+pub fn render_profile_margins(
+    summary: &CampaignSummary,
+    margins: &[Vec<f64>],
+    title: &str,
+    out: &Path,
+) -> Result<Vec<String>, ReportError> {
+    let profile = &summary.profile;
+    let mut shown: Vec<usize> = (0..profile.len()).collect();
+    let mut title = title.to_owned();
+    if shown.len() > MARGIN_FIGURE_CELLS {
+        let worst = |i: usize| profile[i].worst_margin.unwrap_or(f64::INFINITY);
+        shown.sort_by(|&a, &b| worst(a).total_cmp(&worst(b)).then(a.cmp(&b)));
+        shown.truncate(MARGIN_FIGURE_CELLS);
+        shown.sort_unstable();
+        title = format!(
+            "{title} ({MARGIN_FIGURE_CELLS} of {} cells: the lowest worst margins)",
+            profile.len()
+        );
+    }
+    let cells: Vec<CellMargins> = shown
+        .into_iter()
+        .map(|i| CellMargins {
+            label: format!(
+                "{:.0} % / {}",
+                profile[i].fault * 100.0,
+                profile[i].controller
+            ),
+            margins: margins.get(i).cloned().unwrap_or_default(),
+        })
+        .collect();
+    render_margins(&cells, &title, out)
+}
+
+/// The CSV of a search's history (`search_history.csv`): every flight's margin in the order
+/// flown, and the lowest so far.
+pub fn search_history_csv(margins: &[f64]) -> String {
+    let mut text = String::from("flight,margin,lowest_margin\n");
+    let mut lowest = f64::INFINITY;
+    for (k, m) in margins.iter().enumerate() {
+        lowest = lowest.min(*m);
+        text.push_str(&format!("{},{m:e},{lowest:e}\n", k + 1));
+    }
+    text
+}
+
 /// The margins of one cell's flights, for [`render_margins`].
 pub struct CellMargins {
     /// The cell's label on the axis (`100 % / elevator_100`).

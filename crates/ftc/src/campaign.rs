@@ -5,8 +5,8 @@
 use crate::scenario::Meta;
 use crate::FtcError;
 use ftc_report::campaign::{
-    render_flights, render_margins, render_profile, render_search_progress, CellMargins,
-    FlightTrace,
+    render_flights, render_profile, render_profile_margins, render_search_progress,
+    search_history_csv, FlightTrace,
 };
 use montecarlo::campaign::CampaignSummary;
 use montecarlo::campaign::{merge_shards, run_campaign, trial_rng, Cell, Shard};
@@ -161,38 +161,9 @@ pub fn run_checked(
         }
         // A shard holds part of the sample: the search belongs to the whole run.
         if let (Some(spec), true) = (&scenario.campaign.search, whole) {
-            let started = std::time::Instant::now();
-            let worst: Vec<Option<f64>> = s.profile.iter().map(|c| c.worst_margin).collect();
-            let found = search_campaign(flight, &plan, &out.join("trials.jsonl"), &worst, spec)
-                .map_err(|e| FtcError::Input(format!("campaign.search: {e}")))?;
-            let margin = found.result.best_outcome.verdict.margin;
-            let text = worst_case_scenario(&scenario, &found.replay, margin)?;
-            let path = out.join(WORST_CASE_FILE);
-            std::fs::write(&path, text).map_err(FtcError::io("write", &path))?;
-            files.push(WORST_CASE_FILE.into());
-            let seconds = started.elapsed().as_secs_f64();
-            files.push(write_search_history(&found.result.margins, out)?);
-            files.extend(render_search_progress(
-                &found.result.margins,
-                found.monte_carlo_worst_margin,
-                &scenario.scenario.title,
-                out,
+            search = Some(run_search(
+                &scenario, spec, flight, &plan, &s, out, &mut files,
             )?);
-            // The worst case's time histories: flown once more (the same bits as in the
-            // search), drawn apart from the [[flights]].
-            let mut trace = FlightTrace::new(&format!("worst case, margin {margin:.4}"));
-            found
-                .replay
-                .fly(flight, seed, &mut |x| trace.push(x))
-                .map_err(|e| FtcError::Input(format!("campaign.search: the worst case: {e}")))?;
-            files.extend(render_flights(
-                &[trace],
-                &scenario.campaign.judge,
-                &format!("{}, worst case found", scenario.scenario.title),
-                &format!("{}_worst_case", scenario.scenario.name),
-                out,
-            )?);
-            search = Some(SearchReport::new(spec, &found, WORST_CASE_FILE, seconds));
         }
         if let (Some(spec), true) = (&scenario.campaign.rare_event, whole) {
             let started = std::time::Instant::now();
@@ -206,25 +177,7 @@ pub fn run_checked(
         }
         summary = Some(s);
     }
-    let mut flights = vec![];
-    for f in &scenario.flights {
-        let cell = Cell {
-            fault: f.fault,
-            controller: f.controller.clone(),
-        };
-        let mut rng = trial_rng(scenario.campaign.seed, f.trial);
-        let mut trace = FlightTrace::new(&f.label);
-        let outcome = flight
-            .fly(&cell, &mut rng, &mut |s| trace.push(s))
-            .map_err(|e| FtcError::Input(format!("flight {}: {e}", f.label)))?;
-        flights.push(FlightReport {
-            label: f.label.clone(),
-            fault: f.fault,
-            controller: f.controller.clone(),
-            indicator: outcome.verdict.indicator.value(),
-        });
-        traces.push(trace);
-    }
+    let flights = fly_recorded(&scenario, flight, &mut traces)?;
     if !traces.is_empty() {
         files.extend(render_flights(
             &traces,
@@ -246,59 +199,99 @@ pub fn run_checked(
     })
 }
 
-/// The file of a search's history: every flight's margin in the order flown.
-pub const SEARCH_HISTORY_FILE: &str = "search_history.csv";
-
-fn write_search_history(margins: &[f64], out: &Path) -> Result<String, FtcError> {
-    let mut text = String::from("flight,margin,lowest_margin\n");
-    let mut lowest = f64::INFINITY;
-    for (k, m) in margins.iter().enumerate() {
-        lowest = lowest.min(*m);
-        text.push_str(&format!("{},{m:e},{lowest:e}\n", k + 1));
-    }
-    let path = out.join(SEARCH_HISTORY_FILE);
-    std::fs::write(&path, text).map_err(FtcError::io("write", &path))?;
-    Ok(SEARCH_HISTORY_FILE.into())
+/// The worst-case search after the Monte Carlo sample `s`: writes the worst case's replay
+/// scenario, the search's history and its figures, and the worst case flown once more.
+fn run_search(
+    scenario: &CampaignScenario,
+    spec: &montecarlo::search::SearchSpec,
+    flight: &SwitchingFlight,
+    plan: &montecarlo::campaign::CampaignPlan,
+    s: &CampaignSummary,
+    out: &Path,
+    files: &mut Vec<String>,
+) -> Result<SearchReport, FtcError> {
+    let started = std::time::Instant::now();
+    let worst: Vec<Option<f64>> = s.profile.iter().map(|c| c.worst_margin).collect();
+    let found = search_campaign(flight, plan, &out.join("trials.jsonl"), &worst, spec)
+        .map_err(|e| FtcError::Input(format!("campaign.search: {e}")))?;
+    let margin = found.result.best_outcome.verdict.margin;
+    let write = |name: &str, text: String| {
+        let path = out.join(name);
+        std::fs::write(&path, text).map_err(FtcError::io("write", &path))
+    };
+    write(
+        WORST_CASE_FILE,
+        worst_case_scenario(scenario, &found.replay, margin)?,
+    )?;
+    files.push(WORST_CASE_FILE.into());
+    let seconds = started.elapsed().as_secs_f64();
+    write(
+        SEARCH_HISTORY_FILE,
+        search_history_csv(&found.result.margins),
+    )?;
+    files.push(SEARCH_HISTORY_FILE.into());
+    let title = &scenario.scenario.title;
+    files.extend(render_search_progress(
+        &found.result.margins,
+        found.monte_carlo_worst_margin,
+        title,
+        out,
+    )?);
+    // The worst case's time histories: flown once more (the same bits as in the search),
+    // drawn apart from the [[flights]].
+    let mut trace = FlightTrace::new(&format!("worst case, margin {margin:.4}"));
+    found
+        .replay
+        .fly(flight, scenario.campaign.seed, &mut |x| trace.push(x))
+        .map_err(|e| FtcError::Input(format!("campaign.search: the worst case: {e}")))?;
+    files.extend(render_flights(
+        &[trace],
+        &scenario.campaign.judge,
+        &format!("{title}, worst case found"),
+        &format!("{}_worst_case", scenario.scenario.name),
+        out,
+    )?);
+    Ok(SearchReport::new(spec, &found, WORST_CASE_FILE, seconds))
 }
 
-/// The most cells the margin figure shows; a larger profile shows the cells with the
-/// lowest worst margins.
-const MARGIN_FIGURE_CELLS: usize = 24;
+/// The `[[flights]]`, each flown from its trial's stream; their traces go to `traces`.
+fn fly_recorded(
+    scenario: &CampaignScenario,
+    flight: &SwitchingFlight,
+    traces: &mut Vec<FlightTrace>,
+) -> Result<Vec<FlightReport>, FtcError> {
+    scenario
+        .flights
+        .iter()
+        .map(|f| {
+            let cell = Cell {
+                fault: f.fault,
+                controller: f.controller.clone(),
+            };
+            let mut rng = trial_rng(scenario.campaign.seed, f.trial);
+            let mut trace = FlightTrace::new(&f.label);
+            let outcome = flight
+                .fly(&cell, &mut rng, &mut |s| trace.push(s))
+                .map_err(|e| FtcError::Input(format!("flight {}: {e}", f.label)))?;
+            traces.push(trace);
+            Ok(FlightReport {
+                label: f.label.clone(),
+                fault: f.fault,
+                controller: f.controller.clone(),
+                indicator: outcome.verdict.indicator.value(),
+            })
+        })
+        .collect()
+}
+
+/// The file of a search's history: every flight's margin in the order flown.
+pub const SEARCH_HISTORY_FILE: &str = "search_history.csv";
 
 /// `margins.svg/png`: every flight's margin per cell, read back from `trials.jsonl`.
 fn margin_figure(s: &CampaignSummary, title: &str, out: &Path) -> Result<Vec<String>, FtcError> {
     let margins = margins_by_cell(&out.join("trials.jsonl"), s.profile.len())
         .map_err(|e| FtcError::Input(format!("the margin figure: {e}")))?;
-    let mut shown: Vec<usize> = (0..s.profile.len()).collect();
-    let mut title = title.to_owned();
-    if shown.len() > MARGIN_FIGURE_CELLS {
-        shown.sort_by(|&a, &b| {
-            let m = |i: usize| s.profile[i].worst_margin.unwrap_or(f64::INFINITY);
-            m(a).total_cmp(&m(b)).then(a.cmp(&b))
-        });
-        shown.truncate(MARGIN_FIGURE_CELLS);
-        shown.sort_unstable();
-        title = format!(
-            "{title} ({MARGIN_FIGURE_CELLS} of {} cells: the lowest worst margins)",
-            s.profile.len()
-        );
-    }
-    let cells: Vec<CellMargins> = shown
-        .into_iter()
-        .map(|i| CellMargins {
-            label: format!(
-                "{:.0} % / {}",
-                s.profile[i].fault * 100.0,
-                s.profile[i].controller
-            ),
-            margins: margins_of(&margins, i),
-        })
-        .collect();
-    Ok(render_margins(&cells, &title, out)?)
-}
-
-fn margins_of(all: &[Vec<f64>], i: usize) -> Vec<f64> {
-    all.get(i).cloned().unwrap_or_default()
+    Ok(render_profile_margins(s, &margins, title, out)?)
 }
 
 /// `ftc merge FILE --out DIR SHARD_DIR...`.
