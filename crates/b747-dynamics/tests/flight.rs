@@ -195,7 +195,10 @@ fn table_a1_limits_and_rate_limits_are_never_exceeded() {
         ScheduledFault {
             input: input::RUDDER,
             start_time: 4.0,
-            kind: ActuatorFaultKind::HardOver { position: 1.0 },
+            kind: ActuatorFaultKind::HardOver {
+                position: 1.0,
+                rate: None,
+            },
         },
         ScheduledFault {
             input: input::ELEVATOR,

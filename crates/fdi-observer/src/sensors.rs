@@ -7,6 +7,9 @@
 use crate::linalg::Dense;
 use crate::FdiError;
 use faer::MatRef;
+use ftc_core::injection::{
+    check_parameter, param, refuse_unknown, FaultParameter, KindError, ParameterDefault, ANY,
+};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -22,6 +25,79 @@ pub enum SensorFaultKind {
     LossOfAccuracy { bound: f64 },
     /// `y_i(t) = y_i(t_F)`: the reading freezes.
     Freezing,
+}
+
+/// The sensor fault kinds by TOML name, with their parameters.
+pub const SENSOR_FAULT_KINDS: &[(&str, &[FaultParameter])] = &[
+    ("bias", &[param("value", ANY, ParameterDefault::Required)]),
+    ("drift", &[param("rate", ANY, ParameterDefault::Required)]),
+    (
+        "loss_of_accuracy",
+        &[param(
+            "bound",
+            (0.0, f64::INFINITY),
+            ParameterDefault::Required,
+        )],
+    ),
+    ("freezing", &[]),
+];
+
+impl SensorFaultKind {
+    /// The kind's TOML name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Bias { .. } => "bias",
+            Self::Drift { .. } => "drift",
+            Self::LossOfAccuracy { .. } => "loss_of_accuracy",
+            Self::Freezing => "freezing",
+        }
+    }
+
+    /// The parameters of the kind called `kind` in TOML.
+    pub fn parameters_of(kind: &str) -> Option<(&'static str, &'static [FaultParameter])> {
+        SENSOR_FAULT_KINDS.iter().find(|(n, _)| *n == kind).copied()
+    }
+
+    /// Builds the kind called `kind` from named values (`given`: the names the caller has,
+    /// refused when the kind does not take them), checked against [`SENSOR_FAULT_KINDS`].
+    pub fn from_parameters(
+        kind: &str,
+        given: &[&str],
+        value: impl Fn(&str) -> Option<f64>,
+    ) -> Result<Self, KindError> {
+        let (name, table) = Self::parameters_of(kind).ok_or_else(|| KindError::UnknownKind {
+            what: "a sensor fault",
+            kind: kind.to_string(),
+            known: SENSOR_FAULT_KINDS
+                .iter()
+                .map(|(n, _)| *n)
+                .collect::<Vec<_>>()
+                .join(", "),
+        })?;
+        refuse_unknown(name, table, given)?;
+        let need = |p: &'static str| -> Result<f64, KindError> {
+            let v = value(p).ok_or(KindError::Missing {
+                kind: name,
+                parameter: p,
+            })?;
+            if let Some(spec) = table.iter().find(|q| q.name == p) {
+                check_parameter(spec, v)?;
+            }
+            Ok(v)
+        };
+        Ok(match name {
+            "bias" => Self::Bias {
+                value: need("value")?,
+            },
+            "drift" => Self::Drift {
+                rate: need("rate")?,
+            },
+            "loss_of_accuracy" => Self::LossOfAccuracy {
+                bound: need("bound")?,
+            },
+            _ => Self::Freezing,
+        })
+    }
 }
 
 /// A sensor fault on output `output` (0-based) from `start_time` (s).

@@ -476,8 +476,12 @@ enum Fdi {
         residual: ResidualGenerator,
         detector: FaultDetector,
     },
-    /// Declared at given times; the gains see the true state.
-    Oracle(OracleFdi),
+    /// Declared at given times; the gains see the true state, or the readings of full-state
+    /// sensors when there are some ([`ClosedLoop::with_oracle_sensors`]).
+    Oracle {
+        oracle: OracleFdi,
+        sensors: Option<SensorModel>,
+    },
 }
 
 /// Plant, faults, FDI (sensors, observer, detector; or an oracle), supervisor and the bank,
@@ -548,12 +552,35 @@ impl<'a> ClosedLoop<'a> {
         }
         Self::build(
             stepper,
-            Fdi::Oracle(oracle),
+            Fdi::Oracle {
+                oracle,
+                sensors: None,
+            },
             bank,
             supervisor,
             faults,
             settings,
         )
+    }
+
+    /// An oracle loop whose gains act on what `sensors` read (noise and sensor faults
+    /// included) instead of the true state: the sensors must measure every state the gains
+    /// use, in order (`C = I`), so that a frozen or biased reading is what the controller flies
+    /// on while the oracle still declares the actuator faults on time.
+    pub fn with_oracle_sensors(mut self, sensors: SensorModel) -> Result<Self, FdiError> {
+        let nd = self.bank.dims().0;
+        dim("sensor outputs", sensors.output_dim(), nd)?;
+        match &mut self.fdi {
+            Fdi::Oracle { sensors: s, .. } => *s = Some(sensors),
+            Fdi::Observer { .. } => {
+                return Err(FdiError::InvalidParameter {
+                    name: "sensors".into(),
+                    value: sensors.output_dim() as f64,
+                    reason: "the observer loop has its sensors already (ClosedLoop::new)".into(),
+                })
+            }
+        }
+        Ok(self)
     }
 
     fn build(
@@ -668,7 +695,7 @@ impl<'a> ClosedLoop<'a> {
     pub fn residual_generator(&self) -> Option<&ResidualGenerator> {
         match &self.fdi {
             Fdi::Observer { residual, .. } => Some(residual),
-            Fdi::Oracle(_) => None,
+            Fdi::Oracle { .. } => None,
         }
     }
 
@@ -689,9 +716,15 @@ impl<'a> ClosedLoop<'a> {
                 sensors.reset();
                 (sensors.output_dim(), residual.channels().len())
             }
-            Fdi::Oracle(oracle) => {
+            Fdi::Oracle { oracle, sensors } => {
                 oracle.reset();
-                (0, 0)
+                match sensors {
+                    Some(s) => {
+                        s.reset();
+                        (s.output_dim(), 0)
+                    }
+                    None => (0, 0),
+                }
             }
         };
         self.supervisor.reset();
@@ -769,7 +802,12 @@ impl<'a> ClosedLoop<'a> {
                     }
                     detector.update(t, &r, &u_prev, &mut events);
                 }
-                Fdi::Oracle(oracle) => oracle.update(t, &mut events),
+                Fdi::Oracle { oracle, sensors } => {
+                    if let Some(s) = sensors {
+                        s.measure(t, &x[..nd], rng, &mut y);
+                    }
+                    oracle.update(t, &mut events)
+                }
             }
             for d in &events.detections {
                 recorder.event(&LoopEvent::Detection(d));
@@ -806,7 +844,10 @@ impl<'a> ClosedLoop<'a> {
             // Control: u = K (C⁺ y - x_cmd), the true state for an oracle.
             match &self.fdi {
                 Fdi::Observer { residual, .. } => residual.measured_state(&y, &mut x_meas),
-                Fdi::Oracle(_) => x_meas.copy_from_slice(&x[..nd]),
+                Fdi::Oracle { sensors: None, .. } => x_meas.copy_from_slice(&x[..nd]),
+                Fdi::Oracle {
+                    sensors: Some(_), ..
+                } => x_meas.copy_from_slice(&y),
             }
             x_err.copy_from_slice(&x_meas);
             let reference = self.settings.tracking.as_ref().map(|tr| {

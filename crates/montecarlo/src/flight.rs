@@ -21,6 +21,7 @@ use crate::campaign::{
     text_fingerprint, CampaignError, CampaignPlan, Cell, FdiRecord, TrialOutcome,
 };
 use crate::judge::{Continue, JudgeError, JudgeSettings, TrialJudge};
+use crate::templates::{FaultTemplate, SensorFaultTemplate, TemplateError};
 use b747_dynamics::{state, trim, ActuatedB747, Aircraft, DeviationPlant, TrimRequest, N_STATES};
 use faer::Mat;
 use fdi_observer::design::{nominal_gain, reconfigurable_gain};
@@ -103,6 +104,28 @@ pub struct SwitchingCampaignSpec {
     /// a simulation's `[fdi]` section, designed on the design model.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub observer: Option<FdiSection>,
+    /// `[[campaign.faults]]`: the actuator faults of every flight, from the fault library,
+    /// with drawn parameters ([`crate::templates`]). Without templates (and sensor
+    /// templates) a flight loses `fault_levels` of `actuator`'s effectiveness (the thesis's
+    /// campaigns).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub faults: Vec<FaultTemplate>,
+    /// `[[campaign.sensor_faults]]`: the sensor faults of every flight. The gains then act on
+    /// the sensors' readings (with the oracle FDI too), so a frozen reading is flown on.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sensor_faults: Vec<SensorFaultTemplate>,
+    /// With templates: the key path a cell's fault level multiplies (`faults[0].position`);
+    /// without it there is one fault level.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub level_parameter: Option<String>,
+}
+
+impl SwitchingCampaignSpec {
+    /// Whether the flights fly fault templates rather than the loss-of-effectiveness
+    /// shorthand.
+    pub fn has_templates(&self) -> bool {
+        !self.faults.is_empty() || !self.sensor_faults.is_empty()
+    }
 }
 
 /// The FDI of a campaign's flights.
@@ -259,12 +282,23 @@ pub enum FlightError {
     /// The closed loop refused its parts.
     #[error("the closed loop: {0}")]
     Loop(#[from] FdiError),
+    /// A fault template that cannot be flown, at its key path below `campaign.`.
+    #[error("campaign.{path}: {source}")]
+    Template {
+        /// Key path (`faults[0].position`).
+        path: String,
+        /// What is wrong, with the numbers.
+        #[source]
+        source: TemplateError,
+    },
 }
 
 /// Everything a trial needs that does not change between trials.
 pub struct SwitchingFlight {
     pub spec: SwitchingCampaignSpec,
     pub actuator_index: usize,
+    /// The design model's input names (what a template's `input` names).
+    input_names: Vec<String>,
     /// The nominal LQR first, then one Theorem 2 gain per design level (`u = K x` on the ten
     /// thesis states, deviations from trim).
     pub bank: Vec<BankedGain>,
@@ -305,6 +339,16 @@ impl SwitchingFlight {
             .input_index(&spec.actuator)
             .ok_or_else(|| FlightError::UnknownActuator(spec.actuator.clone()))?;
         check_spec(&spec)?;
+        let input_names: Vec<String> = model.inputs.iter().map(|i| i.name.clone()).collect();
+        crate::templates::check_templates(
+            &spec.faults,
+            &spec.sensor_faults,
+            spec.level_parameter.as_deref(),
+            &spec.fault_levels,
+            &input_names,
+            spec.flight.duration,
+        )
+        .map_err(|(path, source)| FlightError::Template { path, source })?;
         let ac = Aircraft::b747();
         let request = TrimRequest::new(
             &ac,
@@ -379,6 +423,7 @@ impl SwitchingFlight {
         Ok(Self {
             spec,
             actuator_index,
+            input_names,
             bank,
             controllers,
             observer,
@@ -445,17 +490,40 @@ impl SwitchingFlight {
             ranges.insert(format!("x0_{}", state::NAMES[i]), [-half, half]);
         }
         let [td_min, td_max] = spec.detection_delay;
+        let templates = crate::templates::ranges(
+            &spec.faults,
+            &spec.sensor_faults,
+            spec.level_parameter.as_deref(),
+            &spec.fault_levels,
+            spec.flight.fault_time,
+        );
+        // The first onset is the least of the templates' onsets: its range runs from the
+        // least low end to the least high end.
+        let onsets: Vec<[f64; 2]> = templates
+            .iter()
+            .filter(|(k, _)| k.ends_with(".start_time"))
+            .map(|(_, r)| *r)
+            .collect();
+        let onset = if onsets.is_empty() {
+            [spec.flight.fault_time; 2]
+        } else {
+            [
+                onsets.iter().map(|r| r[0]).fold(f64::INFINITY, f64::min),
+                onsets.iter().map(|r| r[1]).fold(f64::INFINITY, f64::min),
+            ]
+        };
         if self.observer.is_none() {
             ranges.insert("detection_delay".into(), [td_min, td_max]);
             // Rounded additions are monotone: the ends bound every drawn switch time.
             ranges.insert(
                 "switch_time".into(),
                 [
-                    spec.flight.fault_time + td_min + spec.switching_delay,
-                    spec.flight.fault_time + td_max + spec.switching_delay,
+                    onset[0] + td_min + spec.switching_delay,
+                    onset[1] + td_max + spec.switching_delay,
                 ],
             );
         }
+        ranges.extend(templates);
         ranges.insert("improper".into(), [0.0, 1.0]);
         ranges.insert(
             "switched_to".into(),
@@ -539,10 +607,33 @@ impl SwitchingFlight {
         } else {
             target
         };
-        let switch_time = spec.flight.fault_time + detection_delay + spec.switching_delay;
-
         let inputs = self.plant.input_dim();
-        let faults = if cell.fault > 0.0 {
+        // The templates draw after every draw of the thesis's flight, so that the shorthand
+        // keeps its streams (and Figures 5.7 and 5.8 their records).
+        let templated = if spec.has_templates() {
+            let d = crate::templates::draw(
+                &spec.faults,
+                &spec.sensor_faults,
+                spec.level_parameter.as_deref(),
+                cell.fault,
+                &self.input_names,
+                spec.flight.fault_time,
+                rng,
+                pins,
+            )
+            .map_err(|(path, source)| FlightError::Template { path, source })?;
+            Some(d)
+        } else {
+            None
+        };
+        let onset = templated
+            .as_ref()
+            .and_then(|d| d.first_onset())
+            .unwrap_or(spec.flight.fault_time);
+        let switch_time = onset + detection_delay + spec.switching_delay;
+        let faults = if let Some(d) = &templated {
+            FaultSequence::new(d.faults.clone(), inputs)?
+        } else if cell.fault > 0.0 {
             FaultSequence::new(
                 vec![ScheduledFault {
                     input: self.actuator_index,
@@ -597,6 +688,18 @@ impl SwitchingFlight {
             // a loss of effectiveness scales the whole deflection, trim included.
             actuator_trim: self.u_trim.clone(),
         };
+        // Sensor faults need sensors the gains read: all ten states, noise-free.
+        let sensors = match &templated {
+            Some(d) if !d.sensor_faults.is_empty() => {
+                let c = Mat::<f64>::identity(N_STATES, N_STATES);
+                Some(SensorModel::new(
+                    c.as_ref(),
+                    Vec::new(),
+                    d.sensor_faults.clone(),
+                )?)
+            }
+            _ => None,
+        };
         let mut cl = match &self.observer {
             // The oracle FDI: the failed actuator found at t_F + t_d (the supervisor adds S_d).
             None => ClosedLoop::with_oracle(
@@ -604,8 +707,9 @@ impl SwitchingFlight {
                 OracleFdi::new(
                     vec![Declaration {
                         input: self.actuator_index,
-                        time: spec.flight.fault_time + detection_delay,
-                        eps: Some(cell.fault),
+                        time: onset + detection_delay,
+                        // A template's size is not a loss of effectiveness.
+                        eps: templated.is_none().then_some(cell.fault),
                     }],
                     inputs,
                 )?,
@@ -613,10 +717,14 @@ impl SwitchingFlight {
                 supervisor,
                 faults,
                 settings,
-            )?,
+            )
+            .and_then(|cl| match &sensors {
+                Some(s) => cl.with_oracle_sensors(s.clone()),
+                None => Ok(cl),
+            })?,
             Some(o) => ClosedLoop::new(
                 stepper,
-                o.sensors.clone(),
+                sensors.clone().unwrap_or_else(|| o.sensors.clone()),
                 o.residual.clone(),
                 o.detector.clone(),
                 self.controllers.clone(),
@@ -657,10 +765,17 @@ impl SwitchingFlight {
         }
         drawn.insert("improper".to_string(), if improper { 1.0 } else { 0.0 });
         drawn.insert("switched_to".to_string(), switched_to as f64);
+        let faulty = match &templated {
+            Some(d) => d.first_onset().is_some(),
+            None => cell.fault > 0.0,
+        };
         let fdi = self
             .observer
             .as_ref()
-            .map(|o| o.record(&outcome, spec.flight.fault_time, cell.fault > 0.0));
+            .map(|o| o.record(&outcome, onset, faulty));
+        if let Some(d) = templated {
+            drawn.extend(d.values);
+        }
         Ok(TrialOutcome {
             verdict: judge.verdict(),
             drawn,
@@ -868,7 +983,14 @@ fn check_spec(spec: &SwitchingCampaignSpec) -> Result<(), FlightError> {
         reason,
     };
     for (k, &v) in spec.fault_levels.iter().enumerate() {
-        if !(0.0..=1.0).contains(&v) {
+        if spec.has_templates() && !v.is_finite() {
+            return Err(invalid(
+                &format!("fault_levels[{k}]"),
+                v,
+                "with fault templates a level is the multiplier of level_parameter: a finite number",
+            ));
+        }
+        if !spec.has_templates() && !(0.0..=1.0).contains(&v) {
             return Err(invalid(
                 &format!("fault_levels[{k}]"),
                 v,

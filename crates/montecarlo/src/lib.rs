@@ -76,3 +76,4 @@ pub mod rare_event;
 pub mod search;
 pub mod stats;
 pub mod study;
+pub mod templates;

@@ -328,11 +328,34 @@ pub fn cross_entropy<O: Objective>(
 }
 
 /// The search space of a campaign: the names of its continuous draws and their intervals,
-/// in the order of `drawn_ranges` (alphabetical).
+/// in the order of `drawn_ranges` (alphabetical): the initial deviations, the detection
+/// delay, and the fault templates' drawn onsets and sizes that have a finite interval (a
+/// normal draw has none and is left to the stream; the `level_parameter` is the cell axis
+/// and is not searched, nor is a choice, whose values in between were not asked for).
 pub fn search_space(plan: &CampaignPlan) -> Vec<(String, [f64; 2])> {
+    let spec = &plan.experiment["spec"];
+    let level = spec["level_parameter"].as_str();
+    let is_choice = |k: &str| {
+        // `faults[0].position` -> spec.faults[0].position = { choice = [...] }.
+        let Some((list, rest)) = k.split_once('[') else {
+            return false;
+        };
+        let Some((index, key)) = rest.split_once("].") else {
+            return false;
+        };
+        let index: usize = index.parse().unwrap_or(usize::MAX);
+        spec[list][index][key].get("choice").is_some()
+    };
     plan.drawn_ranges
         .iter()
-        .filter(|(k, [lo, hi])| (k.starts_with("x0_") || *k == "detection_delay") && hi > lo)
+        .filter(|(k, [lo, hi])| {
+            let template = k.starts_with("faults[") || k.starts_with("sensor_faults[");
+            (k.starts_with("x0_")
+                || *k == "detection_delay"
+                || (template && Some(k.as_str()) != level && !is_choice(k)))
+                && hi > lo
+                && (hi - lo).is_finite()
+        })
         .map(|(k, r)| (k.clone(), *r))
         .collect()
 }

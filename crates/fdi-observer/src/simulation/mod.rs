@@ -21,6 +21,7 @@ use crate::{
     ZohStepper,
 };
 use faer::MatRef;
+use ftc_core::injection::KindError;
 use ftc_core::values::{finite, in_range, num, positive, ValueError};
 use ftc_core::{
     diagonal_weight, ActuatorFault, ActuatorFaultKind, LinearModel, Plant, ScheduledFault, Weight,
@@ -362,31 +363,30 @@ fn fault_from(
 ) -> Result<ScheduledFault, SimulationError> {
     let input = input_index(model, &f.actuator, &format!("{key}.actuator"))?;
     onset_in_flight(&format!("{key}.start_time"), f.start_time, duration)?;
-    let need = |v: Option<f64>, what: &str| {
-        v.ok_or_else(|| invalid(format!("{key}: kind `{}` needs `{what}`", f.kind)))
-    };
-    let eps_key = format!("{key}.eps");
-    let kind = match f.kind.as_str() {
-        "loss_of_effectiveness" => ActuatorFaultKind::LossOfEffectiveness {
-            eps: in_range(&eps_key, need(f.eps, "eps")?, 0.0, 1.0)?,
+    let given = f.parameters();
+    let names: Vec<&str> = given.iter().map(|(k, _)| *k).collect();
+    let kind = ActuatorFaultKind::from_parameters(&f.kind, &names, |p| {
+        given.iter().find(|(k, _)| *k == p).map(|(_, v)| *v)
+    })
+    .map_err(|e| match e {
+        KindError::OutOfRange {
+            parameter,
+            value,
+            min,
+            max,
+        } => match in_range(&format!("{key}.{parameter}"), value, min, max) {
+            Err(v) => SimulationError::from(v),
+            Ok(_) => invalid(format!("{key}.{parameter}: {e}")),
         },
-        "abrupt" => ActuatorFaultKind::Abrupt {
-            eps: in_range(&eps_key, need(f.eps, "eps")?, -1.0, 1.0)?,
-        },
-        "stuck" => ActuatorFaultKind::Stuck,
-        "drift" => ActuatorFaultKind::Drift {
-            rate: finite(&format!("{key}.rate"), need(f.rate, "rate")?)?,
-        },
-        "hard_over" => ActuatorFaultKind::HardOver {
-            position: finite(&format!("{key}.position"),
-                need(f.position, "position")?)?,
-        },
-        other => {
-            return Err(invalid(format!(
-                "{key}.kind: `{other}` is not an actuator fault; use loss_of_effectiveness, abrupt, stuck, drift or hard_over"
-            )))
+        KindError::NotFinite { parameter, value } => {
+            match finite(&format!("{key}.{parameter}"), value) {
+                Err(v) => SimulationError::from(v),
+                Ok(_) => invalid(format!("{key}.{parameter}: {e}")),
+            }
         }
-    };
+        KindError::UnknownKind { .. } => invalid(format!("{key}.kind: {e}")),
+        other => invalid(format!("{key}: {other}")),
+    })?;
     Ok(ScheduledFault {
         input,
         start_time: f.start_time,

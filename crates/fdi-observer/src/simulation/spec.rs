@@ -155,16 +155,51 @@ pub struct ImproperSpec {
 /// `[[faults]]`: an actuator fault at the plant input.
 ///
 /// `kind = "loss_of_effectiveness"` (`eps` in [0, 1]), `"abrupt"` (`eps` in [-1, 1]),
-/// `"stuck"`, `"drift"` (`rate`, input units per second), `"hard_over"` (`position`).
+/// `"stuck"`, `"stuck_at"` (`position`), `"drift"` (`rate`, input units per second),
+/// `"hard_over"` (`position`, optional `rate`), `"floating"`, `"oscillatory"` (`amplitude`,
+/// `frequency` in Hz, `phase` in rad), `"engine_failure"` (`remaining`, default 0): the kinds
+/// of `ftc_core::injection::ACTUATOR_FAULT_KINDS`.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FaultSpec {
+    /// Input name of the model.
     pub actuator: String,
+    /// Onset, s.
     pub start_time: f64,
+    /// The kind's TOML name.
     pub kind: String,
+    /// Loss of effectiveness or abrupt step.
     pub eps: Option<f64>,
+    /// Drift slope, or a hard-over's slew rate.
     pub rate: Option<f64>,
+    /// Where a hard-over ends or a jam holds.
     pub position: Option<f64>,
+    /// Oscillatory amplitude.
+    pub amplitude: Option<f64>,
+    /// Oscillatory frequency, Hz.
+    pub frequency: Option<f64>,
+    /// Oscillatory phase, rad.
+    pub phase: Option<f64>,
+    /// Engine failure: share of the onset thrust left.
+    pub remaining: Option<f64>,
+}
+
+impl FaultSpec {
+    /// The parameters given, by key.
+    pub fn parameters(&self) -> Vec<(&'static str, f64)> {
+        [
+            ("eps", self.eps),
+            ("rate", self.rate),
+            ("position", self.position),
+            ("amplitude", self.amplitude),
+            ("frequency", self.frequency),
+            ("phase", self.phase),
+            ("remaining", self.remaining),
+        ]
+        .into_iter()
+        .filter_map(|(k, v)| v.map(|v| (k, v)))
+        .collect()
+    }
 }
 
 /// `[simulation]`.
