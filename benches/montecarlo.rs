@@ -43,6 +43,9 @@ fn spec(fault_levels: Vec<f64>, controller_levels: Vec<f64>, trials: u64) -> Swi
         replay: None,
         fdi: Default::default(),
         observer: None,
+        faults: Vec::new(),
+        sensor_faults: Vec::new(),
+        level_parameter: None,
     }
 }
 

@@ -35,6 +35,12 @@ const HEAVY: &[&str] = &[
     "b747_theorem5_rudder",
     "guaranteed-cost",
     "identified",
+    "configs/studies/",
+    "out/rudder_hard_over",
+    "out/elevator_jam",
+    "out/stabilizer_runaway",
+    "out/engines_out_left",
+    "out/frozen_roll_rate",
 ];
 
 fn doc_files() -> Vec<PathBuf> {

@@ -245,6 +245,19 @@ fn table_a1_limits_and_rate_limits_are_never_exceeded() {
             }
         }
     }
+    // The hard-over command jumps to 1 rad at t = 4 s; the rudder runs away at its rate limit,
+    // 50 deg/s = 0.5 deg a step, exactly (RK4 of a constant rate), while it is more than
+    // rate x time constant = 2.5 deg from the stop: the runaway the fault library documents.
+    let rudder = |k: usize| traj.states[k][N_STATES + input::RUDDER];
+    let k0 = (4.0f64 / 0.01).round() as usize;
+    assert!(traj.time[k0] >= 4.0 - 1e-9 && traj.time[k0] < 4.0 + 1e-9);
+    for k in k0 + 1..=k0 + 10 {
+        let step = rudder(k) - rudder(k - 1);
+        assert!(
+            (step - acts[input::RUDDER].rate * 0.01).abs() < 1e-12,
+            "step {k}: {step}"
+        );
+    }
     // The hard-over rudder ends on its +25 deg stop.
     let last = traj.states.last().unwrap();
     assert!((last[N_STATES + input::RUDDER] - 25f64.to_radians()).abs() < 1e-9);

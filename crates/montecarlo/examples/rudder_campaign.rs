@@ -47,6 +47,9 @@ fn main() -> Result<(), Box<dyn Error>> {
         replay: None,
         fdi: Default::default(),
         observer: None,
+        faults: Vec::new(),
+        sensor_faults: Vec::new(),
+        level_parameter: None,
     };
     // Trims the aircraft, designs the bank (nominal LQR + Theorem 2 for 90 %) and checks it.
     let flight = SwitchingFlight::new(spec)?;

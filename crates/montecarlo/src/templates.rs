@@ -317,26 +317,6 @@ pub fn check_templates(
             ));
         }
     }
-    if let Some(lp) = level_parameter {
-        let found = views(faults, sensor_faults).iter().any(|(v, _)| {
-            lp.strip_prefix(v.path.as_str())
-                .and_then(|k| k.strip_prefix('.'))
-                .is_some_and(|k| v.parameters.contains_key(k) || k == "start_time")
-        });
-        if !found {
-            return Err((
-                "level_parameter".into(),
-                TemplateError::LevelParameter { given: lp.into() },
-            ));
-        }
-    } else if levels.len() > 1 {
-        return Err((
-            "fault_levels".into(),
-            TemplateError::LevelsWithoutParameter {
-                levels: levels.len(),
-            },
-        ));
-    }
     for (v, ok) in views(faults, sensor_faults) {
         ok.map_err(|e| (format!("{}.kind", v.path), e))?;
         let scale = |key: &str| -> Vec<f64> {
@@ -411,6 +391,26 @@ pub fn check_templates(
                 }
             }
         }
+    }
+    if let Some(lp) = level_parameter {
+        let found = views(faults, sensor_faults).iter().any(|(v, _)| {
+            lp.strip_prefix(v.path.as_str())
+                .and_then(|k| k.strip_prefix('.'))
+                .is_some_and(|k| v.parameters.contains_key(k) || k == "start_time")
+        });
+        if !found {
+            return Err((
+                "level_parameter".into(),
+                TemplateError::LevelParameter { given: lp.into() },
+            ));
+        }
+    } else if levels.len() > 1 {
+        return Err((
+            "fault_levels".into(),
+            TemplateError::LevelsWithoutParameter {
+                levels: levels.len(),
+            },
+        ));
     }
     Ok(())
 }

@@ -35,6 +35,9 @@ fn spec() -> SwitchingCampaignSpec {
         replay: None,
         fdi: Default::default(),
         observer: None,
+        faults: Vec::new(),
+        sensor_faults: Vec::new(),
+        level_parameter: None,
     }
 }
 
