@@ -540,3 +540,70 @@ grid = 3
         "true cost {worst} vs λ {lambda}"
     );
 }
+
+const STABILIZER_RUNAWAY: &str = include_str!("../configs/studies/stabilizer_runaway.toml");
+
+#[test]
+fn every_study_checks_ok() {
+    for name in [
+        "rudder_hard_over",
+        "elevator_jam",
+        "stabilizer_runaway",
+        "engines_out_left",
+        "frozen_roll_rate",
+    ] {
+        let path = root().join(format!("configs/studies/{name}.toml"));
+        let out = ftc(&["check", path.to_str().unwrap()]);
+        assert!(out.status.success(), "{name}: {}", stderr_line(&out));
+    }
+}
+
+#[test]
+fn bad_fault_templates_name_the_key_path_and_the_numbers() {
+    let rate = "rate = { uniform = [0.0017453292519943296, 0.017453292519943295] }";
+    let (file, line) = check_error(
+        "normal_rate.toml",
+        &edit(
+            STABILIZER_RUNAWAY,
+            rate,
+            "rate = { normal = [0.01, 0.002] }",
+        ),
+    );
+    assert_eq!(
+        line,
+        expect(
+            &file,
+            "campaign: campaign.faults[0].rate: a normal draw can leave [0, inf], the interval of `rate`; use uniform or choice"
+        )
+    );
+    let (file, line) = check_error(
+        "kind.toml",
+        &edit(
+            STABILIZER_RUNAWAY,
+            "kind = \"hard_over\"",
+            "kind = \"hardover\"",
+        ),
+    );
+    assert_eq!(
+        line,
+        expect(
+            &file,
+            "campaign: campaign.faults[0].kind: `hardover` is not an actuator fault; use one of loss_of_effectiveness, abrupt, stuck, stuck_at, drift, hard_over, floating, oscillatory, engine_failure"
+        )
+    );
+    let (file, line) = check_error(
+        "late.toml",
+        &edit(
+            STABILIZER_RUNAWAY,
+            "start_time = { uniform = [5.0, 20.0] }",
+            "start_time = { uniform = [5.0, 95.0] }",
+        ),
+    );
+    assert_eq!(
+        line,
+        expect(
+            &file,
+            "campaign: campaign.faults[0].start_time: 95 s is not within the flight, [0, 90) s"
+        )
+    );
+}

@@ -1,7 +1,7 @@
 //! In-flight actuator faults at the plant input, several per actuator in sequence.
 //!
-//! `ftc_core::FaultSchedule` does the fault arithmetic (loss of effectiveness, abrupt, stuck,
-//! drift, hard-over) but takes one fault per actuator. A worsening fault (thesis Figure 3.4:
+//! `ftc_core::FaultSchedule` does the fault arithmetic (the kinds of
+//! `ftc_core::injection::ActuatorFaultKind`) but takes one fault per actuator. A worsening fault (thesis Figure 3.4:
 //! rudder 20 % at 35 s, then 80 % at 75 s) is two faults on one actuator, the later
 //! replacing the earlier from its start. [`FaultSequence`] stacks `FaultSchedule` layers:
 //! layer `j` holds the `j`-th fault (by start time) of every actuator, and at time `t` each

@@ -13,8 +13,10 @@
 //!   `configs/models/b747_appendix_b.toml`.
 //! - [`fault`]: actuator loss-of-effectiveness faults `B (I - Σ e_i e_i' ε_i)` (thesis (3.2),
 //!   (4.16)): which inputs fail and how badly at worst.
-//! - [`injection`]: what a failed actuator does in flight (loss of effectiveness, abrupt,
-//!   stuck, drift, hard-over) from its onset time, several at once ([`FaultSchedule`]).
+//! - [`injection`]: what a failed actuator does in flight, the fault library (loss of
+//!   effectiveness, abrupt, stuck where it was or at a position, drift, hard-over, floating,
+//!   oscillatory, engine failure) from its onset time, several at once ([`FaultSchedule`]),
+//!   with each kind's parameters and their intervals ([`injection::ACTUATOR_FAULT_KINDS`]).
 //! - [`plant`]: the [`Plant`] trait `xdot = f(t, x, u)` that linear and nonlinear aircraft
 //!   implement, so one closed loop flies either.
 //! - [`text`]: numbers as the text reports print them (four significant digits).

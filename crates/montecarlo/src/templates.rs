@@ -295,6 +295,10 @@ pub fn check_templates(
     inputs: &[String],
     duration: f64,
 ) -> Result<(), (String, TemplateError)> {
+    // The loss-of-effectiveness shorthand: `fault_levels` are the losses themselves.
+    if faults.is_empty() && sensor_faults.is_empty() && level_parameter.is_none() {
+        return Ok(());
+    }
     for (i, f) in faults.iter().enumerate() {
         if !inputs.iter().any(|n| *n == f.input) {
             return Err((
@@ -330,9 +334,15 @@ pub fn check_templates(
         let firsts: BTreeMap<&str, f64> = v
             .parameters
             .iter()
-            .map(|(k, p)| Ok((k.as_str(), p.support()?[0])))
-            .collect::<Result<_, TemplateError>>()
-            .map_err(|e| (v.path.clone(), e))?;
+            .map(|(k, p)| match p.support() {
+                Ok(s) => Ok((k.as_str(), s[0])),
+                Err(e) => Err((format!("{}.{k}", v.path), e)),
+            })
+            .collect::<Result<_, _>>()?;
+        if let Some(p) = v.start_time {
+            p.support()
+                .map_err(|e| (format!("{}.start_time", v.path), e))?;
+        }
         let names: Vec<&str> = firsts.keys().copied().collect();
         let kind_check =
             ftc_core::injection::refuse_unknown(v.kind, v.table, &names).and_then(|_| {

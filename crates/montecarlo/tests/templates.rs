@@ -113,8 +113,15 @@ fn a_template_campaign_writes_the_same_bytes_on_one_and_two_threads() {
             .build()
             .unwrap()
             .install(|| {
-                run_campaign(&plan, Shard::ALL, &dir, 0.95, |_, c, rng| flight.trial(c, rng), &|_, _| {})
-                    .unwrap()
+                run_campaign(
+                    &plan,
+                    Shard::ALL,
+                    &dir,
+                    0.95,
+                    |_, c, rng| flight.trial(c, rng),
+                    &|_, _| {},
+                )
+                .unwrap()
             });
         std::fs::read_to_string(dir.join("trials.jsonl")).unwrap()
     };
@@ -171,8 +178,13 @@ fn a_frozen_sensor_is_flown_on_by_the_oracle_loop() {
     none.level_parameter = None;
     none.fault_levels = vec![1.0];
     none.sensor_faults.clear();
-    let c = SwitchingFlight::new(none).unwrap().trial(&cell(1.0), &mut trial_rng(17, 1));
-    assert_eq!(a.verdict.margin.to_bits(), c.unwrap().verdict.margin.to_bits());
+    let c = SwitchingFlight::new(none)
+        .unwrap()
+        .trial(&cell(1.0), &mut trial_rng(17, 1));
+    assert_eq!(
+        a.verdict.margin.to_bits(),
+        c.unwrap().verdict.margin.to_bits()
+    );
     assert_ne!(a.verdict.margin, b.verdict.margin);
 }
 
@@ -221,13 +233,23 @@ fn bad_templates_are_refused_with_the_key_path_and_the_numbers() {
         }))),
         "campaign.faults[1]: kind `floating` has no parameter `eps` (it takes: none)"
     );
-    assert!(refusal(|s| s.level_parameter = Some("faults[0].rate".into()))
-        .starts_with("campaign.level_parameter: `faults[0].rate` names no parameter"));
-    assert!(refusal(|s| s.level_parameter = None)
-        .starts_with("campaign.fault_levels: 2 fault levels with fault templates and no level_parameter"));
-    assert!(refusal(|s| s.sensor_faults = vec![serde_json::from_value(json!({
-        "sensor": "nz", "kind": "freezing"
-    }))
-    .unwrap()])
-    .starts_with("campaign.sensor_faults[0].sensor: `nz` is not a measured state"));
+    assert!(
+        refusal(|s| s.level_parameter = Some("faults[0].rate".into()))
+            .starts_with("campaign.level_parameter: `faults[0].rate` names no parameter")
+    );
+    assert!(refusal(|s| s.level_parameter = None).starts_with(
+        "campaign.fault_levels: 2 fault levels with fault templates and no level_parameter"
+    ));
+    assert_eq!(
+        refusal(|s| s.faults[0].start_time =
+            serde_json::from_value(json!({ "uniform": [6.0, 2.0] })).unwrap()),
+        "campaign.faults[0].start_time: uniform [6.0, 2.0]: needs finite a <= b"
+    );
+    assert!(
+        refusal(|s| s.sensor_faults = vec![serde_json::from_value(json!({
+            "sensor": "nz", "kind": "freezing"
+        }))
+        .unwrap()])
+        .starts_with("campaign.sensor_faults[0].sensor: `nz` is not a measured state")
+    );
 }
