@@ -300,7 +300,7 @@ pub fn check_templates(
         return Ok(());
     }
     for (i, f) in faults.iter().enumerate() {
-        if !inputs.iter().any(|n| *n == f.input) {
+        if !inputs.contains(&f.input) {
             return Err((
                 format!("faults[{i}].input"),
                 TemplateError::UnknownInput {
