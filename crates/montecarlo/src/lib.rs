@@ -79,3 +79,4 @@ pub mod search;
 pub mod spectrum;
 pub mod stats;
 pub mod study;
+pub mod templates;
