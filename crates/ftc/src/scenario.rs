@@ -114,13 +114,6 @@ impl Scenario {
         parse_toml(text, None)
     }
 
-    /// The directory model files are relative to.
-    pub fn base_dir(&self) -> PathBuf {
-        base_dir_of(&self.path)
-    }
-
-    /// Splits the file into its studies. A section that belongs to a study the file does not
-    /// contain is an error that says what to add, and a file with no study at all is one.
     /// Every name that becomes a file or directory name is a checked file stem, and no two
     /// outputs of one directory get the same name (labels are slugged into CSV names).
     fn check_output_names(&self) -> Result<(), FtcError> {
