@@ -195,6 +195,7 @@ pub fn run_checked(
         search,
         rare_event,
         margin,
+        bank: flight.spectra.clone(),
         files,
     })
 }
@@ -313,6 +314,7 @@ pub fn merge(path: &Path, out: &Path, shards: &[PathBuf]) -> Result<CampaignRepo
         search: None,
         rare_event: None,
         margin: None,
+        bank: flight.spectra.clone(),
         files,
     })
 }

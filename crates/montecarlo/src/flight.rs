@@ -286,6 +286,9 @@ pub enum FlightError {
     /// The closed loop refused its parts.
     #[error("the closed loop: {0}")]
     Loop(#[from] FdiError),
+    /// The closed loop of the bank could not be linearized at trim.
+    #[error("the bank's closed loop at trim: {0}")]
+    Spectrum(#[from] crate::spectrum::SpectrumError),
     /// A fault template that cannot be flown, at its key path below `campaign.`.
     #[error("campaign.{path}: {source}")]
     Template {
@@ -295,6 +298,20 @@ pub enum FlightError {
         #[source]
         source: TemplateError,
     },
+}
+
+/// [`crate::spectrum::bank_spectra`] of the actuated B747 about its trim, with difference
+/// steps scaled to the thesis states' sizes (0.1 rad, 100 m/s, 1000 m), 0.1 rad for a surface
+/// and 10 kN for an engine.
+fn bank_spectra_at_trim(
+    plant: &DeviationPlant<ActuatedB747>,
+    bank: &[BankedGain],
+) -> Result<Vec<crate::spectrum::GainSpectrum>, crate::spectrum::SpectrumError> {
+    let thrust_unit = plant.plant.aircraft.engines.thrust_unit;
+    let mut x_typical = b747_dynamics::trim::STATE_TYPICAL.to_vec();
+    x_typical.extend([0.1; 4].into_iter().chain([1e4; 4]));
+    let u_typical: Vec<f64> = [0.1; 4].into_iter().chain([1e4 / thrust_unit; 4]).collect();
+    crate::spectrum::bank_spectra(plant, &x_typical, &u_typical, bank)
 }
 
 /// Everything a trial needs that does not change between trials.
@@ -315,6 +332,9 @@ pub struct SwitchingFlight {
     /// Thesis states at trim (absolute).
     pub x_trim: Vec<f64>,
     pub u_trim: Vec<f64>,
+    /// The linearized closed loop of the flown plant with each gain of the bank at trim
+    /// (for the uncertain linear plant: at Δ = 0), in bank order.
+    pub spectra: Vec<crate::spectrum::GainSpectrum>,
 }
 
 /// One sample of a flight, for figures (Figures 5.5 and 5.6).
@@ -424,6 +444,25 @@ impl SwitchingFlight {
             FdiMode::Oracle => None,
             FdiMode::Observer => Some(observer(&spec, &model)?),
         };
+        let spectra = match &uncertain {
+            None => bank_spectra_at_trim(&plant, &bank)?,
+            Some(m) => {
+                let nominal = LinearModel::new(
+                    model.states.clone(),
+                    model.inputs.clone(),
+                    m.a0().to_owned(),
+                    m.b0().to_owned(),
+                )
+                .map_err(|e| FlightError::Model(e.to_string()))?;
+                let n = nominal.n_states();
+                crate::spectrum::bank_spectra(
+                    &nominal,
+                    &vec![1.0; n],
+                    &vec![1.0; nominal.n_inputs()],
+                    &bank,
+                )?
+            }
+        };
         Ok(Self {
             spec,
             actuator_index,
@@ -435,6 +474,7 @@ impl SwitchingFlight {
             uncertain,
             x_trim: point.x.to_vec(),
             u_trim,
+            spectra,
         })
     }
 

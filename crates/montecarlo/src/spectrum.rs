@@ -48,6 +48,50 @@ pub struct GainSpectrum {
     pub eigenvalues: Vec<Eigenvalue>,
 }
 
+impl GainSpectrum {
+    /// `at trim, nominal: max Re λ = -0.0550 1/s (-0.0550 ± 0.0000i, halves in 12.6 s); with its
+    /// design fault -0.0400`.
+    pub fn line(&self) -> String {
+        let time = if self.max_real_part < 0.0 {
+            "halves"
+        } else {
+            "doubles"
+        };
+        let mut s = format!(
+            "closed loop at trim, {}: max Re λ = {:.4} 1/s ({:.4} ± {:.4}i, {time} in {:.3} s)",
+            self.name, self.max_real_part, self.slowest.re, self.slowest.im, self.slowest_time
+        );
+        if let Some(f) = self.designed_fault_max_real_part {
+            s.push_str(&format!("; with its design fault {f:.4}"));
+        }
+        s
+    }
+}
+
+/// One line over a whole bank: its least stable gain at trim, healthy and with the gains'
+/// design faults (`None` for an empty bank).
+pub fn bank_line(bank: &[GainSpectrum]) -> Option<String> {
+    let worst = bank
+        .iter()
+        .max_by(|a, b| a.max_real_part.total_cmp(&b.max_real_part))?;
+    let faulty = bank
+        .iter()
+        .filter_map(|g| g.designed_fault_max_real_part.map(|f| (f, &g.name)))
+        .max_by(|a, b| a.0.total_cmp(&b.0));
+    let mut s = format!(
+        "closed loop at trim (linearized, {} gains): max Re λ = {:.4} 1/s ({}, slowest mode {} in {:.3} s)",
+        bank.len(),
+        worst.max_real_part,
+        worst.name,
+        if worst.max_real_part < 0.0 { "halves" } else { "doubles" },
+        worst.slowest_time
+    );
+    if let Some((f, name)) = faulty {
+        s.push_str(&format!("; with their design faults {f:.4} ({name})"));
+    }
+    Some(s)
+}
+
 /// Why the closed-loop spectra could not be computed.
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]

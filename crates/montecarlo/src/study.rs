@@ -202,6 +202,10 @@ pub struct CampaignReport {
     /// `[campaign] replay`: the replayed flight's margin.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub margin: Option<f64>,
+    /// The linearized closed loop of the flown aircraft with each gain of the bank at trim
+    /// ([`crate::spectrum`]), in bank order.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub bank: Vec<crate::spectrum::GainSpectrum>,
     pub files: Vec<String>,
 }
 
@@ -445,6 +449,10 @@ impl CampaignReport {
                 s.push('\n');
             }
         }
+        for g in &self.bank {
+            s.push_str(&g.line());
+            s.push('\n');
+        }
         for f in &self.flights {
             s.push_str(&format!(
                 "flight {}: fault {:.0} %, controller {}, indicator {}\n",
@@ -474,6 +482,9 @@ impl CampaignReport {
                 sum(|c| c.stable_unsafe),
                 sum(|c| c.unstable)
             ));
+        }
+        if let Some(line) = crate::spectrum::bank_line(&self.bank) {
+            v.push(line);
         }
         if let Some(r) = &self.search {
             v.push(r.line());
