@@ -47,7 +47,8 @@ fn the_bank_at_trim_is_stable_and_its_slow_modes_are_those_of_the_instant_actuat
             s.name,
             s.max_real_part
         );
-        assert_eq!(s.eigenvalues.len() >= 9, true, "{s:?}");
+        // 18 states: at least 9 eigenvalues in the upper half plane (a pair counts once).
+        assert!(s.eigenvalues.len() >= 9, "{s:?}");
     }
     // The gains designed for 50 % and 100 % elevator loss keep the loop stable with it.
     for s in &spectra[1..] {
