@@ -60,6 +60,7 @@ pub struct SwitchingCampaignSpec {
     pub controller_levels: Vec<f64>,
     /// Flights per cell (thesis: 50).
     pub trials_per_cell: u64,
+    /// Seed of every trial's ChaCha stream (`campaign::trial_rng(seed, trial)`).
     pub seed: u64,
     /// Trim condition and integration.
     pub flight: FlightSpec,
@@ -74,8 +75,9 @@ pub struct SwitchingCampaignSpec {
     /// names (improper switching, Definition 5.3), chosen uniformly among the others.
     #[serde(default)]
     pub improper_switching_probability: f64,
-    /// Diagonal of the LQR state weight `Q` (10 values) and input weight `R` (8 values).
+    /// Diagonal of the LQR state weight `Q` (10 values, one per thesis state).
     pub q_diag: Vec<f64>,
+    /// Diagonal of the LQR input weight `R` (8 values, one per Appendix B input).
     pub r_diag: Vec<f64>,
     /// Stability bounds, safe set, divergence limits (defaults: Table 5.1 and the documented
     /// safe set of `judge`).
@@ -147,6 +149,7 @@ pub enum FdiMode {
 }
 
 impl FdiMode {
+    /// Whether this is the default oracle (left out of the plan's fingerprint).
     pub fn is_oracle(&self) -> bool {
         *self == FdiMode::Oracle
     }
@@ -238,49 +241,78 @@ pub struct FlightSpec {
 #[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum FlightError {
+    /// `actuator` names no input of the design model.
     #[error("`{0}` is not an input of the Appendix B model (elevator, aileron, rudder, stabilizer, engine1..4)")]
     UnknownActuator(String),
+    /// A number of the spec out of its range.
     #[error("{what} = {value}: {reason}")]
     Invalid {
+        /// The key (`trials_per_cell`, `flight.dt`, ...).
         what: String,
+        /// The value given.
         value: f64,
+        /// Which range it must be in.
         reason: &'static str,
     },
+    /// `q_diag` or `r_diag` of the wrong length.
     #[error(
         "q_diag has {q} values and r_diag {r}: they need 10 (one per state) and 8 (one per input)"
     )]
-    WeightLengths { q: usize, r: usize },
+    WeightLengths {
+        /// Values given for `Q`.
+        q: usize,
+        /// Values given for `R`.
+        r: usize,
+    },
+    /// The aircraft has no trim at `[campaign.flight]`'s condition.
     #[error("no trim at V = {speed} m/s, h = {altitude} m: {source}")]
     Trim {
+        /// True airspeed asked for, m/s.
         speed: f64,
+        /// Altitude asked for, m.
         altitude: f64,
+        /// Why the trim failed.
         #[source]
         source: b747_dynamics::trim::TrimError,
     },
+    /// A gain of the bank could not be designed or failed its verification.
     #[error("the {name} controller could not be designed: {source}")]
     Design {
+        /// The gain's name in the bank.
         name: String,
+        /// What the designer reported.
         #[source]
         source: fdi_observer::DesignFailure,
     },
     /// A cell names a controller the bank does not have.
     #[error("the {name} controller is not in the bank")]
-    NotInBank { name: String },
+    NotInBank {
+        /// The name asked for.
+        name: String,
+    },
+    /// The judge's settings were refused.
     #[error(transparent)]
     Judge(#[from] JudgeError),
+    /// The plan or its records were refused.
     #[error(transparent)]
     Plan(#[from] CampaignError),
     /// `fdi = "observer"` without `[campaign.observer]`, or a section that does not fit.
     #[error("campaign.observer: {0}")]
     Observer(String),
+    /// `[campaign.observer]` was refused by the simulation's `[fdi]` checks.
     #[error("campaign.observer: {0}")]
     ObserverSection(#[source] SimulationError),
+    /// The work estimated before anything is built exceeds a bound.
     #[error("{what}: {estimate} is more than the {limit} a campaign may take")]
     TooMuchWork {
+        /// What was counted (flights, integration steps).
         what: &'static str,
+        /// The estimate, with its factors.
         estimate: String,
+        /// The bound.
         limit: String,
     },
+    /// The design model or the plant could not be built (the message says which).
     #[error("{0}")]
     Model(String),
     /// The closed loop refused its parts.
@@ -316,7 +348,9 @@ fn bank_spectra_at_trim(
 
 /// Everything a trial needs that does not change between trials.
 pub struct SwitchingFlight {
+    /// The spec, checked.
     pub spec: SwitchingCampaignSpec,
+    /// The failing actuator's input index (0-based) in the design model.
     pub actuator_index: usize,
     /// The design model's input names (what a template's `input` names).
     input_names: Vec<String>,
@@ -331,6 +365,7 @@ pub struct SwitchingFlight {
     uncertain: Option<NormBoundedModel>,
     /// Thesis states at trim (absolute).
     pub x_trim: Vec<f64>,
+    /// Inputs at trim (absolute: rad, engine input units); zeros for the linear plant.
     pub u_trim: Vec<f64>,
     /// The linearized closed loop of the flown plant with each gain of the bank at trim
     /// (for the uncertain linear plant: at Δ = 0), in bank order.
@@ -340,12 +375,17 @@ pub struct SwitchingFlight {
 /// One sample of a flight, for figures (Figures 5.5 and 5.6).
 #[derive(Debug, Clone, Copy)]
 pub struct FlightSample<'a> {
+    /// Time since the start, s.
     pub t: f64,
     /// Thesis states, absolute.
     pub x: &'a [f64],
+    /// Their derivatives (what Table 5.1's averages are taken of).
     pub xdot: &'a [f64],
+    /// The inputs the plant received after the faults, deviations from trim.
     pub u_applied: &'a [f64],
+    /// Index in the bank of the controller flying.
     pub controller: usize,
+    /// Normal load factor, g.
     pub load_factor: f64,
     /// The observer's filtered residuals, one per monitored actuator (empty for the oracle).
     pub residual_filtered: &'a [f64],
@@ -478,10 +518,6 @@ impl SwitchingFlight {
         })
     }
 
-    /// The cells of the campaign: every fault level with every controller of the bank, and
-    /// the experiment that decides each trial (the whole spec after defaults, which aircraft
-    /// and model data, the trim point, every gain of the bank) with the ranges of the drawn
-    /// values, so that records of another experiment are never resumed or merged.
     /// The model the bank was designed on.
     pub fn design_model(&self) -> DesignModel {
         self.spec
@@ -489,6 +525,10 @@ impl SwitchingFlight {
             .unwrap_or(DesignModel::for_plant(self.spec.plant))
     }
 
+    /// The cells of the campaign: every fault level with every controller of the bank, and
+    /// the experiment that decides each trial (the whole spec after defaults, which aircraft
+    /// and model data, the trim point, every gain of the bank) with the ranges of the drawn
+    /// values, so that records of another experiment are never resumed or merged.
     pub fn plan(&self, name: &str) -> CampaignPlan {
         let cells = self
             .spec
@@ -1000,6 +1040,7 @@ pub const MAX_CAMPAIGN_STEPS: u64 = 100_000_000_000;
 /// The work a campaign asks for, computed from its spec before anything is built.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct WorkEstimate {
+    /// Cells of the profile.
     pub cells: u64,
     /// Monte Carlo flights.
     pub flights: u64,
@@ -1008,6 +1049,7 @@ pub struct WorkEstimate {
     /// Flights `[campaign] rare_event` may fly at most (its budget per cell, for every cell
     /// unless it names one).
     pub rare_event_flights: u64,
+    /// Integration steps of one flight (`duration / dt`).
     pub steps_per_flight: u64,
     /// Steps of all the flights together (Monte Carlo, search and rare-event).
     pub steps: u64,
