@@ -10,6 +10,9 @@
 use crate::FdiError;
 use ftc_core::{FaultSchedule, ScheduledFault};
 
+/// The actuator faults of one flight, any number per actuator, applied in place to the
+/// commanded input each sample (the later fault on an actuator replaces the earlier one
+/// from its start time).
 #[derive(Debug, Clone)]
 pub struct FaultSequence {
     faults: Vec<ScheduledFault>,
@@ -78,6 +81,8 @@ impl FaultSequence {
         })
     }
 
+    /// No fault on any of the `inputs` actuators: [`FaultSequence::apply`] leaves `u` as
+    /// commanded.
     pub fn healthy(inputs: usize) -> Self {
         Self {
             faults: Vec::new(),
@@ -119,6 +124,8 @@ impl FaultSequence {
         }
     }
 
+    /// Forgets every layer's captured onset values `u_i(t_F)`, so the sequence can fly
+    /// again from `t = 0`.
     pub fn reset(&mut self) {
         self.layers.iter_mut().for_each(FaultSchedule::reset);
     }
