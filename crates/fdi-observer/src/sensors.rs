@@ -18,11 +18,20 @@ use serde::{Deserialize, Serialize};
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum SensorFaultKind {
     /// `y_i = C_i x + d`, constant `d`.
-    Bias { value: f64 },
+    Bias {
+        /// The offset `d`, in the unit of the output (rad, rad/s, m/s, ...).
+        value: f64,
+    },
     /// `y_i = C_i x + λ (t - t_F)` (the thesis's `d_i = λ_i t` counted from the onset).
-    Drift { rate: f64 },
+    Drift {
+        /// The drift rate `λ`, the output's unit per second.
+        rate: f64,
+    },
     /// `y_i = C_i x + d(t)`, `|d(t)| <= bound`: a uniform draw in `[-bound, bound]` each sample.
-    LossOfAccuracy { bound: f64 },
+    LossOfAccuracy {
+        /// The bound on `|d(t)|`, >= 0, in the unit of the output.
+        bound: f64,
+    },
     /// `y_i(t) = y_i(t_F)`: the reading freezes.
     Freezing,
 }
@@ -103,8 +112,12 @@ impl SensorFaultKind {
 /// A sensor fault on output `output` (0-based) from `start_time` (s).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SensorFault {
+    /// The faulty measurement, a row of `C` (0-based).
     pub output: usize,
+    /// The onset `t_F`, s: the fault acts at samples with `t >= start_time`.
     pub start_time: f64,
+    /// What the sensor does from the onset (in TOML, `kind = "..."` and its parameters
+    /// beside `output` and `start_time`).
     #[serde(flatten)]
     pub kind: SensorFaultKind,
 }
@@ -182,6 +195,7 @@ impl SensorModel {
         })
     }
 
+    /// `p`, the number of measurements (rows of `C`).
     pub fn output_dim(&self) -> usize {
         self.c.rows
     }
@@ -210,6 +224,7 @@ impl SensorModel {
         }
     }
 
+    /// Forgets the frozen readings, so the model can measure a new flight from `t = 0`.
     pub fn reset(&mut self) {
         self.frozen.iter_mut().for_each(|f| *f = None);
     }
