@@ -34,7 +34,10 @@ use serde::{Deserialize, Serialize};
 
 /// Advances a plant by one sample with the input held.
 pub trait Stepper: Send {
+    /// `n`, the length of the plant's state (may exceed the design model's: actuator and
+    /// engine lags come after the leading states).
     fn state_dim(&self) -> usize;
+    /// `m`, the number of plant inputs (actuators).
     fn input_dim(&self) -> usize;
     /// Sample time this stepper was built for (s).
     fn dt(&self) -> f64;
@@ -58,6 +61,9 @@ pub struct ZohStepper {
 }
 
 impl ZohStepper {
+    /// `A` (n x n), `B` (n x m) and the sample time `dt` (s, > 0); refuses a non-square `A`,
+    /// a `B` with other than `n` rows, non-finite entries (1-based row and column in the
+    /// error) and an exponential that fails.
     pub fn new(a: MatRef<'_, f64>, b: MatRef<'_, f64>, dt: f64) -> Result<Self, FdiError> {
         let n = a.nrows();
         if a.ncols() != n {
@@ -112,11 +118,12 @@ impl ZohStepper {
         })
     }
 
+    /// [`ZohStepper::new`] on the model's `A` and `B`.
     pub fn from_model(model: &ftc_core::LinearModel, dt: f64) -> Result<Self, FdiError> {
         Self::new(model.a.as_ref(), model.b.as_ref(), dt)
     }
 
-    /// `(Ad, Bd)`.
+    /// `(Ad, Bd)`: `Ad = e^{A dt}` (n x n) and `Bd = ∫₀^dt e^{A s} ds B` (n x m).
     pub fn matrices(&self) -> (&Dense, &Dense) {
         (&self.ad, &self.bd)
     }
@@ -153,6 +160,8 @@ pub struct Rk4Stepper<'a> {
 }
 
 impl<'a> Rk4Stepper<'a> {
+    /// Steps `plant` over `dt` (s, > 0) in `substeps` (>= 1) equal RK4 steps of `dt /
+    /// substeps`.
     pub fn new(plant: &'a dyn Plant, dt: f64, substeps: usize) -> Result<Self, FdiError> {
         if !(dt.is_finite() && dt > 0.0) || substeps == 0 {
             return Err(FdiError::InvalidParameter {
@@ -215,29 +224,40 @@ impl Stepper for Rk4Stepper<'_> {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Reference {
+    /// `value` at all times.
     Constant {
+        /// The commanded value, in the tracked state's unit.
         value: f64,
     },
     /// 0 before `time`, `value` after.
     Step {
+        /// When the step happens, s (`value` from `t >= time` on).
         time: f64,
+        /// The level after the step, in the tracked state's unit.
         value: f64,
     },
     /// `±amplitude`, starting positive at `start`, changing sign every `period / 2`.
     Square {
+        /// Half the peak-to-peak swing, in the tracked state's unit.
         amplitude: f64,
+        /// Full period, s (0 or less: the reference stays 0).
         period: f64,
+        /// Start time, s; 0 before it.
         start: f64,
     },
     /// `amplitude sin(2π (t - start) / period)` from `start`.
     Sine {
+        /// Peak value, in the tracked state's unit.
         amplitude: f64,
+        /// Period, s (0 or less: the reference stays 0).
         period: f64,
+        /// Start time, s; 0 before it.
         start: f64,
     },
 }
 
 impl Reference {
+    /// The reference at time `t` (s).
     pub fn value(&self, t: f64) -> f64 {
         match *self {
             Reference::Constant { value } => value,
@@ -280,7 +300,9 @@ impl Reference {
 /// `x - x_cmd` with `x_cmd = e_state (ref + k_i ∫ (ref - x_state) dt)`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Tracking {
+    /// The tracked state (0-based index into the gains' states).
     pub state: usize,
+    /// What it follows.
     pub reference: Reference,
     /// `k_i` of the outer-loop integrator (1/s); 0 = no integrator.
     pub integral_gain: f64,
@@ -289,10 +311,14 @@ pub struct Tracking {
 /// Trim state and input of a nonlinear plant (the loop works in deviations from it).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct OperatingPoint {
+    /// Trim state `x_trim`, one entry per plant state (absolute units of the plant).
     pub x: Vec<f64>,
+    /// Trim input `u_trim`, one entry per plant input.
     pub u: Vec<f64>,
 }
 
+/// How a [`ClosedLoop`] flies: sample time, duration, initial state, divergence limit, the
+/// outer tracking loop, trim and the actuator limits.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct LoopSettings {
     /// Sample time (s); the stepper must have been built for it.
@@ -303,7 +329,10 @@ pub struct LoopSettings {
     pub x0: Vec<f64>,
     /// Stop when any `|x_i|` exceeds this (or becomes NaN): the loop diverged.
     pub divergence_limit: f64,
+    /// The outer loop of Figure 4.1 (`None`: regulate to the operating point).
     pub tracking: Option<Tracking>,
+    /// Trim of a nonlinear plant (`None`: the plant is flown in deviation coordinates, as
+    /// the linear model is).
     pub operating_point: Option<OperatingPoint>,
     /// Travel limits `(min, max)` per input (deviation units), `None` for unlimited (thesis
     /// Table A.1 for the surfaces). The command is clipped before it leaves the flight
@@ -334,12 +363,17 @@ impl Default for LoopSettings {
 /// One sample of the loop, as a [`Recorder`] sees it (deviation coordinates).
 #[derive(Debug, Clone, Copy)]
 pub struct Sample<'a> {
+    /// Sample time `t_k = k dt`, s.
     pub t: f64,
+    /// Plant state, all `n` entries (deviation from the operating point).
     pub x: &'a [f64],
     /// `xdot = f(t, x_trim + x, u_trim + u_applied)`: the state derivative at this sample.
     pub xdot: &'a [f64],
+    /// Measurements `y_k` (empty for an oracle loop without sensors).
     pub y: &'a [f64],
+    /// The gain's command after the travel limits, one per input.
     pub u_commanded: &'a [f64],
+    /// What the actuators deliver after the actuator faults, held over the next step.
     pub u_applied: &'a [f64],
     /// Raw residual `r = α B_S⁺ C⁺ e`, one per monitored channel.
     pub residual: &'a [f64],
@@ -349,21 +383,28 @@ pub struct Sample<'a> {
     pub eps_estimate: &'a [f64],
     /// Bank index of the gain in the loop.
     pub controller: usize,
+    /// The tracking reference at `t` (`None` without tracking).
     pub reference: Option<f64>,
 }
 
 /// Something that happened at a sample.
 #[derive(Debug, Clone, Copy)]
 pub enum LoopEvent<'a> {
+    /// A threshold crossing or an escalation of the detector.
     Detection(&'a Detection),
+    /// An isolation verdict, passed on to the supervisor.
     Verdict(&'a IsolationVerdict),
+    /// The supervisor put another gain in the loop.
     Switch(&'a SwitchEvent),
 }
 
 /// The seam where a run's data goes: a figure keeps every sample, a Monte Carlo trial keeps
 /// what it judges (and may stop the run early through [`Recorder::keep_going`]).
 pub trait Recorder {
+    /// Called once per sample, after the control and the faults and before the plant steps.
     fn sample(&mut self, sample: &Sample<'_>);
+    /// Called for each detection, verdict and switch, before the sample they happen at is
+    /// passed to [`Recorder::sample`]; ignored by default.
     fn event(&mut self, _event: &LoopEvent<'_>) {}
     /// Checked after each sample; `false` ends the run (`StopReason::RecorderStopped`).
     fn keep_going(&self) -> bool {
@@ -379,21 +420,32 @@ impl Recorder for () {
 /// Keeps every `every`-th sample of everything.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct TimeSeries {
+    /// Decimation: samples `0, every, 2 every, ...` are kept (>= 1).
     pub every: usize,
+    /// Time of each kept sample, s.
     pub t: Vec<f64>,
+    /// [`Sample::x`] per kept sample (samples x states).
     pub x: Vec<Vec<f64>>,
+    /// [`Sample::u_commanded`] per kept sample (samples x inputs).
     pub u_commanded: Vec<Vec<f64>>,
+    /// [`Sample::u_applied`] per kept sample (samples x inputs).
     pub u_applied: Vec<Vec<f64>>,
+    /// [`Sample::residual`] per kept sample (samples x channels).
     pub residual: Vec<Vec<f64>>,
+    /// [`Sample::residual_filtered`] per kept sample (samples x channels).
     pub residual_filtered: Vec<Vec<f64>>,
+    /// [`Sample::eps_estimate`] per kept sample (samples x channels).
     pub eps_estimate: Vec<Vec<f64>>,
+    /// Bank index of the gain in the loop at each kept sample.
     pub controller: Vec<usize>,
+    /// The tracking reference at each kept sample (NaN without tracking).
     pub reference: Vec<f64>,
     #[serde(skip)]
     count: usize,
 }
 
 impl TimeSeries {
+    /// An empty series keeping every `every`-th sample (0 is taken as 1).
     pub fn every(every: usize) -> Self {
         Self {
             every: every.max(1),
@@ -426,13 +478,18 @@ impl Recorder for TimeSeries {
 #[serde(tag = "kind", rename_all = "snake_case")]
 #[non_exhaustive]
 pub enum StopReason {
+    /// The run reached `duration`.
     Completed,
     /// `|x_state|` exceeded the divergence limit (or became NaN) at `time`.
     Diverged {
+        /// Time of the first sample over the limit, s.
         time: f64,
+        /// The last state over the limit at that sample (0-based, deviation coordinates).
         state: usize,
     },
+    /// [`Recorder::keep_going`] returned `false`.
     RecorderStopped {
+        /// Time of the sample after which the recorder asked to stop, s.
         time: f64,
     },
 }
@@ -441,28 +498,44 @@ pub enum StopReason {
 /// false alarm).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct DetectionReport {
+    /// The actuator declared faulty (input index, 0-based).
     pub input: usize,
+    /// Start time of the latest injected fault on that actuator that had started by
+    /// `detect_time`, s; `None` for a false alarm.
     pub fault_time: Option<f64>,
+    /// When the detection the verdict answers was raised, s.
     pub detect_time: f64,
+    /// When the verdict was issued, s.
     pub isolate_time: f64,
+    /// The verdict's `ε̂` of `f_a = -ε u` (`None` when the input was too small to tell).
     pub estimated_eps: Option<f64>,
+    /// True when the detection was an escalation of an earlier verdict (a worsening
+    /// fault), not a threshold crossing.
     pub escalation: bool,
 }
 
 /// What a run produced besides what the recorder kept.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SimulationOutcome {
+    /// One per isolation verdict, in time order.
     pub detections: Vec<DetectionReport>,
     /// Threshold crossings and escalations, in time order.
     pub threshold_crossings: Vec<Detection>,
+    /// The isolation verdicts, in time order.
     pub verdicts: Vec<IsolationVerdict>,
+    /// The gain switches the supervisor made, in time order.
     pub switches: Vec<SwitchEvent>,
     /// `max_t |x_i(t)|` per state (deviation coordinates).
     pub max_abs_state: Vec<f64>,
+    /// Plant state at the last sample, all `n` entries (deviation coordinates).
     pub final_state: Vec<f64>,
+    /// Time of the last sample, s.
     pub final_time: f64,
+    /// Bank index of the gain in the loop at the last sample.
     pub final_controller: usize,
+    /// Why the run ended.
     pub stop: StopReason,
+    /// How many samples the recorder saw.
     pub samples: usize,
 }
 
@@ -658,10 +731,12 @@ impl<'a> ClosedLoop<'a> {
         })
     }
 
+    /// The gains the supervisor selects from.
     pub fn bank(&self) -> &ControllerBank {
         &self.bank
     }
 
+    /// Sample time, duration, initial state and the rest the loop flies with.
     pub fn settings(&self) -> &LoopSettings {
         &self.settings
     }
