@@ -37,9 +37,14 @@ impl Default for ReportSpec {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RecordedFlight {
+    /// Name of the flight, unique among the `[[flights]]`: its trace and figures carry it.
     pub label: String,
+    /// The cell's fault level (loss of effectiveness, in [0, 1]).
     pub fault: f64,
+    /// The gain of the bank that flies it, by name.
     pub controller: String,
+    /// The trial index `i` (0-based, default 0): the flight draws from the stream
+    /// [`trial_rng`](crate::campaign::trial_rng)`(campaign.seed, i)` of the campaign's trial `i`.
     #[serde(default)]
     pub trial: u64,
 }
@@ -47,7 +52,9 @@ pub struct RecordedFlight {
 /// A campaign's sections.
 #[derive(Debug, Clone)]
 pub struct CampaignStudy {
+    /// `[campaign]`: the aircraft, faults, bank, FDI, judge and the cells x trials plan.
     pub campaign: SwitchingCampaignSpec,
+    /// `[report]`: whether to run the whole campaign, and the interval confidence.
     pub report: ReportSpec,
     /// Single flights to record and plot (Figures 5.5 and 5.6).
     pub flights: Vec<RecordedFlight>,
@@ -59,14 +66,22 @@ pub struct CampaignStudy {
 pub enum StudyError {
     /// A key that does not fit.
     #[error("{message}")]
-    Invalid { key: String, message: String },
+    Invalid {
+        /// The key path (`report.confidence`, `flights[2].controller`, ...).
+        key: String,
+        /// The whole message, starting with the key path.
+        message: String,
+    },
     /// A number out of its range.
     #[error(transparent)]
     Value(#[from] ValueError),
     /// `[campaign]` could not be turned into a flight (a value, the trim, the bank).
     #[error("{key}{source}")]
     Campaign {
+        /// The prefix of the message: `campaign.` before a key that the flight error
+        /// names, else `campaign: ` or `campaign.actuator: `.
         key: String,
+        /// Why [`SwitchingFlight::new`] refused `[campaign]`.
         #[source]
         source: Box<FlightError>,
     },
@@ -188,10 +203,15 @@ impl CampaignStudy {
 /// What a campaign study reports (`summary.json`'s `campaign`).
 #[derive(Debug, Serialize)]
 pub struct CampaignReport {
+    /// The scenario's name.
     pub scenario: String,
+    /// The scenario's thesis reference (`Figure 5.5`), or empty.
     pub thesis: String,
+    /// The Monte Carlo campaign's counts, intervals and FDI statistics per cell (`None`
+    /// when `report.run_campaign` is false).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub summary: Option<CampaignSummary>,
+    /// The `[[flights]]`, in their order.
     pub flights: Vec<FlightReport>,
     /// `[campaign] search`: the worst case found.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -206,44 +226,61 @@ pub struct CampaignReport {
     /// ([`crate::spectrum`]), in bank order.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub bank: Vec<crate::spectrum::GainSpectrum>,
+    /// The files written, relative to the output directory.
     pub files: Vec<String>,
 }
 
 /// A recorded flight's verdict.
 #[derive(Debug, Serialize)]
 pub struct FlightReport {
+    /// [`RecordedFlight::label`].
     pub label: String,
+    /// The fault level flown (loss of effectiveness, in [0, 1]).
     pub fault: f64,
+    /// The gain of the bank it was flown with, by name.
     pub controller: String,
+    /// The indicator of Table 5.2: 1 stable and safe, 2 stable and unsafe, 3 unstable.
     pub indicator: u8,
 }
 
 /// What a worst-case search reports.
 #[derive(Debug, Serialize)]
 pub struct SearchReport {
+    /// The search method (`cem`, the cross-entropy method).
     pub method: String,
+    /// Flights the search was allowed.
     pub budget: u64,
+    /// The search's seed (keys the candidates' draws, not the trial stream).
     pub seed: u64,
     /// Flights the search flew.
     pub flights: u64,
+    /// Generations of candidates flown.
     pub generations: usize,
+    /// The searched cell's fault level (loss of effectiveness, in [0, 1]).
     pub fault: f64,
+    /// The searched cell's gain, by name.
     pub controller: String,
     /// The trial whose random stream every candidate flew on.
     pub stream: u64,
     /// The searched cell's lowest margin in the Monte Carlo sample.
     pub monte_carlo_worst_margin: f64,
+    /// The flight with the lowest margin.
     pub worst: WorstCase,
     /// After each generation: [flights so far, lowest margin so far].
     pub progress: Vec<[f64; 2]>,
+    /// Wall-clock seconds of the search.
     pub seconds: f64,
 }
 
 /// The worst case a search found.
 #[derive(Debug, Serialize)]
 pub struct WorstCase {
+    /// Its robustness margin ([`crate::judge::TrialVerdict::margin`]): negative exactly
+    /// when the flight is unsafe or unstable.
     pub margin: f64,
+    /// The term of the margin that is smallest (`bank`, `min_pitch`, `growth`, ...).
     pub margin_term: String,
+    /// Its indicator of Table 5.2 (1 stable and safe, 2 stable and unsafe, 3 unstable).
     pub indicator: u8,
     /// Every drawn value of the flight (the searched ones and the stream's).
     pub parameters: BTreeMap<String, f64>,
