@@ -60,9 +60,16 @@ const MAX_RECORD_BYTES: usize = 1 << 20;
 /// What to run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CampaignPlan {
+    /// The campaign's name, from the scenario; part of the fingerprint and of every summary.
     pub name: String,
+    /// Master seed: trial `i` draws from [`trial_rng`]`(seed, i)`, so the seed alone fixes
+    /// every draw.
     pub seed: u64,
+    /// The (fault level, controller) pairs flown, in profile order; a trial's `cell` is a
+    /// 0-based index into it.
     pub cells: Vec<Cell>,
+    /// Replicates flown in each cell, the N of the Chernoff bound; the campaign has
+    /// `cells.len() * trials_per_cell` trials.
     pub trials_per_cell: u64,
     /// Everything else that decides a trial's outcome, fully resolved (every setting after
     /// defaults, the model data, the designed gains, the trim point), as the caller states
@@ -216,8 +223,11 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 /// Which trial this is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct TrialId {
+    /// 0-based index of the trial in the whole campaign, which also picks its random stream.
     pub index: u64,
+    /// 0-based index into [`CampaignPlan::cells`]: `index / trials_per_cell`.
     pub cell: usize,
+    /// 0-based replicate within its cell: `index % trials_per_cell`.
     pub replicate: u64,
 }
 
@@ -226,6 +236,7 @@ pub struct TrialId {
 pub struct Shard {
     /// 0-based.
     pub index: u64,
+    /// How many shards the campaign is split into (at least 1).
     pub count: u64,
 }
 
@@ -268,7 +279,11 @@ impl Shard {
 /// switching, ...) by name so that a record says what that flight was.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrialOutcome {
+    /// The judge's verdict on the flight: indicator of Table 5.2, robustness margin, where it
+    /// left the safe set.
     pub verdict: TrialVerdict,
+    /// The random values this trial drew, by name (units as the flight states them, e.g. delays
+    /// in s).
     pub drawn: BTreeMap<String, f64>,
     /// What the FDI did, for a campaign that flies one (none for the oracle).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -298,27 +313,41 @@ pub struct FdiRecord {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrialRecord {
+    /// 0-based trial index in the campaign (see [`TrialId`]).
     pub index: u64,
+    /// 0-based cell index into the plan's cells.
     pub cell: usize,
+    /// 0-based replicate within the cell.
     pub replicate: u64,
+    /// The cell's fault level (loss of effectiveness, 0..1), copied so a line reads alone.
     pub fault: f64,
+    /// The cell's controller, by name.
     pub controller: String,
     /// 1, 2 or 3 (Table 5.2).
     pub indicator: u8,
+    /// The judge's full verdict on the flight.
     pub verdict: TrialVerdict,
+    /// The values the trial drew, by name (see [`TrialOutcome::drawn`]).
     pub drawn: BTreeMap<String, f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// What the FDI did in this flight (none for the oracle FDI).
     pub fdi: Option<FdiRecord>,
 }
 
 /// Counts and interval of one cell.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CellSummary {
+    /// The cell's fault level (loss of effectiveness, 0..1).
     pub fault: f64,
+    /// The cell's controller, by name.
     pub controller: String,
+    /// Trials of the cell counted here.
     pub n: u64,
+    /// Trials judged stable and safe (indicator 1 of Table 5.2).
     pub stable_safe: u64,
+    /// Trials judged stable but unsafe (indicator 2 of Table 5.2).
     pub stable_unsafe: u64,
+    /// Trials judged unstable (indicator 3 of Table 5.2).
     pub unstable: u64,
     /// Estimate of the robustness integral `Υ` for "stable and safe": `stable_safe / n`.
     pub stable_safe_rate: f64,
@@ -326,6 +355,7 @@ pub struct CellSummary {
     pub interval: Interval,
     /// The same for "stable" (safe or not).
     pub stable_rate: f64,
+    /// Clopper-Pearson interval of `stable_rate` at the summary's confidence.
     pub stable_interval: Interval,
     /// The smallest robustness margin of the cell's trials (`None` for a cell with none).
     pub worst_margin: Option<f64>,
@@ -336,13 +366,17 @@ pub struct CellSummary {
 /// What the FDI did over the flights of one cell.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CellFdi {
+    /// The cell's fault level (loss of effectiveness, 0..1).
     pub fault: f64,
+    /// The cell's controller, by name.
     pub controller: String,
+    /// Flights of the cell with an FDI record.
     pub flights: u64,
     /// Flights with a threshold crossing before the onset (or any, without a fault).
     pub false_alarms: u64,
     /// Faulty flights detected at or after the onset, and those never detected.
     pub detected: u64,
+    /// Faulty flights never detected at or after the onset.
     pub missed: u64,
     /// Flights per actuator (or group) the first isolation after the onset named.
     pub isolated: BTreeMap<String, u64>,
@@ -353,12 +387,19 @@ pub struct CellFdi {
 /// A distribution of delays: its range, quartiles, 90th percentile and mean.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct DelayStats {
+    /// Smallest value, s.
     pub min: f64,
+    /// First quartile (25th percentile), s.
     pub q1: f64,
+    /// Median (50th percentile), s.
     pub median: f64,
+    /// Third quartile (75th percentile), s.
     pub q3: f64,
+    /// 90th percentile, s.
     pub p90: f64,
+    /// Largest value, s.
     pub max: f64,
+    /// Arithmetic mean, s.
     pub mean: f64,
 }
 
@@ -390,18 +431,23 @@ impl DelayStats {
 /// `campaign.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CampaignSummary {
+    /// The campaign's name (from the plan).
     pub name: String,
+    /// The plan's master seed.
     pub seed: u64,
     /// [`CampaignPlan::fingerprint`] of the campaign these counts are of.
     pub fingerprint: String,
     /// Trials in this summary (a shard's, or the campaign's).
     pub trials: u64,
+    /// Trials the whole plan has (cells x trials per cell), whatever this summary covers.
     pub planned_trials: u64,
+    /// Confidence level of every interval in the summary, in (0, 1) (e.g. 0.95).
     pub confidence: f64,
     /// Accuracy the per-cell N buys at `confidence` (additive Chernoff bound).
     pub chernoff_accuracy: f64,
     /// Trials per cell that 5 % accuracy at `confidence` would need, printed next to N.
     pub chernoff_trials_for_5_percent: u64,
+    /// One summary per cell, in the plan's cell order.
     pub profile: Vec<CellSummary>,
     /// What the FDI did, cell by cell, for a campaign that flies one (the cells it has
     /// records of, in profile order).
@@ -416,52 +462,101 @@ pub struct CampaignSummary {
 #[non_exhaustive]
 pub enum CampaignError {
     #[error("shard `{0}` is not of the form i/n with 1 <= i <= n")]
+    /// A shard that is not `i/n` with `1 <= i <= n`: the text given to [`Shard::parse`], or the
+    /// shard a merged directory's `plan.json` names; the field is that text.
     BadShard(String),
     #[error("the campaign has no trials: {cells} cells x {trials_per_cell} trials per cell")]
-    Empty { cells: usize, trials_per_cell: u64 },
-    #[error("{cells} cells x {trials_per_cell} trials per cell = {} trials; a campaign may plan at most {MAX_TRIALS} (split the study into several campaigns)", match total { Some(t) => t.to_string(), None => "more than 2^64".to_string() })]
-    TooManyTrials {
+    /// The plan has no trials: no cells, or zero trials per cell.
+    Empty {
+        /// Cells in the plan.
         cells: usize,
+        /// Trials per cell in the plan.
         trials_per_cell: u64,
+    },
+    #[error("{cells} cells x {trials_per_cell} trials per cell = {} trials; a campaign may plan at most {MAX_TRIALS} (split the study into several campaigns)", match total { Some(t) => t.to_string(), None => "more than 2^64".to_string() })]
+    /// The plan has more than [`MAX_TRIALS`] trials.
+    TooManyTrials {
+        /// Cells in the plan.
+        cells: usize,
+        /// Trials per cell in the plan.
+        trials_per_cell: u64,
+        /// Their product (`None` when it overflows `u64`).
         total: Option<u64>,
     },
     #[error("{path}: {source}")]
+    /// Reading or writing a campaign file failed.
     Io {
+        /// The file or directory.
         path: PathBuf,
         #[source]
+        /// The underlying I/O error.
         source: std::io::Error,
     },
     #[error("{path}, line {line}: not a trial record of this campaign: {reason}")]
+    /// A line of `trials.jsonl` is not a record of this campaign (bad JSON, too long, out of
+    /// range, or inconsistent with the plan), or a merged shard's `plan.json` cannot be read.
     BadRecord {
+        /// The file read.
         path: PathBuf,
+        /// 1-based line number in it (1 for a `plan.json`).
         line: u64,
+        /// What is wrong with the line.
         reason: String,
     },
     #[error("{path}: this directory holds a different campaign: {difference}; use another --out (or delete it to start again)")]
-    DifferentPlan { path: PathBuf, difference: String },
-    #[error("{path}: shard {shard_index}/{shard_count} of a different campaign: {difference}")]
-    ShardOfOtherCampaign {
+    /// The output directory's `plan.json` is of another campaign, so the run will not resume
+    /// into it.
+    DifferentPlan {
+        /// The `plan.json` found.
         path: PathBuf,
+        /// The first key where it and this plan differ, with both values.
+        difference: String,
+    },
+    #[error("{path}: shard {shard_index}/{shard_count} of a different campaign: {difference}")]
+    /// A directory given to [`merge_shards`] holds a shard of another campaign than the plan
+    /// being merged.
+    ShardOfOtherCampaign {
+        /// The shard's `plan.json`.
+        path: PathBuf,
+        /// Its shard number, 1-based (as `--shard i/n` gives it).
         shard_index: u64,
+        /// Its shard count.
         shard_count: u64,
+        /// The first key where its plan differs from the merged plan, with both values.
         difference: String,
     },
     #[error("trial {index} appears twice with different results ({first}, line {first_line}, and {second}, line {second_line})")]
+    /// The same trial is recorded twice with different results (in two of the files merged, or twice in one).
     ConflictingRecords {
+        /// 0-based index of the trial.
         index: u64,
+        /// The file of the first record.
         first: PathBuf,
+        /// 1-based line of the first record.
         first_line: u64,
+        /// The file of the second record.
         second: PathBuf,
+        /// 1-based line of the second record.
         second_line: u64,
     },
     #[error("merge is missing {missing} of {total} trials (first missing: {first_missing})")]
+    /// A merge does not cover every trial of the plan.
     Incomplete {
+        /// Trials with no record in any shard.
         missing: u64,
+        /// Trials the plan has.
         total: u64,
+        /// 0-based index of the lowest missing trial.
         first_missing: u64,
     },
     #[error("trial {index} failed: {reason}")]
-    Trial { index: u64, reason: String },
+    /// The trial function failed, or its record does not serialize and read back.
+    Trial {
+        /// 0-based index of the trial.
+        index: u64,
+        /// The trial function's message (or the serialization error).
+        reason: String,
+    },
 }
 
 fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> CampaignError + '_ {
