@@ -40,6 +40,7 @@ pub struct SearchSpec {
     #[serde(default = "default_method")]
     pub method: String,
     #[serde(default)]
+    /// Seed of the search's own ChaCha stream (default 0); a search is deterministic for it.
     pub seed: u64,
     /// Candidates per generation (default 40).
     #[serde(default = "default_population")]
@@ -52,6 +53,7 @@ pub struct SearchSpec {
     #[serde(default)]
     pub fault: Option<f64>,
     #[serde(default)]
+    /// The controller of that cell, by name; give both `fault` and `controller` or neither.
     pub controller: Option<String>,
 }
 
@@ -70,9 +72,15 @@ fn default_elite() -> f64 {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Replay {
+    /// The cell's fault level (loss of effectiveness, 0..1), which must be a cell of the campaign.
     pub fault: f64,
+    /// The cell's controller, by name.
     pub controller: String,
+    /// 0-based index of the trial whose random stream [`trial_rng`]`(seed, stream)` (`seed` the
+    /// campaign's) the flight draws the unpinned values from.
     pub stream: u64,
+    /// The pinned continuous draws by name (each inside the campaign's interval for it); draws
+    /// not named come from the stream.
     pub values: BTreeMap<String, f64>,
 }
 
@@ -81,29 +89,54 @@ pub struct Replay {
 #[non_exhaustive]
 pub enum SearchError {
     #[error("search.{what} = {value}: {reason}")]
+    /// A setting the method cannot use.
     Invalid {
+        /// The setting, as `search.<what>` names it (`budget`, `population`, ...).
         what: &'static str,
+        /// The value given.
         value: String,
+        /// What it must be instead.
         reason: &'static str,
     },
     #[error("the search space has no dimension (every drawn value of the campaign is fixed)")]
+    /// The objective has no parameter to search over.
     NoDimension,
     #[error("bound {index} of the search space is [{lo}, {hi}], not a finite interval")]
-    BadBound { index: usize, lo: f64, hi: f64 },
-    #[error("seed point {index} has {found} values, the search space {dimension}")]
-    SeedLength {
+    /// A parameter's bounds are not finite or have `lo > hi`.
+    BadBound {
+        /// 0-based index of the parameter.
         index: usize,
+        /// Its lower bound.
+        lo: f64,
+        /// Its upper bound.
+        hi: f64,
+    },
+    #[error("seed point {index} has {found} values, the search space {dimension}")]
+    /// A seed point has another length than the search space.
+    SeedLength {
+        /// 0-based index of the seed point.
+        index: usize,
+        /// Its number of values.
         found: usize,
+        /// The number of parameters of the search space.
         dimension: usize,
     },
     #[error("candidate {candidate} of generation {generation} failed: {reason}")]
+    /// The objective failed at a candidate (a flight that could not be flown).
     Evaluation {
+        /// 0-based generation of the candidate.
         generation: usize,
+        /// 0-based index of the candidate within its generation.
         candidate: usize,
+        /// The objective's message.
         reason: String,
     },
     #[error("the candidate's margin is {margin}, not a finite number")]
-    NotFinite { margin: f64 },
+    /// The objective returned a margin that is NaN or infinite.
+    NotFinite {
+        /// The margin returned.
+        margin: f64,
+    },
 }
 
 /// What a search minimizes: a margin over a box of parameters.
@@ -127,13 +160,17 @@ pub trait Objective: Sync {
 /// The cross-entropy method's settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CemSettings {
+    /// Evaluations (flights) the search may make in all, the seed points included; at least 1.
     pub budget: u64,
+    /// Candidates per generation; at least 2.
     pub population: usize,
+    /// The share of a generation the next Gaussian's spread is fitted to, in (0, 1).
     pub elite: f64,
     /// Weight of the new elite's spread against the old (1: no memory).
     pub smoothing: f64,
     /// The first generation's spread, as a share of each interval's width.
     pub initial_spread: f64,
+    /// Seed of the ChaCha stream the candidates are drawn from.
     pub seed: u64,
 }
 
@@ -189,11 +226,16 @@ impl CemSettings {
 /// The lowest margin found, where, and how the search got there.
 #[derive(Debug, Clone)]
 pub struct SearchResult<O> {
+    /// The parameters of the lowest margin found, one per dimension of the bounds.
     pub best_x: Vec<f64>,
+    /// The lowest robustness margin found (dimensionless; below 0 exactly for a flight that is
+    /// not stable and safe).
     pub best_margin: f64,
+    /// The objective's outcome at `best_x` (for a flight, its verdict and draws).
     pub best_outcome: O,
     /// Flights flown.
     pub flights: u64,
+    /// Generations flown.
     pub generations: usize,
     /// After each generation: (flights so far, lowest margin so far).
     pub progress: Vec<(u64, f64)>,
@@ -519,37 +561,63 @@ pub fn margins_by_cell(
 #[non_exhaustive]
 pub enum CampaignSearchError {
     #[error("{path}: {source}")]
+    /// Reading the campaign's `trials.jsonl` failed.
     Io {
+        /// The file.
         path: std::path::PathBuf,
         #[source]
+        /// The underlying I/O error.
         source: std::io::Error,
     },
     #[error("{path}, line {line}: not a trial record: {reason}")]
+    /// A line of `trials.jsonl` is not a trial record.
     BadRecord {
+        /// The file.
         path: std::path::PathBuf,
+        /// 1-based line number in it.
         line: u64,
+        /// The JSON error.
         reason: String,
     },
     #[error("search.method = `{0}`: the only method is `cem` (the cross-entropy method)")]
+    /// `search.method` is not `cem`; the field is the method given.
     UnknownMethod(String),
     #[error("{what}: fault {fault} with `{controller}` is not a cell of this campaign")]
+    /// A search or replay names a (fault, controller) pair that is not a cell of the campaign.
     NoSuchCell {
+        /// Which section names it (`search ...` or `replay`).
         what: &'static str,
+        /// The fault level named (NaN when the search gave only a controller).
         fault: f64,
+        /// The controller named (empty when the search gave only a fault).
         controller: String,
     },
     #[error("replay.values.{name}: not a continuous draw of this campaign ({known})")]
-    UnknownValue { name: String, known: String },
-    #[error("replay.values.{name} = {value} is outside this campaign's [{lo}, {hi}]")]
-    OutOfRange {
+    /// A replay pins a value that is not a continuous draw of the campaign.
+    UnknownValue {
+        /// The name given under `replay.values`.
         name: String,
+        /// The names of the campaign's continuous draws, comma-separated.
+        known: String,
+    },
+    #[error("replay.values.{name} = {value} is outside this campaign's [{lo}, {hi}]")]
+    /// A replay pins a value outside the campaign's interval for that draw.
+    OutOfRange {
+        /// The draw's name.
+        name: String,
+        /// The value pinned.
         value: f64,
+        /// Lower end of the campaign's interval for it.
         lo: f64,
+        /// Upper end of the campaign's interval for it.
         hi: f64,
     },
     #[error("the Monte Carlo sample holds no trial of the searched cell")]
+    /// The finished campaign holds no trial of the cell to search, so there is no stream or
+    /// seed point to start from.
     NoSample,
     #[error(transparent)]
+    /// The search itself refused to run or failed.
     Search(#[from] SearchError),
 }
 
@@ -605,12 +673,14 @@ impl SearchSpec {
 /// What a campaign's search found.
 #[derive(Debug, Clone)]
 pub struct CampaignSearch {
+    /// The cell searched.
     pub cell: Cell,
     /// The trial whose random stream every candidate flies on (the cell's worst Monte Carlo
     /// trial).
     pub stream: u64,
     /// The cell's lowest Monte Carlo margin.
     pub monte_carlo_worst_margin: f64,
+    /// The search: best point, margin and outcome, flights flown, progress.
     pub result: SearchResult<TrialOutcome>,
     /// The worst case as a replay: its cell, stream and pinned values.
     pub replay: Replay,
