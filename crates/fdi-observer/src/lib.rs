@@ -71,6 +71,8 @@
 //! assert!((out.verdicts[0].eps.unwrap() - 0.5).abs() < 0.02);
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod design;
 pub mod detection;
 pub mod faults;

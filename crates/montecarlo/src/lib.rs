@@ -71,6 +71,8 @@
 //! # std::fs::remove_dir_all(&dir).unwrap();
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod campaign;
 pub mod flight;
 pub mod judge;
