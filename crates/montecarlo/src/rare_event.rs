@@ -503,24 +503,12 @@ impl RareEventSpec {
 
     /// The cell this spec names in `plan`, if it names one (both keys, or neither).
     pub fn cell(&self, plan: &CampaignPlan) -> Result<Option<usize>, CampaignSearchError> {
-        match (self.fault, &self.controller) {
-            (None, None) => Ok(None),
-            (fault, controller) => {
-                let fault = fault.unwrap_or(f64::NAN);
-                let controller = controller.clone().unwrap_or_default();
-                plan.cells
-                    .iter()
-                    .position(|c| {
-                        c.fault.to_bits() == fault.to_bits() && c.controller == controller
-                    })
-                    .map(Some)
-                    .ok_or(CampaignSearchError::NoSuchCell {
-                        what: "rare_event (give both fault and controller)",
-                        fault,
-                        controller,
-                    })
-            }
-        }
+        crate::search::named_cell(
+            plan,
+            self.fault,
+            self.controller.as_deref(),
+            "rare_event (give both fault and controller)",
+        )
     }
 
     /// The most flights the estimates may fly in `plan`: `budget` for the named cell, or

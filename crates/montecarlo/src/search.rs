@@ -649,25 +649,37 @@ impl SearchSpec {
 
     /// The cell this spec names in `plan`, if it names one (both keys, or neither).
     pub fn cell(&self, plan: &CampaignPlan) -> Result<Option<usize>, CampaignSearchError> {
-        match (self.fault, &self.controller) {
-            (None, None) => Ok(None),
-            (fault, controller) => {
-                let fault = fault.unwrap_or(f64::NAN);
-                let controller = controller.clone().unwrap_or_default();
-                plan.cells
-                    .iter()
-                    .position(|c| {
-                        c.fault.to_bits() == fault.to_bits() && c.controller == controller
-                    })
-                    .map(Some)
-                    .ok_or(CampaignSearchError::NoSuchCell {
-                        what: "search (give both fault and controller)",
-                        fault,
-                        controller,
-                    })
-            }
-        }
+        named_cell(
+            plan,
+            self.fault,
+            self.controller.as_deref(),
+            "search (give both fault and controller)",
+        )
     }
+}
+
+/// The cell of `plan` that `fault` and `controller` name (`None` when neither is given);
+/// `what` names the key they belong to in the error.
+pub(crate) fn named_cell(
+    plan: &CampaignPlan,
+    fault: Option<f64>,
+    controller: Option<&str>,
+    what: &'static str,
+) -> Result<Option<usize>, CampaignSearchError> {
+    if fault.is_none() && controller.is_none() {
+        return Ok(None);
+    }
+    let fault = fault.unwrap_or(f64::NAN);
+    let controller = controller.unwrap_or_default().to_owned();
+    plan.cells
+        .iter()
+        .position(|c| c.fault.to_bits() == fault.to_bits() && c.controller == controller)
+        .map(Some)
+        .ok_or(CampaignSearchError::NoSuchCell {
+            what,
+            fault,
+            controller,
+        })
 }
 
 /// What a campaign's search found.
