@@ -1,6 +1,9 @@
 //! Criterion benchmarks of the Monte Carlo campaigns (docs/performance.md):
 //! `montecarlo/flight60s` is one Section 5.5.1 flight (60 s of the nonlinear B747 at 100 Hz,
-//! RK4, elevator 90 % lost, switch after t_d), `montecarlo/campaign_2x2x10` a reduced
+//! RK4, elevator 90 % lost, switch after t_d), `montecarlo/flight60s_observer` the same
+//! flight with the observer of `fdi-observer` (Theorem 1 residuals on the elevator, aileron
+//! and rudder, threshold logic, supervisor) deciding the switch instead of the drawn delay,
+//! as `configs/studies/fig5_7_observer.toml` flies it, `montecarlo/campaign_2x2x10` a reduced
 //! Figure 5.7 campaign (2 fault levels x 2 controllers x 10 flights) through the whole
 //! engine: rayon, the judge, records streamed to disk, summary. `montecarlo/search_40` is a
 //! worst-case search of 40 flights (two generations of 20, cross-entropy method) on a cell of
@@ -10,7 +13,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use montecarlo::campaign::{run_campaign, trial_rng, Cell, Shard};
-use montecarlo::flight::{FlightSpec, SwitchingCampaignSpec, SwitchingFlight};
+use montecarlo::flight::{FdiMode, FlightSpec, SwitchingCampaignSpec, SwitchingFlight};
 use montecarlo::rare_event::{importance_sampling, RareEventSettings};
 use montecarlo::search::{cross_entropy, search_space, CemSettings, FlightObjective};
 use std::hint::black_box;
@@ -61,6 +64,29 @@ fn campaigns(c: &mut Criterion) {
         b.iter(|| {
             black_box(
                 flight
+                    .trial(&cell, &mut trial_rng(5007, 3))
+                    .expect("flight"),
+            )
+        })
+    });
+    let mut with_observer = spec(vec![0.9], vec![0.9], 1);
+    with_observer.fdi = FdiMode::Observer;
+    with_observer.observer = Some(
+        serde_json::from_value(serde_json::json!({
+            "alpha": 10.0,
+            "channels": ["elevator", "aileron", "rudder"],
+            "thresholds": [0.01],
+            "persistence": 0.1,
+            "filter_time_constant": 0.5,
+            "window": 2.0,
+        }))
+        .expect("observer section"),
+    );
+    let observed = SwitchingFlight::new(with_observer).expect("spec");
+    group.bench_function("flight60s_observer", |b| {
+        b.iter(|| {
+            black_box(
+                observed
                     .trial(&cell, &mut trial_rng(5007, 3))
                     .expect("flight"),
             )

@@ -167,6 +167,9 @@ pub struct IntensityEstimator {
     min_input: f64,
     min_count: usize,
     samples: VecDeque<(f64, f64)>,
+    /// How many of `samples` have `|ū| >= min_input`: an estimate that cannot have enough
+    /// of them is refused without summing the window.
+    informative: usize,
 }
 
 impl IntensityEstimator {
@@ -179,23 +182,38 @@ impl IntensityEstimator {
             min_input,
             min_count: ((min_fraction * capacity as f64).ceil() as usize).max(1),
             samples: VecDeque::with_capacity(capacity + 1),
+            informative: 0,
         }
+    }
+
+    fn is_informative(&self, u_alpha: f64) -> bool {
+        u_alpha.abs() >= self.min_input
     }
 
     /// Adds one sample: the raw residual `r` and the filtered input `ū` (both in the input's
     /// unit), dropping the oldest once the window is full.
     pub fn push(&mut self, residual: f64, u_alpha: f64) {
         if self.samples.len() == self.capacity {
-            self.samples.pop_front();
+            if let Some((_, u)) = self.samples.pop_front() {
+                if self.is_informative(u) {
+                    self.informative -= 1;
+                }
+            }
+        }
+        if self.is_informative(u_alpha) {
+            self.informative += 1;
         }
         self.samples.push_back((residual, u_alpha));
     }
 
     /// `ε̂ = -Σ r ū / Σ ū²` over informative samples, if there are enough.
     pub fn estimate(&self) -> Option<f64> {
+        if self.informative < self.min_count {
+            return None;
+        }
         let (mut num, mut den, mut count) = (0.0, 0.0, 0usize);
         for &(r, u) in &self.samples {
-            if u.abs() >= self.min_input {
+            if self.is_informative(u) {
                 num += r * u;
                 den += u * u;
                 count += 1;
@@ -207,6 +225,7 @@ impl IntensityEstimator {
     /// Empties the window (the estimate restarts from the next sample).
     pub fn clear(&mut self) {
         self.samples.clear();
+        self.informative = 0;
     }
 }
 
@@ -270,8 +289,10 @@ struct Channel {
 #[derive(Debug, Clone)]
 pub struct FaultDetector {
     settings: DetectorSettings,
-    alpha: f64,
-    h: f64,
+    /// `e^{-α h}`: one sample of the α filter of Theorem 1 (`h` is fixed per detector).
+    a_alpha: f64,
+    /// `e^{-h/τ}` of the residual filter, 0 without one.
+    a_filter: f64,
     channels: Vec<Channel>,
     started: bool,
 }
@@ -365,10 +386,11 @@ impl FaultDetector {
                 })
             })
             .collect::<Result<Vec<_>, FdiError>>()?;
+        let tau = settings.filter_time_constant;
         Ok(Self {
+            a_alpha: (-alpha * h).exp(),
+            a_filter: if tau > 0.0 { (-h / tau).exp() } else { 0.0 },
             settings,
-            alpha,
-            h,
             channels,
             started: false,
         })
@@ -398,10 +420,7 @@ impl FaultDetector {
     pub fn update(&mut self, t: f64, r: &[f64], u_commanded: &[f64], events: &mut DetectorEvents) {
         events.detections.clear();
         events.verdicts.clear();
-        let h = self.h;
-        let a_alpha = (-self.alpha * h).exp();
-        let tau = self.settings.filter_time_constant;
-        let a_filter = if tau > 0.0 { (-h / tau).exp() } else { 0.0 };
+        let (a_alpha, a_filter) = (self.a_alpha, self.a_filter);
         let first = !self.started;
         self.started = true;
         for (k, c) in self.channels.iter_mut().enumerate() {
@@ -434,10 +453,11 @@ impl FaultDetector {
                     None => None,
                 };
             }
-            let estimate = c.estimator.estimate();
-            // Worsening fault: the estimate stays above the last verdict by the margin.
-            if c.pending.is_none() {
-                if let (Some(last), Some(e)) = (c.last_verdict_eps, estimate) {
+            // Worsening fault: the estimate stays above the last verdict by the margin. The
+            // estimate is a sum over the whole window, so it is only formed when a verdict
+            // exists to compare it with.
+            if let (None, Some(last)) = (c.pending, c.last_verdict_eps) {
+                if let Some(e) = c.estimator.estimate() {
                     if e > last + self.settings.escalation_margin {
                         let since = *c.escalating_since.get_or_insert(t);
                         if t - since >= self.settings.window - 1e-12 {
@@ -463,13 +483,14 @@ impl FaultDetector {
                     c.collecting = true;
                 }
                 let collected = waited - self.settings.settle_time;
-                let estimate = if c.collecting {
+                let ready = c.collecting && collected >= self.settings.window - 1e-12;
+                let timed_out = waited >= self.settings.max_isolation_wait;
+                let estimate = if c.collecting && (ready || timed_out) {
                     c.estimator.estimate()
                 } else {
                     None
                 };
-                let ready = c.collecting && collected >= self.settings.window - 1e-12;
-                if (ready && estimate.is_some()) || waited >= self.settings.max_isolation_wait {
+                if (ready && estimate.is_some()) || timed_out {
                     let v = IsolationVerdict {
                         input: c.input,
                         detect_time: p.time,
@@ -549,6 +570,23 @@ mod tests {
         for _ in 0..10 {
             e.push(0.0, 0.01);
         }
+        assert_eq!(e.estimate(), None);
+        // Five informative samples of ten are enough; they leave the window one by one
+        // (r = -0.5 u on them), and the count follows them out.
+        for k in 0..5 {
+            e.push(-0.5 * (k as f64 + 1.0), k as f64 + 1.0);
+        }
+        assert!((e.estimate().unwrap() - 0.5).abs() < 1e-15);
+        // The next five pushes drop the tiny-input samples: still five informative ones.
+        for _ in 0..5 {
+            e.push(7.0, 0.0);
+            assert!((e.estimate().unwrap() - 0.5).abs() < 1e-15);
+        }
+        // The sixth drops an informative one: four of the needed five are left.
+        e.push(7.0, 0.0);
+        assert_eq!(e.estimate(), None);
+        e.clear();
+        e.push(-0.2, 1.0);
         assert_eq!(e.estimate(), None);
     }
 }

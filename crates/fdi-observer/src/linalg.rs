@@ -17,6 +17,69 @@ pub struct Dense {
     pub data: Vec<f64>,
 }
 
+/// A matrix by its nonzero entries, row after row ([`Dense::sparse_rows`]).
+///
+/// The observer's matrices on the aircraft are mostly zeros (`C = C⁺ = I` when every state
+/// is measured, the decoupled lateral and longitudinal blocks of `A` and `B`), and the loop
+/// multiplies by them at every sample. A row's product adds the same nonzero terms in the
+/// same order as [`Dense::mul_vec`], so it is the same number (a skipped `0 x` term adds an
+/// exact zero), for finite inputs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SparseRows {
+    rows: usize,
+    /// The square identity (every state measured): the product is a copy.
+    identity: bool,
+    /// Row `i`'s entries are `start[i]..start[i + 1]` of `cols` and `values`.
+    start: Vec<usize>,
+    cols: Vec<usize>,
+    values: Vec<f64>,
+}
+
+impl SparseRows {
+    /// Number of rows.
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+
+    /// `out = self * x` (overwrites `out`).
+    #[inline]
+    pub fn mul_vec(&self, x: &[f64], out: &mut [f64]) {
+        if self.identity {
+            let n = self.rows.min(out.len()).min(x.len());
+            out[..n].copy_from_slice(&x[..n]);
+            return;
+        }
+        for (i, o) in out.iter_mut().enumerate().take(self.rows) {
+            *o = self.row_dot(i, x);
+        }
+    }
+
+    /// `out += self * x`.
+    #[inline]
+    pub fn mul_vec_add(&self, x: &[f64], out: &mut [f64]) {
+        if self.identity {
+            for (o, xi) in out.iter_mut().zip(x).take(self.rows) {
+                *o += xi;
+            }
+            return;
+        }
+        for (i, o) in out.iter_mut().enumerate().take(self.rows) {
+            *o += self.row_dot(i, x);
+        }
+    }
+
+    #[inline]
+    fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
+        let (a, b) = (self.start[i], self.start[i + 1]);
+        // The same fold as `Iterator::sum` for f64 (from -0.0), term by term.
+        let mut s = -0.0;
+        for (&j, v) in self.cols[a..b].iter().zip(&self.values[a..b]) {
+            s += v * x[j];
+        }
+        s
+    }
+}
+
 impl Dense {
     /// The `rows x cols` zero matrix.
     pub fn zeros(rows: usize, cols: usize) -> Self {
@@ -84,6 +147,34 @@ impl Dense {
         for (i, o) in out.iter_mut().enumerate().take(self.rows) {
             let row = &self.data[i * self.cols..(i + 1) * self.cols];
             *o += row.iter().zip(x).map(|(a, b)| a * b).sum::<f64>();
+        }
+    }
+
+    /// The nonzero entries, row by row, for the products of the per-sample path.
+    pub fn sparse_rows(&self) -> SparseRows {
+        let mut start = Vec::with_capacity(self.rows + 1);
+        let (mut cols, mut values) = (Vec::new(), Vec::new());
+        start.push(0);
+        for i in 0..self.rows {
+            for j in 0..self.cols {
+                let v = self.at(i, j);
+                if v != 0.0 {
+                    cols.push(j);
+                    values.push(v);
+                }
+            }
+            start.push(cols.len());
+        }
+        let identity = self.rows == self.cols
+            && cols.len() == self.rows
+            && cols.iter().enumerate().all(|(i, &j)| i == j)
+            && values.iter().all(|&v| v == 1.0);
+        SparseRows {
+            rows: self.rows,
+            identity,
+            start,
+            cols,
+            values,
         }
     }
 
@@ -436,5 +527,38 @@ mod tests {
         let p = pseudo_inverse(&m, 0.0).unwrap();
         assert_eq!(p.rank, 2);
         assert!((p.matrix.at(1, 1) - 1e9).abs() < 1e-3);
+    }
+
+    #[test]
+    fn sparse_rows_give_the_dense_products_bit_for_bit() {
+        // A mostly-zero matrix with entries of every magnitude, a row of zeros and a row
+        // with one entry; and the identity, which is copied.
+        let a = Dense::from_fn(5, 7, |i, j| match (i, j) {
+            (1, _) => 0.0,
+            (3, 4) => -2.5e-9,
+            (3, _) => 0.0,
+            _ if (i + 2 * j) % 3 == 0 => ((i * 7 + j) as f64).sin() * 10f64.powi(j as i32 - 3),
+            _ => 0.0,
+        });
+        let x: Vec<f64> = (0..7).map(|j| (j as f64 * 1.3).cos() * 1e3).collect();
+        let (mut dense, mut sparse) = (vec![0.0; 5], vec![f64::NAN; 5]);
+        a.mul_vec(&x, &mut dense);
+        let rows = a.sparse_rows();
+        rows.mul_vec(&x, &mut sparse);
+        assert_eq!(dense, sparse);
+        assert_eq!(sparse[1], 0.0);
+        assert_eq!(sparse[3], -2.5e-9 * x[4]);
+        let mut added = vec![1.0; 5];
+        rows.mul_vec_add(&x, &mut added);
+        let expected: Vec<f64> = dense.iter().map(|d| 1.0 + d).collect();
+        assert_eq!(added, expected);
+        assert!(!rows.identity);
+        let eye = Dense::identity(7).sparse_rows();
+        assert!(eye.identity);
+        let mut copied = vec![0.0; 7];
+        eye.mul_vec(&x, &mut copied);
+        assert_eq!(copied, x);
+        // A scaled identity is not a copy.
+        assert!(!Dense::identity(3).scaled(2.0).sparse_rows().identity);
     }
 }

@@ -28,7 +28,7 @@
 //! isolation (`B_S⁺ B_S` becomes a projector) for noise gain. The condition numbers are in the
 //! [`ResidualReport`]; `cargo test -p fdi-observer --test appendix_b` prints and checks them.
 
-use crate::linalg::{pseudo_inverse, Dense, PseudoInverse};
+use crate::linalg::{pseudo_inverse, Dense, PseudoInverse, SparseRows};
 use crate::FdiError;
 use faer::MatRef;
 use serde::Serialize;
@@ -102,13 +102,16 @@ pub struct ResidualGenerator {
     n: usize,
     p: usize,
     m: usize,
-    c: Dense,
-    c_pinv: Dense,
-    b: Dense,
+    c: SparseRows,
+    c_pinv: SparseRows,
+    b: SparseRows,
     /// `L = (A + αI) C⁺`, `n x p`.
-    l: Dense,
+    l: SparseRows,
     /// `α B_S⁺ C⁺`, `k x p`: maps `e` to `r`.
-    residual_map: Dense,
+    residual_map: SparseRows,
+    /// The sample time of the last step and the step's coefficients `e^{-αh}`, `φ1`, `ψ`
+    /// for it: the loop steps with one `h`, so they are computed once.
+    step: Option<(f64, [f64; 3])>,
     report: ResidualReport,
     xhat: Vec<f64>,
     y_prev: Vec<f64>,
@@ -292,11 +295,12 @@ impl ResidualGenerator {
             n,
             p,
             m,
-            c: c_d,
-            c_pinv: c_p.matrix,
-            b: b_d,
-            l,
-            residual_map,
+            c: c_d.sparse_rows(),
+            c_pinv: c_p.matrix.sparse_rows(),
+            b: b_d.sparse_rows(),
+            l: l.sparse_rows(),
+            residual_map: residual_map.sparse_rows(),
+            step: None,
             report,
             xhat: vec![0.0; n],
             y_prev: vec![0.0; p],
@@ -364,23 +368,25 @@ impl ResidualGenerator {
             self.start(y, r);
             return;
         }
-        let ah = self.alpha * h;
-        let decay = (-ah).exp();
-        let one_minus = -(-ah).exp_m1();
-        let phi1 = one_minus / self.alpha;
-        // ψ = ∫₀ʰ e^{-α(h-s)} s ds = h φ1 - (1 - e^{-αh}(1 + αh)) / α²
-        let psi = h * phi1 - (one_minus - ah * decay) / (self.alpha * self.alpha);
-        // forcing at the start of the step: B u + L y_k
-        self.b.mul_vec(u, &mut self.scratch_n);
-        self.l.mul_vec_add(&self.y_prev, &mut self.scratch_n);
-        // slope: L (y_{k+1} - y_k) / h
+        let [decay, phi1, psi] = match self.step {
+            Some((last, coefficients)) if last == h => coefficients,
+            _ => {
+                let coefficients = step_coefficients(self.alpha, h);
+                self.step = Some((h, coefficients));
+                coefficients
+            }
+        };
+        // The forcing B u + L y(s) with y linear over the step: φ1 (B u + L y_k) +
+        // ψ L (y_{k+1} - y_k) / h = φ1 B u + L (φ1 y_k + ψ (y_{k+1} - y_k) / h), one product
+        // by L.
+        let slope = psi / h;
         for (d, (a, b)) in self.scratch_p.iter_mut().zip(y.iter().zip(&self.y_prev)) {
-            *d = (a - b) / h;
+            *d = phi1 * b + slope * (a - b);
         }
+        self.b.mul_vec(u, &mut self.scratch_n);
         self.l.mul_vec(&self.scratch_p, &mut self.scratch_n2);
         for i in 0..self.n {
-            self.xhat[i] =
-                decay * self.xhat[i] + phi1 * self.scratch_n[i] + psi * self.scratch_n2[i];
+            self.xhat[i] = decay * self.xhat[i] + phi1 * self.scratch_n[i] + self.scratch_n2[i];
         }
         self.y_prev.copy_from_slice(y);
         self.residual(y, r);
@@ -399,4 +405,16 @@ impl ResidualGenerator {
     pub fn reset(&mut self) {
         self.initialized = false;
     }
+}
+
+/// `e^{-αh}`, `φ1 = ∫₀ʰ e^{-α(h-s)} ds` and `ψ = ∫₀ʰ e^{-α(h-s)} s ds` of one step of the
+/// observer with its forcing linear over the step.
+fn step_coefficients(alpha: f64, h: f64) -> [f64; 3] {
+    let ah = alpha * h;
+    let decay = (-ah).exp();
+    let one_minus = -(-ah).exp_m1();
+    let phi1 = one_minus / alpha;
+    // ψ = h φ1 - (1 - e^{-αh}(1 + αh)) / α²
+    let psi = h * phi1 - (one_minus - ah * decay) / (alpha * alpha);
+    [decay, phi1, psi]
 }

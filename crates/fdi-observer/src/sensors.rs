@@ -4,7 +4,7 @@
 //! The caller passes the random number generator, so a Monte Carlo trial seeds one stream
 //! and gets the same noise every time.
 
-use crate::linalg::Dense;
+use crate::linalg::{Dense, SparseRows};
 use crate::FdiError;
 use faer::MatRef;
 use ftc_core::injection::{
@@ -125,7 +125,7 @@ pub struct SensorFault {
 /// `C`, the noise standard deviations and the sensor faults.
 #[derive(Debug, Clone)]
 pub struct SensorModel {
-    c: Dense,
+    c: SparseRows,
     noise_std: Vec<f64>,
     faults: Vec<SensorFault>,
     frozen: Vec<Option<f64>>,
@@ -188,7 +188,7 @@ impl SensorModel {
         }
         let n_faults = faults.len();
         Ok(Self {
-            c: Dense::from_faer(c),
+            c: Dense::from_faer(c).sparse_rows(),
             noise_std,
             faults,
             frozen: vec![None; n_faults],
@@ -197,7 +197,7 @@ impl SensorModel {
 
     /// `p`, the number of measurements (rows of `C`).
     pub fn output_dim(&self) -> usize {
-        self.c.rows
+        self.c.rows()
     }
 
     /// Writes `y(t)` for state `x` (deviation coordinates).

@@ -410,6 +410,12 @@ pub trait Recorder {
     fn keep_going(&self) -> bool {
         true
     }
+    /// Whether [`Sample::eps_estimate`] is read. Each estimate is a least-squares sum over
+    /// the detector's whole window, the dearest part of a sample, so a recorder that never
+    /// reads it (a Monte Carlo judge) says `false` and sees NaN there.
+    fn wants_estimates(&self) -> bool {
+        true
+    }
 }
 
 /// Keeps nothing.
@@ -831,7 +837,8 @@ impl<'a> ClosedLoop<'a> {
         let mut xdot = vec![0.0; n];
         let mut r = vec![0.0; k];
         let mut r_f = vec![0.0; k];
-        let mut eps = vec![0.0; k];
+        let wants_estimates = recorder.wants_estimates();
+        let mut eps = vec![if wants_estimates { 0.0 } else { f64::NAN }; k];
         let mut events = DetectorEvents::default();
         let mut integrator = 0.0;
         let mut out = SimulationOutcome {
@@ -956,7 +963,9 @@ impl<'a> ClosedLoop<'a> {
             self.stepper.derivative(t, &x_abs, &u_abs, &mut xdot);
             if let Fdi::Observer { detector, .. } = &self.fdi {
                 detector.filtered_residuals(&mut r_f);
-                detector.estimates(&mut eps);
+                if wants_estimates {
+                    detector.estimates(&mut eps);
+                }
             }
             recorder.sample(&Sample {
                 t,

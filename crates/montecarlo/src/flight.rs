@@ -1013,6 +1013,11 @@ impl Recorder for Judged<'_, '_> {
     fn keep_going(&self) -> bool {
         !self.stop
     }
+
+    // Neither the judge nor a flight's figure reads the ε estimates.
+    fn wants_estimates(&self) -> bool {
+        false
+    }
 }
 
 /// A uniform draw on `[lo, hi]`, the same number `rng.random_range(lo..=hi)` draws, but an
