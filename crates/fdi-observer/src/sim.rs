@@ -46,6 +46,12 @@ pub trait Stepper: Send {
     /// `xdot = f(t, x, u)` (absolute coordinates): what the stability indicator of thesis
     /// Section 5.2 (state derivatives, Table 5.1) looks at.
     fn derivative(&self, t: f64, x: &[f64], u: &[f64], xdot: &mut [f64]);
+    /// [`Stepper::step`] when `xdot = f(t, x, u)` is known already (the loop evaluates it
+    /// for the recorder at every sample): a stepper whose first stage is that derivative
+    /// starts from it instead of evaluating the plant again.
+    fn step_from(&mut self, t: f64, x: &mut [f64], u: &[f64], _xdot: &[f64]) {
+        self.step(t, x, u);
+    }
 }
 
 /// Exact zero-order-hold stepping of `xdot = Ax + Bu`: `x+ = Ad x + Bd u`, with
@@ -192,12 +198,30 @@ impl Stepper for Rk4Stepper<'_> {
         self.dt
     }
     fn step(&mut self, t: f64, x: &mut [f64], u: &[f64]) {
+        self.integrate(t, x, u, None);
+    }
+    fn step_from(&mut self, t: f64, x: &mut [f64], u: &[f64], xdot: &[f64]) {
+        self.integrate(t, x, u, Some(xdot));
+    }
+    fn derivative(&self, t: f64, x: &[f64], u: &[f64], xdot: &mut [f64]) {
+        self.plant.derivative(t, x, u, xdot);
+    }
+}
+
+impl Rk4Stepper<'_> {
+    /// The RK4 substeps of one sample; `xdot`, when given, is `f(t, x, u)`: the first
+    /// stage of the first substep (the plant's derivative is a function of its arguments,
+    /// so this is the same step bit for bit, with one evaluation of the plant fewer).
+    fn integrate(&mut self, t: f64, x: &mut [f64], u: &[f64], xdot: Option<&[f64]>) {
         let h = self.dt / self.substeps as f64;
         let n = x.len();
         for s in 0..self.substeps {
             let ts = t + s as f64 * h;
             let [k1, k2, k3, k4] = &mut self.k;
-            self.plant.derivative(ts, x, u, k1);
+            match xdot {
+                Some(d) if s == 0 && d.len() == n => k1[..n].copy_from_slice(d),
+                _ => self.plant.derivative(ts, x, u, k1),
+            }
             for i in 0..n {
                 self.tmp[i] = x[i] + 0.5 * h * k1[i];
             }
@@ -214,9 +238,6 @@ impl Stepper for Rk4Stepper<'_> {
                 x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
             }
         }
-    }
-    fn derivative(&self, t: f64, x: &[f64], u: &[f64], xdot: &mut [f64]) {
-        self.plant.derivative(t, x, u, xdot);
     }
 }
 
@@ -990,7 +1011,7 @@ impl<'a> ClosedLoop<'a> {
             if step == steps {
                 break;
             }
-            self.stepper.step(t, &mut x_abs, &u_abs);
+            self.stepper.step_from(t, &mut x_abs, &u_abs, &xdot);
             u_prev.copy_from_slice(&u_cmd);
         }
         out.final_state = x.clone();

@@ -28,6 +28,39 @@ fn rk4_through_the_plant_trait_agrees_with_the_exact_zero_order_hold() {
     assert!(worst < 1e-9, "relative difference {worst:e}");
 }
 
+#[test]
+fn an_rk4_step_from_the_known_derivative_is_the_same_step() {
+    // The loop hands the stepper the derivative it evaluated for the recorder; starting the
+    // first stage from it must not change a bit, with one substep or several.
+    let m = model();
+    for substeps in [1, 3] {
+        let mut plain = Rk4Stepper::new(&m, DT, substeps).unwrap();
+        let mut reused = Rk4Stepper::new(&m, DT, substeps).unwrap();
+        let mut x1 = vec![0.01, -0.02, 0.005, 1.0, 0.01, -0.01, 0.05, 0.02, 0.0, 3.0];
+        let mut x2 = x1.clone();
+        let mut xdot = vec![0.0; 10];
+        for k in 0..500 {
+            let t = k as f64 * DT;
+            let u = [
+                0.01 * (t * 2.0).sin(),
+                -0.02,
+                0.015,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+            ];
+            plain.step(t, &mut x1, &u);
+            reused.derivative(t, &x2, &u, &mut xdot);
+            reused.step_from(t, &mut x2, &u, &xdot);
+            assert_eq!(x1, x2, "step {k}, {substeps} substeps");
+        }
+        // And the state moved: the comparison is not of two untouched vectors.
+        assert!(x1[3] != 1.0);
+    }
+}
+
 fn loop_with(stepper: Box<dyn Stepper + '_>, sensor_faults: Vec<SensorFault>) -> SimulationOutcome {
     let m = model();
     let c = identity(10);
