@@ -404,6 +404,11 @@ fn a_rare_event_estimate_is_checked_run_and_reported() {
     assert!(lo <= p && p <= hi && (0.0..=1.0).contains(&hi), "{e}");
     assert!(["reached", "levels_exhausted", "no_failure"].contains(&e["status"].as_str().unwrap()));
     assert!(out.join("margins.png").exists());
+    // The estimate's figure, a PNG of the declared size.
+    let png = std::fs::read(out.join("rare_event.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    assert_eq!(u32::from_be_bytes(png[16..20].try_into().unwrap()), 1000);
+    assert!(out.join("rare_event.svg").exists());
     // The same seed, the same estimate (the flights of a level run in parallel).
     let again = base.join("again");
     run_ok(

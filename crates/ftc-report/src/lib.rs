@@ -54,6 +54,7 @@ pub mod eigenvalues;
 pub mod figure;
 pub mod html;
 pub mod index;
+pub mod rare_event;
 pub mod simulation;
 pub mod summary;
 

@@ -8,6 +8,7 @@ use ftc_report::campaign::{
     render_flights, render_profile, render_profile_margins, render_search_progress,
     search_history_csv, FlightTrace,
 };
+use ftc_report::rare_event::render_rare_events;
 use montecarlo::campaign::CampaignSummary;
 use montecarlo::campaign::{merge_shards, run_campaign, trial_rng, Cell, Shard};
 use montecarlo::flight::{SwitchingCampaignSpec, SwitchingFlight};
@@ -169,11 +170,13 @@ pub fn run_checked(
             let started = std::time::Instant::now();
             let cells = estimate_campaign(flight, &plan, &s, spec)
                 .map_err(|e| FtcError::Input(format!("campaign.rare_event: {e}")))?;
-            rare_event = Some(RareEventReport::new(
-                spec,
-                cells,
-                started.elapsed().as_secs_f64(),
-            ));
+            let report = RareEventReport::new(spec, cells, started.elapsed().as_secs_f64());
+            files.extend(render_rare_events(
+                &report.cells,
+                &scenario.scenario.title,
+                out,
+            )?);
+            rare_event = Some(report);
         }
         summary = Some(s);
     }
