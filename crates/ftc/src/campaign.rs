@@ -12,7 +12,6 @@ use ftc_report::rare_event::render_rare_events;
 use montecarlo::campaign::CampaignSummary;
 use montecarlo::campaign::{merge_shards, run_campaign, trial_rng, Cell, Shard};
 use montecarlo::flight::{SwitchingCampaignSpec, SwitchingFlight};
-use montecarlo::rare_event::estimate_campaign;
 use montecarlo::search::{margins_by_cell, search_campaign, Replay};
 pub use montecarlo::study::{CampaignReport, FlightReport};
 use montecarlo::study::{CampaignStudy, RareEventReport, RecordedFlight, ReportSpec, SearchReport};
@@ -167,15 +166,10 @@ pub fn run_checked(
             )?);
         }
         if let (Some(spec), true) = (&scenario.campaign.rare_event, whole) {
-            let started = std::time::Instant::now();
-            let cells = estimate_campaign(flight, &plan, &s, spec)
+            let report = RareEventReport::estimate(flight, &plan, &s, spec)
                 .map_err(|e| FtcError::Input(format!("campaign.rare_event: {e}")))?;
-            let report = RareEventReport::new(spec, cells, started.elapsed().as_secs_f64());
-            files.extend(render_rare_events(
-                &report.cells,
-                &scenario.scenario.title,
-                out,
-            )?);
+            let title = &scenario.scenario.title;
+            files.extend(render_rare_events(&report.cells, title, out)?);
             rare_event = Some(report);
         }
         summary = Some(s);

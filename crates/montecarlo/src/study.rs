@@ -352,6 +352,19 @@ impl RareEventReport {
         }
     }
 
+    /// Estimates `spec`'s cells of the finished campaign `plan` (its `summary`) with
+    /// [`crate::rare_event::estimate_campaign`], timed.
+    pub fn estimate(
+        flight: &SwitchingFlight,
+        plan: &crate::campaign::CampaignPlan,
+        summary: &CampaignSummary,
+        spec: &RareEventSpec,
+    ) -> Result<Self, CampaignSearchError> {
+        let started = std::time::Instant::now();
+        let cells = crate::rare_event::estimate_campaign(flight, plan, summary, spec)?;
+        Ok(Self::new(spec, cells, started.elapsed().as_secs_f64()))
+    }
+
     /// One line per cell: the estimate, its interval and status, beside Monte Carlo's.
     pub fn lines(&self) -> Vec<String> {
         if self.cells.is_empty() {
