@@ -21,6 +21,14 @@
 //!    later if the input was too small, giving up `max_isolation_wait` after the detection. After a verdict, an estimate that stays more
 //!    than `escalation_margin` above the last verdict's for a whole window is a new
 //!    detection (a worsening fault, e.g. rudder 20 % then 80 %).
+//! 5. [`AdaptiveThreshold`] (optional): the levels grow with the size of the signals the
+//!    model mismatch scales with, `J_ij(t) = γ_i (T_ij + k_x s_x(t) + k_u s_u(t))`, `s_x`
+//!    and `s_u` first-order filtered weighted norms of the measured state and the commanded
+//!    input (deviations), `γ_i` a per-channel factor (1, or what a calibration set). The
+//!    residual of a linear observer on a plant that is not the model is
+//!    `α B_S⁺ C⁺ ∫ e^{-α(t-τ)} (Δf(x, u)) dτ`, and the mismatch `Δf` of a smooth plant about
+//!    its trim is bounded by a multiple of `|x| + |u|` near it: a fixed level either alarms
+//!    in every large transient or misses every fault in a quiet flight.
 
 use crate::FdiError;
 use serde::Serialize;
@@ -69,6 +77,105 @@ impl Default for DetectorSettings {
             escalation_margin: 0.1,
         }
     }
+}
+
+/// The part of the thresholds that follows the signals the model mismatch scales with:
+/// every level `T_ij` of channel `i` becomes `γ_i (T_ij + k_x s_x(t) + k_u s_u(t))` with
+/// `s_x = F[‖W_x x‖₂]`, `s_u = F[‖W_u u‖₂]`, `F` a first-order filter of time constant
+/// `time_constant` started at its first input, `x` the measured state and `u` the command
+/// held over the last step (deviations from the operating point).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AdaptiveThreshold {
+    /// `k_x` (residual unit per unit of `‖W_x x‖`), `>= 0`.
+    pub state_gain: f64,
+    /// `k_u` (residual unit per unit of `‖W_u u‖`), `>= 0`.
+    pub input_gain: f64,
+    /// Time constant (s) of the filter on both norms, `> 0`.
+    pub time_constant: f64,
+    /// `W_x` (diagonal, one per state the loop measures; empty: all ones).
+    pub state_weights: Vec<f64>,
+    /// `W_u` (diagonal, one per input; empty: all ones).
+    pub input_weights: Vec<f64>,
+}
+
+impl AdaptiveThreshold {
+    /// Checks the gains (finite, `>= 0`), the time constant (`> 0`) and the weights
+    /// (finite, `>= 0`).
+    pub fn check(&self) -> Result<(), FdiError> {
+        let bad = |name: String, value: f64, reason: &str| FdiError::InvalidParameter {
+            name,
+            value,
+            reason: reason.into(),
+        };
+        for (name, v) in [
+            ("adaptive.state_gain", self.state_gain),
+            ("adaptive.input_gain", self.input_gain),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(bad(name.into(), v, "must be finite and >= 0"));
+            }
+        }
+        if !(self.time_constant.is_finite() && self.time_constant > 0.0) {
+            return Err(bad(
+                "adaptive.time_constant".into(),
+                self.time_constant,
+                "must be > 0 s",
+            ));
+        }
+        for (what, w) in [
+            ("state_weights", &self.state_weights),
+            ("input_weights", &self.input_weights),
+        ] {
+            if let Some((k, &v)) = w.iter().enumerate().find(|(_, v)| !(v.is_finite() && **v >= 0.0)) {
+                return Err(bad(format!("adaptive.{what}[{k}]"), v, "must be finite and >= 0"));
+            }
+        }
+        Ok(())
+    }
+
+    /// `k_x ‖W_x x‖ + k_u ‖W_u u‖` of one sample (the allowance before the filter).
+    pub fn instantaneous(&self, x: &[f64], u: &[f64]) -> f64 {
+        self.state_gain * weighted_norm(&self.state_weights, x)
+            + self.input_gain * weighted_norm(&self.input_weights, u)
+    }
+}
+
+/// `‖W v‖₂` for a diagonal `W` (empty: the identity); entries of `v` beyond `W` are left
+/// out, so a plant with more states than the weights name is weighed on the leading ones.
+fn weighted_norm(w: &[f64], v: &[f64]) -> f64 {
+    if w.is_empty() {
+        v.iter().map(|a| a * a).sum::<f64>().sqrt()
+    } else {
+        w.iter().zip(v).map(|(w, a)| (w * a) * (w * a)).sum::<f64>().sqrt()
+    }
+}
+
+/// The filtered norms of an [`AdaptiveThreshold`] while a loop runs.
+#[derive(Debug, Clone)]
+struct AdaptiveState {
+    cfg: AdaptiveThreshold,
+    s_x: f64,
+    s_u: f64,
+    started: bool,
+}
+
+impl AdaptiveState {
+    fn allowance(&self) -> f64 {
+        self.cfg.state_gain * self.s_x + self.cfg.input_gain * self.s_u
+    }
+}
+
+/// The `q`-quantile (in `[0, 1]`) of `values` by linear interpolation between order
+/// statistics (`numpy.quantile`'s default); `None` for no values or a NaN among them.
+pub fn quantile(values: &[f64], q: f64) -> Option<f64> {
+    if values.is_empty() || !(0.0..=1.0).contains(&q) || values.iter().any(|v| v.is_nan()) {
+        return None;
+    }
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    let pos = q * (v.len() - 1) as f64;
+    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
+    Some(v[lo] + (pos - lo as f64) * (v[hi] - v[lo]))
 }
 
 /// (3.8) for one actuator, with hysteresis and persistence.
@@ -264,6 +371,11 @@ struct Channel {
     collecting: bool,
     last_verdict_eps: Option<f64>,
     escalating_since: Option<f64>,
+    /// `γ_i`: multiplies this channel's levels and its adaptive allowance (1 unless a
+    /// calibration scaled it).
+    scale: f64,
+    /// `max_t |r̄| / J_i1(t)` since the last reset: below 1 means no level-1 crossing.
+    peak_ratio: f64,
 }
 
 /// Threshold logic and intensity estimate for every monitored actuator.
@@ -274,6 +386,7 @@ pub struct FaultDetector {
     h: f64,
     channels: Vec<Channel>,
     started: bool,
+    adaptive: Option<AdaptiveState>,
 }
 
 impl FaultDetector {
@@ -362,6 +475,8 @@ impl FaultDetector {
                     collecting: false,
                     last_verdict_eps: None,
                     escalating_since: None,
+                    scale: 1.0,
+                    peak_ratio: 0.0,
                 })
             })
             .collect::<Result<Vec<_>, FdiError>>()?;
@@ -371,7 +486,102 @@ impl FaultDetector {
             h,
             channels,
             started: false,
+            adaptive: None,
         })
+    }
+
+    /// The same detector with the levels following the signals of `adaptive` (checked);
+    /// the loop then feeds them through [`Self::observe_signals`] before each update.
+    pub fn with_adaptive(mut self, adaptive: AdaptiveThreshold) -> Result<Self, FdiError> {
+        adaptive.check()?;
+        self.adaptive = Some(AdaptiveState {
+            cfg: adaptive,
+            s_x: 0.0,
+            s_u: 0.0,
+            started: false,
+        });
+        Ok(self)
+    }
+
+    /// The adaptive part of the thresholds, if any.
+    pub fn adaptive(&self) -> Option<&AdaptiveThreshold> {
+        self.adaptive.as_ref().map(|a| &a.cfg)
+    }
+
+    /// The actuator (input index) of each channel, in channel order.
+    pub fn channel_inputs(&self) -> impl Iterator<Item = usize> + '_ {
+        self.channels.iter().map(|c| c.input)
+    }
+
+    /// Multiplies channel `k`'s levels and adaptive allowance by `factor` (> 0, finite):
+    /// what a calibration from fault-free flights sets. Out-of-range `k` is refused.
+    pub fn scale_channel(&mut self, k: usize, factor: f64) -> Result<(), FdiError> {
+        if !(factor.is_finite() && factor > 0.0) {
+            return Err(FdiError::InvalidParameter {
+                name: format!("threshold scale of channel {k}"),
+                value: factor,
+                reason: "must be finite and > 0".into(),
+            });
+        }
+        let n = self.channels.len();
+        let c = self.channels.get_mut(k).ok_or(FdiError::InvalidParameter {
+            name: "channel".into(),
+            value: k as f64,
+            reason: format!("the detector has {n} channels"),
+        })?;
+        c.scale *= factor;
+        for t in &mut c.logic.cfg.levels {
+            *t *= factor;
+        }
+        Ok(())
+    }
+
+    /// `γ_i` of each channel (1 unless [`Self::scale_channel`] changed it).
+    pub fn channel_scales(&self, out: &mut [f64]) {
+        for (o, c) in out.iter_mut().zip(&self.channels) {
+            *o = c.scale;
+        }
+    }
+
+    /// Channel `k`'s levels as they stand (scaled), without the adaptive part.
+    pub fn channel_levels(&self, k: usize) -> Option<&[f64]> {
+        self.channels.get(k).map(|c| c.logic.cfg.levels.as_slice())
+    }
+
+    /// `max_t |r̄_i(t)| / J_i1(t)` per channel since the last reset: the largest fraction of
+    /// its lowest (adaptive) level the filtered residual reached (persistence not counted).
+    pub fn peak_ratios(&self, out: &mut [f64]) {
+        for (o, c) in out.iter_mut().zip(&self.channels) {
+            *o = c.peak_ratio;
+        }
+    }
+
+    /// The lowest level of each channel at the last update, adaptive part included.
+    pub fn current_thresholds(&self, out: &mut [f64]) {
+        let a = self.adaptive.as_ref().map_or(0.0, AdaptiveState::allowance);
+        for (o, c) in out.iter_mut().zip(&self.channels) {
+            *o = c.logic.cfg.levels[0] + c.scale * a;
+        }
+    }
+
+    /// Feeds the adaptive thresholds' signals of the coming [`Self::update`]: `x` the
+    /// measured state, `u` the command held over the step that ended there (deviations).
+    /// Does nothing without [`Self::with_adaptive`]; allocation-free.
+    pub fn observe_signals(&mut self, x: &[f64], u: &[f64]) {
+        let h = self.h;
+        if let Some(a) = &mut self.adaptive {
+            let nx = weighted_norm(&a.cfg.state_weights, x);
+            let nu = weighted_norm(&a.cfg.input_weights, u);
+            if a.started {
+                let f = (-h / a.cfg.time_constant).exp();
+                a.s_x = f * a.s_x + (1.0 - f) * nx;
+                a.s_u = f * a.s_u + (1.0 - f) * nu;
+            } else {
+                a.s_x = nx;
+                a.s_u = nu;
+                a.started = true;
+            }
+        }
     }
 
     /// Filtered residuals `r̄`, one per channel.
@@ -404,6 +614,7 @@ impl FaultDetector {
         let a_filter = if tau > 0.0 { (-h / tau).exp() } else { 0.0 };
         let first = !self.started;
         self.started = true;
+        let adaptive_allowance = self.adaptive.as_ref().map_or(0.0, AdaptiveState::allowance);
         for (k, c) in self.channels.iter_mut().enumerate() {
             let u = u_commanded.get(c.input).copied().unwrap_or(0.0);
             if first {
@@ -414,7 +625,14 @@ impl FaultDetector {
                 c.r_filtered = a_filter * c.r_filtered + (1.0 - a_filter) * r[k];
             }
             c.estimator.push(r[k], c.u_alpha);
-            let level = c.logic.update(t, c.r_filtered.abs());
+            // |r̄| >= γ (T_j + a) is |r̄| - γ a >= γ T_j: the logic sees the excess over the
+            // mismatch allowance.
+            let allowance = c.scale * adaptive_allowance;
+            let magnitude = c.r_filtered.abs();
+            c.peak_ratio = c
+                .peak_ratio
+                .max(magnitude / (c.logic.cfg.levels[0] + allowance));
+            let level = c.logic.update(t, magnitude - allowance);
             if level > c.max_level {
                 c.max_level = level;
                 let d = Detection {
@@ -502,6 +720,12 @@ impl FaultDetector {
             c.collecting = false;
             c.last_verdict_eps = None;
             c.escalating_since = None;
+            c.peak_ratio = 0.0;
+        }
+        if let Some(a) = &mut self.adaptive {
+            a.s_x = 0.0;
+            a.s_u = 0.0;
+            a.started = false;
         }
     }
 }
@@ -533,6 +757,128 @@ mod tests {
             persistence: 0.0
         })
         .is_err());
+    }
+
+    /// A residual ramp `r = ρ t` on one channel with `T = 0.01`, `k_x = 0.5`, `τ = 1 s`
+    /// and a state norm stepping from 0 to 0.1: the first sample at or after the root of
+    /// `ρ t = γ (T + k_x c (1 - e^{-t/τ}))` (scipy's brentq,
+    /// `tests/data/adaptive_threshold.py`: 0.706760576225 s for γ = 1, 2.172130835586 s
+    /// for γ = 2) is the detection.
+    fn ramp_detection(gamma: f64) -> (f64, FaultDetector) {
+        let h = 1e-3;
+        let mut d = FaultDetector::new(
+            &[0],
+            vec![ThresholdLevels {
+                levels: vec![0.01],
+                release_ratio: 0.5,
+                persistence: 0.0,
+            }],
+            DetectorSettings {
+                filter_time_constant: 0.0,
+                ..DetectorSettings::default()
+            },
+            10.0,
+            h,
+        )
+        .unwrap()
+        .with_adaptive(AdaptiveThreshold {
+            state_gain: 0.5,
+            input_gain: 0.0,
+            time_constant: 1.0,
+            state_weights: vec![],
+            input_weights: vec![],
+        })
+        .unwrap();
+        if gamma != 1.0 {
+            d.scale_channel(0, gamma).unwrap();
+        }
+        let mut ev = DetectorEvents::default();
+        for k in 0..10_000 {
+            let t = k as f64 * h;
+            // Norm 0.1 from the second sample on: (0.06, 0.08) has norm 0.1.
+            let x = if k == 0 { [0.0, 0.0] } else { [0.06, 0.08] };
+            d.observe_signals(&x, &[0.0]);
+            d.update(t, &[0.05 * t], &[0.0], &mut ev);
+            if let Some(det) = ev.detections.first() {
+                return (det.time, d);
+            }
+        }
+        panic!("no detection");
+    }
+
+    #[test]
+    fn adaptive_threshold_delays_a_ramp_to_the_closed_form_crossing() {
+        let (t, d) = ramp_detection(1.0);
+        // First multiple of 1 ms at or after 0.706760576225 s.
+        assert!((t - 0.707).abs() < 1e-9, "{t}");
+        let mut thr = [0.0];
+        d.current_thresholds(&mut thr);
+        let expect = 0.01 + 0.5 * 0.1 * (1.0 - (-0.707f64).exp());
+        assert!((thr[0] - expect).abs() < 1e-12, "{} vs {expect}", thr[0]);
+        let mut peak = [0.0];
+        d.peak_ratios(&mut peak);
+        assert!(peak[0] >= 1.0 && peak[0] < 1.001, "{}", peak[0]);
+        // A calibration factor scales levels and allowance together.
+        let (t2, d2) = ramp_detection(2.0);
+        assert!((t2 - 2.173).abs() < 1e-9, "{t2}");
+        assert_eq!(d2.channel_levels(0), Some(&[0.02][..]));
+        // Reset forgets the filtered norms: the run repeats.
+        let mut d3 = d2.clone();
+        d3.reset();
+        let mut p = [1.0];
+        d3.peak_ratios(&mut p);
+        assert_eq!(p[0], 0.0);
+    }
+
+    #[test]
+    fn adaptive_settings_are_checked() {
+        let ok = AdaptiveThreshold {
+            state_gain: 1.0,
+            input_gain: 0.0,
+            time_constant: 1.0,
+            state_weights: vec![1.0, 0.5],
+            input_weights: vec![],
+        };
+        assert!(ok.check().is_ok());
+        // ‖diag(1, 0.5) (3, 8)‖ = 5.
+        assert!((ok.instantaneous(&[3.0, 8.0], &[7.0]) - 5.0).abs() < 1e-15);
+        for bad in [
+            AdaptiveThreshold {
+                state_gain: -1.0,
+                ..ok.clone()
+            },
+            AdaptiveThreshold {
+                time_constant: 0.0,
+                ..ok.clone()
+            },
+            AdaptiveThreshold {
+                state_weights: vec![f64::NAN],
+                ..ok.clone()
+            },
+        ] {
+            assert!(bad.check().is_err(), "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn quantile_matches_numpy_on_a_known_sample() {
+        // numpy.quantile (linear), tests/data/adaptive_threshold.py.
+        let v = [
+            0.31, 0.07, 0.92, 0.55, 0.18, 0.74, 0.44, 0.66, 0.29, 0.83, 0.12,
+        ];
+        for (q, want) in [
+            (0.0, 0.07),
+            (0.5, 0.44),
+            (0.9, 0.83),
+            (0.95, 0.875),
+            (1.0, 0.92),
+        ] {
+            let got = quantile(&v, q).unwrap();
+            assert!((got - want).abs() < 1e-15, "q{q}: {got} vs {want}");
+        }
+        assert_eq!(quantile(&[], 0.5), None);
+        assert_eq!(quantile(&[1.0, f64::NAN], 0.5), None);
+        assert_eq!(quantile(&[1.0], 1.5), None);
     }
 
     #[test]

@@ -85,8 +85,8 @@ pub mod simulation;
 pub mod supervisor;
 
 pub use detection::{
-    Detection, DetectorEvents, DetectorSettings, FaultDetector, IntensityEstimator,
-    IsolationVerdict, ThresholdLevels, ThresholdLogic,
+    quantile, AdaptiveThreshold, Detection, DetectorEvents, DetectorSettings, FaultDetector,
+    IntensityEstimator, IsolationVerdict, ThresholdLevels, ThresholdLogic,
 };
 pub use faults::FaultSequence;
 pub use oracle::{Declaration, OracleFdi};
@@ -97,7 +97,7 @@ pub use sim::{
     Rk4Stepper, Sample, SimulationOutcome, Stepper, StopReason, TimeSeries, Tracking, ZohStepper,
 };
 pub use supervisor::{
-    BankedGain, ControllerBank, DesignedFor, ImproperSwitch, Selection, Supervisor,
+    BankedGain, ControllerBank, DesignedFor, GroupTarget, ImproperSwitch, Selection, Supervisor,
     SupervisorConfig, SwitchEvent,
 };
 

@@ -774,6 +774,15 @@ impl<'a> ClosedLoop<'a> {
         }
     }
 
+    /// The observer's detector (`None` with an oracle FDI); after a run it holds that run's
+    /// peak residual ratios ([`FaultDetector::peak_ratios`]).
+    pub fn detector(&self) -> Option<&FaultDetector> {
+        match &self.fdi {
+            Fdi::Observer { detector, .. } => Some(detector),
+            Fdi::Oracle { .. } => None,
+        }
+    }
+
     /// Runs from `x0` for `duration`; every part is reset first, so a loop can run again.
     pub fn run<R: Rng + ?Sized, Rec: Recorder + ?Sized>(
         &mut self,
@@ -874,6 +883,12 @@ impl<'a> ClosedLoop<'a> {
                         residual.start(&y, &mut r);
                     } else {
                         residual.update(dt, &u_prev, &y, &mut r);
+                    }
+                    if detector.adaptive().is_some() {
+                        // The adaptive levels follow this sample's measured state and the
+                        // command held over the step that ended here.
+                        residual.measured_state(&y, &mut x_meas);
+                        detector.observe_signals(&x_meas, &u_prev);
                     }
                     detector.update(t, &r, &u_prev, &mut events);
                 }

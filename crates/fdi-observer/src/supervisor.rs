@@ -330,6 +330,21 @@ pub struct SupervisorConfig {
     /// it (the Monte Carlo of Section 5.5 flies a cell's controller, the nominal one
     /// included, and switches improperly with a given probability).
     pub fixed_target: Option<usize>,
+    /// Gains for actuators the residuals cannot tell apart: once a verdict names one of a
+    /// group's `inputs`, decisions go to its `controller` instead of the selection or
+    /// [`Self::fixed_target`] (the first group that matches, in order).
+    pub group_targets: Vec<GroupTarget>,
+}
+
+/// A gain designed for a group of actuators whose B columns are nearly parallel (the
+/// elevator and the stabilizer of Appendix B): a verdict on any of them may be a fault on
+/// either, so the supervisor switches to a gain that tolerates both.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GroupTarget {
+    /// The group's actuators (input indices, 0-based).
+    pub inputs: Vec<usize>,
+    /// The bank index of the gain designed for all of them.
+    pub controller: usize,
 }
 
 /// Sample times are `k dt`, rounded: a time within this of a sample counts as at it.
@@ -396,6 +411,14 @@ impl Supervisor {
                     bank.len()
                 )));
             }
+        }
+        if let Some(g) = config.group_targets.iter().find(|g| g.controller >= bank.len()) {
+            return Err(FdiError::Bank(format!(
+                "the group target of inputs {:?} is controller {} but the bank has {}",
+                g.inputs,
+                g.controller,
+                bank.len()
+            )));
         }
         for s in &config.improper {
             if s.controller >= bank.len() {
@@ -465,12 +488,21 @@ impl Supervisor {
             }
         }
         if changed {
-            let sel = match self.config.fixed_target {
-                Some(index) => Selection {
+            let group = self.config.group_targets.iter().find(|g| {
+                self.known
+                    .iter()
+                    .any(|(input, _)| g.inputs.contains(input))
+            });
+            let sel = match (group, self.config.fixed_target) {
+                (Some(g), _) => Selection {
+                    index: g.controller,
+                    covered: true,
+                },
+                (None, Some(index)) => Selection {
                     index,
                     covered: true,
                 },
-                None => bank.select(&self.known, self.config.level_tolerance),
+                (None, None) => bank.select(&self.known, self.config.level_tolerance),
             };
             // Compare with what the logic last commanded, not with what an injected improper
             // switch put in the loop: the logic does not know it was misrouted.
@@ -618,6 +650,7 @@ mod tests {
                 controller: 4,
             }],
             fixed_target: None,
+            group_targets: Vec::new(),
         };
         let mut s = Supervisor::new(&b, cfg).unwrap();
         s.notify(verdict(2, 10.0, 0.18));

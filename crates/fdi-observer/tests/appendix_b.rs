@@ -556,6 +556,7 @@ fn delays_and_an_improper_switch_show_in_the_switch_record() {
             controller: wrong,
         }],
         fixed_target: None,
+        group_targets: Vec::new(),
     };
     let run = run_with(
         &m,

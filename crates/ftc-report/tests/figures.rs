@@ -214,6 +214,7 @@ fn the_profile_marks_unstable_and_unsafe_cells_and_shortens_the_controller_names
             cell(0.9, "elevator_90", [4, 0, 0]),
         ],
         fdi: None,
+        fdi_levels: None,
         seconds: 0.0,
     };
     let files = ftc_report::campaign::render_profile(&summary, "Figure 5.7", &dir).unwrap();

@@ -196,6 +196,7 @@ pub fn run_checked(
         rare_event,
         margin,
         bank: flight.spectra.clone(),
+        observer_calibration: flight.calibration.clone(),
         files,
     })
 }
@@ -315,6 +316,7 @@ pub fn merge(path: &Path, out: &Path, shards: &[PathBuf]) -> Result<CampaignRepo
         rare_event: None,
         margin: None,
         bank: flight.spectra.clone(),
+        observer_calibration: flight.calibration.clone(),
         files,
     })
 }

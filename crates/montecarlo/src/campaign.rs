@@ -307,6 +307,13 @@ pub struct FdiRecord {
     pub false_alarm: bool,
     /// When the first switch took effect, s (none: the nominal gain flew throughout).
     pub switch_time: Option<f64>,
+    /// With `group_gains`: the gain the first switch put in the loop (a group's gain is
+    /// named `elevator_30+stabilizer_30`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub switched_to: Option<String>,
+    /// The first switch went to a group's gain.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub group_switch: bool,
 }
 
 /// One line of `trials.jsonl`.
@@ -384,6 +391,35 @@ pub struct CellFdi {
     pub detection_delay: Option<DelayStats>,
 }
 
+/// What the FDI did over every flight of one fault level (all controllers together): the
+/// false-alarm rate and the detection rate with their Clopper-Pearson intervals, the
+/// detection delays, the switches to a group's gain.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LevelFdi {
+    /// The fault level (loss of effectiveness, 0..1; 0: fault-free).
+    pub fault: f64,
+    /// Flights of the level with an FDI record.
+    pub flights: u64,
+    /// Flights with a threshold crossing before the onset (or any, without a fault).
+    pub false_alarms: u64,
+    /// `false_alarms / flights`.
+    pub false_alarm_rate: f64,
+    /// Clopper-Pearson interval of that rate at the summary's confidence.
+    pub false_alarm_interval: Interval,
+    /// Faulty flights detected at or after the onset.
+    pub detected: u64,
+    /// Faulty flights never detected at or after the onset.
+    pub missed: u64,
+    /// `detected / flights` for a faulty level (none for the fault-free one).
+    pub detection_rate: Option<f64>,
+    /// Its Clopper-Pearson interval.
+    pub detection_interval: Option<Interval>,
+    /// Detection delay over the detected flights, s.
+    pub detection_delay: Option<DelayStats>,
+    /// Flights whose first switch went to a group's gain (`group_gains`).
+    pub group_switches: u64,
+}
+
 /// A distribution of delays: its range, quartiles, 90th percentile and mean.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct DelayStats {
@@ -453,6 +489,9 @@ pub struct CampaignSummary {
     /// records of, in profile order).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fdi: Option<Vec<CellFdi>>,
+    /// The same per fault level, every controller together, with the rates' intervals.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fdi_levels: Option<Vec<LevelFdi>>,
     /// Wall-clock seconds of this run (the only field that differs between identical runs).
     pub seconds: f64,
 }
@@ -1084,6 +1123,8 @@ fn summarize(
     let mut worst: Vec<Option<(f64, u64)>> = vec![None; plan.cells.len()];
     let mut fdi: Vec<Option<CellFdi>> = vec![None; plan.cells.len()];
     let mut delays: Vec<Vec<f64>> = vec![Vec::new(); plan.cells.len()];
+    // Per fault level, in the order the plan's cells first name them.
+    let mut levels: Vec<(f64, [u64; 5], Vec<f64>)> = Vec::new();
     // Entries are sorted by index, so the strict `<` keeps the first trial of a tie.
     for e in entries {
         if let Some(w) = worst.get_mut(e.cell as usize) {
@@ -1104,7 +1145,27 @@ fn summarize(
             });
             c.flights += 1;
             c.false_alarms += u64::from(record.false_alarm);
-            let faulty = plan.cells[e.cell as usize].fault > 0.0;
+            let fault = plan.cells[e.cell as usize].fault;
+            let faulty = fault > 0.0;
+            let k = match levels.iter().position(|(f, _, _)| *f == fault) {
+                Some(k) => k,
+                None => {
+                    levels.push((fault, [0; 5], Vec::new()));
+                    levels.len() - 1
+                }
+            };
+            let (_, n, d) = &mut levels[k];
+            n[0] += 1;
+            n[1] += u64::from(record.false_alarm);
+            n[4] += u64::from(record.group_switch);
+            match record.detection_delay {
+                Some(delay) => {
+                    n[2] += 1;
+                    d.push(delay);
+                }
+                None if faulty => n[3] += 1,
+                None => {}
+            }
             match record.detection_delay {
                 Some(d) => {
                     c.detected += 1;
@@ -1183,6 +1244,33 @@ fn summarize(
         fdi: {
             let cells: Vec<CellFdi> = fdi.into_iter().flatten().collect();
             (!cells.is_empty()).then_some(cells)
+        },
+        fdi_levels: {
+            levels.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let interval = |k: u64, n: u64| {
+                clopper_pearson(k, n, confidence).unwrap_or(Interval {
+                    lower: 0.0,
+                    upper: 1.0,
+                    confidence,
+                })
+            };
+            let v: Vec<LevelFdi> = levels
+                .into_iter()
+                .map(|(fault, n, d)| LevelFdi {
+                    fault,
+                    flights: n[0],
+                    false_alarms: n[1],
+                    false_alarm_rate: n[1] as f64 / n[0] as f64,
+                    false_alarm_interval: interval(n[1], n[0]),
+                    detected: n[2],
+                    missed: n[3],
+                    detection_rate: (fault > 0.0).then(|| n[2] as f64 / n[0] as f64),
+                    detection_interval: (fault > 0.0).then(|| interval(n[2], n[0])),
+                    detection_delay: DelayStats::of(&d),
+                    group_switches: n[4],
+                })
+                .collect();
+            (!v.is_empty()).then_some(v)
         },
         seconds,
     }

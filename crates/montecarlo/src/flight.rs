@@ -18,6 +18,7 @@
 //! ([`SupervisorConfig::fixed_target`]) `S_d` later, or improperly to another.
 
 use crate::campaign::{
+    trial_rng,
     text_fingerprint, CampaignError, CampaignPlan, Cell, FdiRecord, TrialOutcome,
 };
 use crate::judge::{Continue, JudgeError, JudgeSettings, TrialJudge};
@@ -29,7 +30,7 @@ use fdi_observer::simulation::spec::FdiSection;
 use fdi_observer::simulation::{fdi_from, SimulationError};
 use fdi_observer::{
     BankedGain, ClosedLoop, ControllerBank, Declaration, FaultDetector, FaultSequence, FdiError,
-    ImproperSwitch, LoopSettings, OracleFdi, Recorder, ResidualGenerator, Rk4Stepper, Sample,
+    GroupTarget, ImproperSwitch, LoopSettings, OracleFdi, Recorder, ResidualGenerator, Rk4Stepper, Sample,
     SensorModel, SimulationOutcome, Stepper, StopReason, SupervisorConfig, ZohStepper,
 };
 use ftc_core::fault::ActuatorFault;
@@ -164,6 +165,77 @@ struct Observer {
     /// included), for naming what an isolation found.
     groups: Vec<Vec<usize>>,
     input_names: Vec<String>,
+    /// `group_gains`: per group of a monitored channel (more than one actuator), its
+    /// inputs and the bank index (in `controllers`) of its gain at each controller level.
+    group_gains: Vec<(Vec<usize>, Vec<usize>)>,
+    /// Every gain name of the loop's bank (the cells' gains, then the group gains).
+    gain_names: Vec<String>,
+}
+
+/// Calibration flights fly on `trial_rng(seed, CALIBRATION_STREAM + i)`: above every trial
+/// stream (at most 10^6 trials) and every rare-event stream (below 2^53), so that they never
+/// share random numbers with the campaign.
+pub const CALIBRATION_STREAM: u64 = 1 << 63;
+
+/// What `[campaign.observer] calibrate` set, per monitored channel.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ObserverCalibration {
+    /// Fault-free flights flown (nominal gain, the campaign's initial deviations).
+    pub flights: u64,
+    /// The quantile of the peak ratios the thresholds clear.
+    pub quantile: f64,
+    /// The relative clearance above it.
+    pub margin: f64,
+    /// The streams: `trial_rng(seed, first_stream + i)` for flight `i`.
+    pub first_stream: u64,
+    /// One entry per channel, in `channels` order.
+    pub channels: Vec<ChannelCalibration>,
+}
+
+/// One channel's calibration.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ChannelCalibration {
+    /// The channel's actuator.
+    pub channel: String,
+    /// The `quantile` of `max_t |r̄| / J` over the flights, with the section's thresholds.
+    pub peak_ratio_quantile: f64,
+    /// The largest of those peaks.
+    pub peak_ratio_max: f64,
+    /// `γ = (1 + margin) peak_ratio_quantile`: what the levels and the adaptive gains were
+    /// multiplied by.
+    pub factor: f64,
+    /// The calibrated levels.
+    pub levels: Vec<f64>,
+    /// The calibrated `γ k_x` and `γ k_u` (none without an adaptive threshold).
+    pub state_gain: Option<f64>,
+    /// See `state_gain`.
+    pub input_gain: Option<f64>,
+}
+
+impl ObserverCalibration {
+    /// One line per channel.
+    pub fn lines(&self) -> Vec<String> {
+        self.channels
+            .iter()
+            .map(|c| {
+                let adaptive = match (c.state_gain, c.input_gain) {
+                    (Some(kx), Some(ku)) => format!(", k_x {kx:.3e}, k_u {ku:.3e}"),
+                    _ => String::new(),
+                };
+                format!(
+                    "calibrated {} on {} fault-free flights: q{:.0} peak ratio {:.3} (max {:.3}), thresholds x {:.3} -> levels {:?}{}",
+                    c.channel,
+                    self.flights,
+                    self.quantile * 100.0,
+                    c.peak_ratio_quantile,
+                    c.peak_ratio_max,
+                    c.factor,
+                    c.levels,
+                    adaptive
+                )
+            })
+            .collect()
+    }
 }
 
 /// Two B0 columns whose 2-column condition number (of the columns scaled to unit length)
@@ -302,6 +374,22 @@ pub enum FlightError {
     /// `[campaign.observer]` was refused by the simulation's `[fdi]` checks.
     #[error("campaign.observer: {0}")]
     ObserverSection(#[source] SimulationError),
+    /// `group_gains`: Theorem 3 refused the gain for a group at a level.
+    #[error("campaign.observer.group_gains: the gain {name} for {group} at loss {level} could not be designed: {source}")]
+    GroupDesign {
+        /// The group (`elevator+stabilizer`).
+        group: String,
+        /// The controller level, a loss of effectiveness of every member.
+        level: f64,
+        /// The gain's name.
+        name: String,
+        /// What Theorem 3 reported.
+        #[source]
+        source: fdi_observer::DesignFailure,
+    },
+    /// `calibrate` could not set a channel's thresholds.
+    #[error("campaign.observer.calibrate: {0}")]
+    Calibration(String),
     /// The work estimated before anything is built exceeds a bound.
     #[error("{what}: {estimate} is more than the {limit} a campaign may take")]
     TooMuchWork {
@@ -357,9 +445,11 @@ pub struct SwitchingFlight {
     /// The nominal LQR first, then one Theorem 2 gain per design level (`u = K x` on the ten
     /// thesis states, deviations from trim).
     pub bank: Vec<BankedGain>,
-    /// The same gains as the loop's bank (checked once).
+    /// The same gains as the loop's bank (checked once), then the group gains.
     controllers: ControllerBank,
     observer: Option<Observer>,
+    /// What `[campaign.observer] calibrate` set (none without it).
+    pub calibration: Option<ObserverCalibration>,
     plant: DeviationPlant<ActuatedB747>,
     /// The Appendix B uncertainty model, for [`PlantKind::LinearUncertain`].
     uncertain: Option<NormBoundedModel>,
@@ -479,11 +569,18 @@ impl SwitchingFlight {
             PlantKind::NonlinearB747 => point.u.to_vec(),
             PlantKind::LinearUncertain => vec![0.0; point.u.len()],
         };
-        let controllers = ControllerBank::new(bank.clone(), N_STATES, plant.input_dim())?;
-        let observer = match spec.fdi {
+        let mut observer = match spec.fdi {
             FdiMode::Oracle => None,
             FdiMode::Observer => Some(observer(&spec, &model)?),
         };
+        let mut loop_gains = bank.clone();
+        if let Some(o) = observer.as_mut() {
+            if spec.observer.as_ref().is_some_and(|s| s.group_gains) {
+                o.group_gains = group_gains(&spec, &model, o, &q, &r, &mut loop_gains)?;
+            }
+            o.gain_names = loop_gains.iter().map(|g| g.name.clone()).collect();
+        }
+        let controllers = ControllerBank::new(loop_gains, N_STATES, plant.input_dim())?;
         let spectra = match &uncertain {
             None => bank_spectra_at_trim(&plant, &bank)?,
             Some(m) => {
@@ -503,19 +600,101 @@ impl SwitchingFlight {
                 )?
             }
         };
-        Ok(Self {
+        Self {
             spec,
             actuator_index,
             input_names,
             bank,
             controllers,
             observer,
+            calibration: None,
             plant,
             uncertain,
             x_trim: point.x.to_vec(),
             u_trim,
             spectra,
-        })
+        }
+        .calibrated()
+    }
+
+    /// `[campaign.observer] calibrate`: flies the fault-free flights and scales each
+    /// channel's thresholds (identity without it).
+    fn calibrated(mut self) -> Result<Self, FlightError> {
+        use rayon::prelude::*;
+        let Some(cal) = self.spec.observer.as_ref().and_then(|o| o.calibrate.clone()) else {
+            return Ok(self);
+        };
+        if cal.flights == 0 || cal.flights > 100_000 {
+            return Err(FlightError::Calibration(format!(
+                "flights = {}: must be in [1, 100000]",
+                cal.flights
+            )));
+        }
+        if !(cal.quantile > 0.0 && cal.quantile <= 1.0) {
+            return Err(FlightError::Calibration(format!(
+                "quantile = {}: must be in (0, 1]",
+                cal.quantile
+            )));
+        }
+        if !(cal.margin.is_finite() && cal.margin >= 0.0) {
+            return Err(FlightError::Calibration(format!(
+                "margin = {}: must be finite and >= 0",
+                cal.margin
+            )));
+        }
+        let cell = Cell {
+            fault: 0.0,
+            controller: self.bank[0].name.clone(),
+        };
+        let seed = self.spec.seed;
+        // In order whatever the threads: the calibration is a function of the seed.
+        let peaks: Vec<Vec<f64>> = (0..cal.flights)
+            .into_par_iter()
+            .map(|i| {
+                let mut rng = trial_rng(seed, CALIBRATION_STREAM + i);
+                self.fly_inner(&cell, &mut rng, &BTreeMap::new(), &mut |_| {})
+                    .map(|(_, p)| p)
+            })
+            .collect::<Result<_, _>>()?;
+        let Some(o) = self.observer.as_mut() else {
+            return Err(FlightError::Calibration(
+                "needs fdi = \"observer\"".into(),
+            ));
+        };
+        let inputs: Vec<usize> = o.detector.channel_inputs().collect();
+        let adaptive = o.detector.adaptive().cloned();
+        let mut channels = Vec::with_capacity(inputs.len());
+        for (k, &input) in inputs.iter().enumerate() {
+            let values: Vec<f64> = peaks.iter().map(|p| p[k]).collect();
+            let name = o.input_names[input].clone();
+            let q = fdi_observer::quantile(&values, cal.quantile).unwrap_or(f64::NAN);
+            let max = values.iter().copied().fold(0.0, f64::max);
+            let factor = (1.0 + cal.margin) * q;
+            if !(factor.is_finite() && factor > 0.0) {
+                return Err(FlightError::Calibration(format!(
+                    "channel {name}: the q{} peak ratio of the fault-free flights is {q:e} (max {max:e}); a threshold cannot be set from it",
+                    cal.quantile
+                )));
+            }
+            o.detector.scale_channel(k, factor)?;
+            channels.push(ChannelCalibration {
+                channel: name,
+                peak_ratio_quantile: q,
+                peak_ratio_max: max,
+                factor,
+                levels: o.detector.channel_levels(k).unwrap_or(&[]).to_vec(),
+                state_gain: adaptive.as_ref().map(|a| a.state_gain * factor),
+                input_gain: adaptive.as_ref().map(|a| a.input_gain * factor),
+            });
+        }
+        self.calibration = Some(ObserverCalibration {
+            flights: cal.flights,
+            quantile: cal.quantile,
+            margin: cal.margin,
+            first_stream: CALIBRATION_STREAM,
+            channels,
+        });
+        Ok(self)
     }
 
     /// The model the bank was designed on.
@@ -554,13 +733,21 @@ impl SwitchingFlight {
         let mut spec = self.spec.clone();
         spec.search = None;
         spec.rare_event = None;
-        let experiment = serde_json::json!({
+        let mut experiment = serde_json::json!({
             "spec": spec,
             "design_model_fnv1a": text_fingerprint(self.design_model().toml()),
             "aircraft_data_fnv1a": text_fingerprint(b747_dynamics::data::B747_TOML),
             "trim": { "x": self.x_trim, "u": self.u_trim },
             "bank": bank,
         });
+        // The calibrated thresholds decide every trial's FDI: part of the experiment (absent
+        // without a calibration, so that other campaigns keep their fingerprints).
+        if let (Some(c), Some(map)) = (&self.calibration, experiment.as_object_mut()) {
+            map.insert(
+                "observer_calibration".into(),
+                serde_json::to_value(c).unwrap_or_default(),
+            );
+        }
         let mut plan = CampaignPlan::new(name, self.spec.seed, cells, self.spec.trials_per_cell);
         plan.experiment = experiment;
         plan.drawn_ranges = self.drawn_ranges();
@@ -654,6 +841,18 @@ impl SwitchingFlight {
         pins: &BTreeMap<String, f64>,
         observe: &mut dyn FnMut(&FlightSample<'_>),
     ) -> Result<TrialOutcome, FlightError> {
+        self.fly_inner(cell, rng, pins, observe).map(|(o, _)| o)
+    }
+
+    /// [`SwitchingFlight::fly_pinned`], and the observer's peak residual ratios per channel
+    /// (empty for the oracle), which a calibration sets the thresholds from.
+    fn fly_inner(
+        &self,
+        cell: &Cell,
+        rng: &mut ChaCha8Rng,
+        pins: &BTreeMap<String, f64>,
+        observe: &mut dyn FnMut(&FlightSample<'_>),
+    ) -> Result<(TrialOutcome, Vec<f64>), FlightError> {
         let spec = &self.spec;
         let target = self
             .bank
@@ -791,6 +990,19 @@ impl SwitchingFlight {
             } else {
                 Vec::new()
             },
+            // A group isolation goes to the group's gain at the cell's level (the nominal
+            // cell flies the nominal gain whatever is isolated).
+            group_targets: match (&self.observer, target) {
+                (Some(o), level @ 1..) => o
+                    .group_gains
+                    .iter()
+                    .map(|(inputs, gains)| GroupTarget {
+                        inputs: inputs.clone(),
+                        controller: gains[level - 1],
+                    })
+                    .collect(),
+                _ => Vec::new(),
+            },
             ..SupervisorConfig::default()
         };
         let settings = LoopSettings {
@@ -867,6 +1079,11 @@ impl SwitchingFlight {
             stop: false,
         };
         let outcome = cl.run(rng, &mut judged)?;
+        let peaks = cl.detector().map_or_else(Vec::new, |d| {
+            let mut p = vec![0.0; d.channel_inputs().count()];
+            d.peak_ratios(&mut p);
+            p
+        });
         if let Some(e) = judged.error {
             return Err(e.into());
         }
@@ -894,11 +1111,14 @@ impl SwitchingFlight {
         if let Some(d) = templated {
             drawn.extend(d.values);
         }
-        Ok(TrialOutcome {
-            verdict: judge.verdict(),
-            drawn,
-            fdi,
-        })
+        Ok((
+            TrialOutcome {
+                verdict: judge.verdict(),
+                drawn,
+                fdi,
+            },
+            peaks,
+        ))
     }
 }
 
@@ -943,7 +1163,74 @@ fn observer(spec: &SwitchingCampaignSpec, model: &LinearModel) -> Result<Observe
         detector,
         groups,
         input_names: model.inputs.iter().map(|i| i.name.clone()).collect(),
+        group_gains: Vec::new(),
+        gain_names: Vec::new(),
     })
+}
+
+/// `group_gains`: for each group of actuators a monitored channel belongs to (more than
+/// one), a Theorem 3 gain tolerating the loss of every member at each controller level,
+/// appended to `gains`; returns each group with its gains' indices. Refused, with Theorem
+/// 3's numbers, when a level cannot be designed.
+fn group_gains(
+    spec: &SwitchingCampaignSpec,
+    model: &LinearModel,
+    o: &Observer,
+    q: &Mat<f64>,
+    r: &Mat<f64>,
+    gains: &mut Vec<BankedGain>,
+) -> Result<Vec<(Vec<usize>, Vec<usize>)>, FlightError> {
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for input in o.detector.channel_inputs() {
+        let g = &o.groups[input];
+        if g.len() > 1 && !groups.contains(g) {
+            groups.push(g.clone());
+        }
+    }
+    let mut out = Vec::with_capacity(groups.len());
+    for g in groups {
+        let group = o.name(g[0]);
+        let mut indices = Vec::with_capacity(spec.controller_levels.len());
+        for &level in &spec.controller_levels {
+            let name = g
+                .iter()
+                .map(|&i| format!("{}_{:.0}", o.input_names[i], level * 100.0))
+                .collect::<Vec<_>>()
+                .join("+");
+            let faults = g
+                .iter()
+                .map(|&i| ActuatorFault::new(i, level))
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(|e| FlightError::GroupDesign {
+                    group: group.clone(),
+                    level,
+                    name: name.clone(),
+                    source: e.into(),
+                })?;
+            let gain = reconfigurable_gain(
+                &name,
+                model.a.as_ref(),
+                model.b.as_ref(),
+                q.as_ref(),
+                r.as_ref(),
+                &faults,
+                &riccati::SweepOptions::default(),
+            )
+            .map_err(|e| match e {
+                FdiError::Design { source, .. } => FlightError::GroupDesign {
+                    group: group.clone(),
+                    level,
+                    name: name.clone(),
+                    source: *source,
+                },
+                other => FlightError::Loop(other),
+            })?;
+            indices.push(gains.len());
+            gains.push(gain);
+        }
+        out.push((g, indices));
+    }
+    Ok(out)
 }
 
 impl Observer {
@@ -969,6 +1256,19 @@ impl Observer {
             isolated: isolated.map(|v| self.name(v.input)),
             false_alarm: out.threshold_crossings.iter().any(|d| !after(d.time)),
             switch_time: out.switches.first().map(|s| s.time),
+            // Only with group gains, so that the records of a campaign without them stay.
+            switched_to: if self.group_gains.is_empty() {
+                None
+            } else {
+                out.switches
+                    .first()
+                    .and_then(|s| self.gain_names.get(s.to).cloned())
+            },
+            group_switch: out.switches.first().is_some_and(|s| {
+                self.group_gains
+                    .iter()
+                    .any(|(_, gains)| gains.contains(&s.to))
+            }),
         }
     }
 }

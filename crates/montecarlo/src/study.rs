@@ -226,6 +226,9 @@ pub struct CampaignReport {
     /// ([`crate::spectrum`]), in bank order.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub bank: Vec<crate::spectrum::GainSpectrum>,
+    /// `[campaign.observer] calibrate`: the thresholds set from fault-free flights.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub observer_calibration: Option<crate::flight::ObserverCalibration>,
     /// The files written, relative to the output directory.
     pub files: Vec<String>,
 }
@@ -387,6 +390,71 @@ impl RareEventReport {
     }
 }
 
+/// The per-level FDI table of the text report.
+fn fdi_level_table(levels: &[crate::campaign::LevelFdi]) -> String {
+    let mut s = String::from(
+        "observer FDI per fault level: fault  flights  false alarms [CI]        detected [CI]               missed  delay median [q1, q3] p90 max s  group switches\n",
+    );
+    for l in levels {
+        let detected = match (l.detection_rate, l.detection_interval) {
+            (Some(r), Some(i)) => format!("{} {:.3} [{:.3}, {:.3}]", l.detected, r, i.lower, i.upper),
+            _ => "-".into(),
+        };
+        let delay = l.detection_delay.map_or("-".to_string(), |d| {
+            format!("{:.2} [{:.2}, {:.2}] {:.2} {:.2}", d.median, d.q1, d.q3, d.p90, d.max)
+        });
+        s.push_str(&format!(
+            "{:>5.0}%  {:>7}  {:>4} {:.3} [{:.3}, {:.3}]  {:<27} {:>6}  {:<30} {}\n",
+            l.fault * 100.0,
+            l.flights,
+            l.false_alarms,
+            l.false_alarm_rate,
+            l.false_alarm_interval.lower,
+            l.false_alarm_interval.upper,
+            detected,
+            l.missed,
+            delay,
+            l.group_switches
+        ));
+    }
+    s
+}
+
+/// The per-level FDI numbers, one line per level.
+fn fdi_level_lines(levels: &[crate::campaign::LevelFdi]) -> Vec<String> {
+    levels
+        .iter()
+        .map(|l| {
+            let conf = l.false_alarm_interval.confidence * 100.0;
+            let mut line = format!(
+                "FDI at fault {:.0} %: {} flights, false alarms {} ({:.3}, {conf:.0} % CI [{:.3}, {:.3}])",
+                l.fault * 100.0,
+                l.flights,
+                l.false_alarms,
+                l.false_alarm_rate,
+                l.false_alarm_interval.lower,
+                l.false_alarm_interval.upper
+            );
+            if let (Some(r), Some(i)) = (l.detection_rate, l.detection_interval) {
+                line.push_str(&format!(
+                    ", detected {} ({r:.3} [{:.3}, {:.3}]), missed {}",
+                    l.detected, i.lower, i.upper, l.missed
+                ));
+            }
+            if let Some(d) = l.detection_delay {
+                line.push_str(&format!(
+                    ", delay median {:.2} s [{:.2}, {:.2}]",
+                    d.median, d.min, d.max
+                ));
+            }
+            if l.group_switches > 0 {
+                line.push_str(&format!(", {} switches to a group's gain", l.group_switches));
+            }
+            line
+        })
+        .collect()
+}
+
 fn status_text(s: crate::rare_event::RareEventStatus) -> &'static str {
     use crate::rare_event::RareEventStatus as S;
     match s {
@@ -473,6 +541,15 @@ impl CampaignReport {
             }
             s.push_str("(a name a+b is a group the residuals cannot tell apart: their B0 columns are nearly parallel)\n");
         }
+        if let Some(levels) = self.summary.as_ref().and_then(|sum| sum.fdi_levels.as_ref()) {
+            s.push_str(&fdi_level_table(levels));
+        }
+        if let Some(c) = &self.observer_calibration {
+            for l in c.lines() {
+                s.push_str(&l);
+                s.push('\n');
+            }
+        }
         if let Some(m) = self.margin {
             s.push_str(&format!("replayed flight: margin {m:e}\n"));
         }
@@ -522,6 +599,12 @@ impl CampaignReport {
         }
         if let Some(line) = crate::spectrum::bank_line(&self.bank) {
             v.push(line);
+        }
+        if let Some(levels) = self.summary.as_ref().and_then(|sum| sum.fdi_levels.as_ref()) {
+            v.extend(fdi_level_lines(levels));
+        }
+        if let Some(c) = &self.observer_calibration {
+            v.extend(c.lines());
         }
         if let Some(r) = &self.search {
             v.push(r.line());

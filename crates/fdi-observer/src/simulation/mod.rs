@@ -906,6 +906,11 @@ pub fn check_simulation(
         .map_err(|e| invalid(format!("sensors: {e}")))?;
 
     // FDI.
+    if s.fdi.calibrate.is_some() || s.fdi.group_gains {
+        return Err(invalid(
+            "fdi: calibrate and group_gains are keys of a campaign's [campaign.observer] (they fly fault-free flights and pick among a campaign's cells); a simulation's [fdi] gives its levels and adaptive gains directly".into(),
+        ));
+    }
     let (residual_design, detector) = fdi_from(&s.fdi, &model, sim.dt)?;
     let channels = residual_design.channels.clone();
 
@@ -1085,8 +1090,30 @@ pub fn fdi_from(
             }
         })
         .collect();
-    let detector = FaultDetector::new(&channels, channel_thresholds, settings, f.alpha, dt)
+    let mut detector = FaultDetector::new(&channels, channel_thresholds, settings, f.alpha, dt)
         .map_err(|e| invalid(format!("fdi: {e}")))?;
+    if let Some(a) = &f.adaptive {
+        for (what, w, n) in [
+            ("state_weights", &a.state_weights, model.n_states()),
+            ("input_weights", &a.input_weights, model.n_inputs()),
+        ] {
+            if !w.is_empty() && w.len() != n {
+                return Err(invalid(format!(
+                    "fdi.adaptive.{what}: {} entries, the model has {n} (or leave it out for all ones)",
+                    w.len()
+                )));
+            }
+        }
+        detector = detector
+            .with_adaptive(crate::detection::AdaptiveThreshold {
+                state_gain: a.state_gain,
+                input_gain: a.input_gain,
+                time_constant: a.time_constant,
+                state_weights: a.state_weights.clone(),
+                input_weights: a.input_weights.clone(),
+            })
+            .map_err(|e| invalid(format!("fdi.{e}")))?;
+    }
     Ok((residual_design, detector))
 }
 
@@ -1148,6 +1175,7 @@ impl CheckedSimulation {
                 level_tolerance: s.supervisor.level_tolerance,
                 improper,
                 fixed_target: None,
+                group_targets: Vec::new(),
             };
             let residual = ResidualGenerator::new(
                 model.a.as_ref(),

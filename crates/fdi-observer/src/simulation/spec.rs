@@ -151,6 +151,55 @@ pub struct FdiSection {
     pub max_condition: Option<f64>,
     /// `inverse = "truncated"`: the relative cut-off `tol` in `[0, 1)` (default 1e-6).
     pub truncation_tolerance: Option<f64>,
+    /// Levels that grow with the signals the model mismatch scales with (none: fixed
+    /// levels, (3.8) as printed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub adaptive: Option<AdaptiveSpec>,
+    /// Campaigns only (`[campaign.observer]`): set every channel's thresholds from
+    /// fault-free flights before the campaign flies.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibrate: Option<CalibrateSpec>,
+    /// Campaigns only (`[campaign.observer]`): when an isolation names an actuator that
+    /// cannot be told apart from another (a group), switch to a gain designed for the whole
+    /// group at the cell's level instead of the cell's controller.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub group_gains: bool,
+}
+
+/// `[campaign.observer] calibrate = { flights, quantile, margin }`: fly `flights`
+/// fault-free flights with the nominal gain before the campaign, and scale each channel's
+/// thresholds (levels and adaptive allowance together) so that the `quantile` of the
+/// flights' peak `|r̄| / J` is `1 / (1 + margin)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrateSpec {
+    /// Fault-free calibration flights, at least 1.
+    pub flights: u64,
+    /// The quantile in `(0, 1]` of the peak ratios that the thresholds must clear.
+    pub quantile: f64,
+    /// Relative clearance above that quantile, `>= 0` (0.2: thresholds 20 % above it).
+    pub margin: f64,
+}
+
+/// `[fdi] adaptive = { state_gain, input_gain, time_constant, state_weights, input_weights }`:
+/// every level `T` becomes `T + k_x F[‖W_x x‖] + k_u F[‖W_u u‖]`
+/// (`fdi_observer::AdaptiveThreshold`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AdaptiveSpec {
+    /// `k_x`, residual units per unit of the weighted state norm, `>= 0`.
+    pub state_gain: f64,
+    /// `k_u`, residual units per unit of the weighted command norm, `>= 0`.
+    #[serde(default)]
+    pub input_gain: f64,
+    /// Time constant (s) of the first-order filter on both norms, `> 0`.
+    pub time_constant: f64,
+    /// `W_x`, one per state (default: all ones).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub state_weights: Vec<f64>,
+    /// `W_u`, one per input (default: all ones).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub input_weights: Vec<f64>,
 }
 
 fn default_release() -> f64 {

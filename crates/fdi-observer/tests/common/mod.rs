@@ -173,5 +173,6 @@ pub fn supervisor() -> SupervisorConfig {
         level_tolerance: 0.05,
         improper: vec![],
         fixed_target: None,
+        group_targets: Vec::new(),
     }
 }
