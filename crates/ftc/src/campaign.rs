@@ -193,6 +193,7 @@ pub fn run_checked(
         rare_event,
         margin,
         bank: flight.spectra.clone(),
+        observer_calibration: flight.calibration.clone(),
         files,
     })
 }
@@ -312,6 +313,7 @@ pub fn merge(path: &Path, out: &Path, shards: &[PathBuf]) -> Result<CampaignRepo
         rare_event: None,
         margin: None,
         bank: flight.spectra.clone(),
+        observer_calibration: flight.calibration.clone(),
         files,
     })
 }
