@@ -126,8 +126,16 @@ impl AdaptiveThreshold {
             ("state_weights", &self.state_weights),
             ("input_weights", &self.input_weights),
         ] {
-            if let Some((k, &v)) = w.iter().enumerate().find(|(_, v)| !(v.is_finite() && **v >= 0.0)) {
-                return Err(bad(format!("adaptive.{what}[{k}]"), v, "must be finite and >= 0"));
+            if let Some((k, &v)) = w
+                .iter()
+                .enumerate()
+                .find(|(_, v)| !(v.is_finite() && **v >= 0.0))
+            {
+                return Err(bad(
+                    format!("adaptive.{what}[{k}]"),
+                    v,
+                    "must be finite and >= 0",
+                ));
             }
         }
         Ok(())
@@ -146,7 +154,11 @@ fn weighted_norm(w: &[f64], v: &[f64]) -> f64 {
     if w.is_empty() {
         v.iter().map(|a| a * a).sum::<f64>().sqrt()
     } else {
-        w.iter().zip(v).map(|(w, a)| (w * a) * (w * a)).sum::<f64>().sqrt()
+        w.iter()
+            .zip(v)
+            .map(|(w, a)| (w * a) * (w * a))
+            .sum::<f64>()
+            .sqrt()
     }
 }
 
@@ -154,6 +166,8 @@ fn weighted_norm(w: &[f64], v: &[f64]) -> f64 {
 #[derive(Debug, Clone)]
 struct AdaptiveState {
     cfg: AdaptiveThreshold,
+    /// `e^{-h/τ}`: one sample of the norms' filter.
+    decay: f64,
     s_x: f64,
     s_u: f64,
     started: bool,
@@ -405,6 +419,8 @@ pub struct FaultDetector {
     a_alpha: f64,
     /// `e^{-h/τ}` of the residual filter, 0 without one.
     a_filter: f64,
+    /// The sample time, s.
+    h: f64,
     channels: Vec<Channel>,
     started: bool,
     adaptive: Option<AdaptiveState>,
@@ -505,6 +521,7 @@ impl FaultDetector {
         Ok(Self {
             a_alpha: (-alpha * h).exp(),
             a_filter: if tau > 0.0 { (-h / tau).exp() } else { 0.0 },
+            h,
             settings,
             channels,
             started: false,
@@ -517,6 +534,7 @@ impl FaultDetector {
     pub fn with_adaptive(mut self, adaptive: AdaptiveThreshold) -> Result<Self, FdiError> {
         adaptive.check()?;
         self.adaptive = Some(AdaptiveState {
+            decay: (-self.h / adaptive.time_constant).exp(),
             cfg: adaptive,
             s_x: 0.0,
             s_u: 0.0,
@@ -590,12 +608,11 @@ impl FaultDetector {
     /// measured state, `u` the command held over the step that ended there (deviations).
     /// Does nothing without [`Self::with_adaptive`]; allocation-free.
     pub fn observe_signals(&mut self, x: &[f64], u: &[f64]) {
-        let h = self.h;
         if let Some(a) = &mut self.adaptive {
             let nx = weighted_norm(&a.cfg.state_weights, x);
             let nu = weighted_norm(&a.cfg.input_weights, u);
             if a.started {
-                let f = (-h / a.cfg.time_constant).exp();
+                let f = a.decay;
                 a.s_x = f * a.s_x + (1.0 - f) * nx;
                 a.s_u = f * a.s_u + (1.0 - f) * nu;
             } else {
