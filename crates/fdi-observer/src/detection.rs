@@ -126,8 +126,16 @@ impl AdaptiveThreshold {
             ("state_weights", &self.state_weights),
             ("input_weights", &self.input_weights),
         ] {
-            if let Some((k, &v)) = w.iter().enumerate().find(|(_, v)| !(v.is_finite() && **v >= 0.0)) {
-                return Err(bad(format!("adaptive.{what}[{k}]"), v, "must be finite and >= 0"));
+            if let Some((k, &v)) = w
+                .iter()
+                .enumerate()
+                .find(|(_, v)| !(v.is_finite() && **v >= 0.0))
+            {
+                return Err(bad(
+                    format!("adaptive.{what}[{k}]"),
+                    v,
+                    "must be finite and >= 0",
+                ));
             }
         }
         Ok(())
@@ -146,7 +154,11 @@ fn weighted_norm(w: &[f64], v: &[f64]) -> f64 {
     if w.is_empty() {
         v.iter().map(|a| a * a).sum::<f64>().sqrt()
     } else {
-        w.iter().zip(v).map(|(w, a)| (w * a) * (w * a)).sum::<f64>().sqrt()
+        w.iter()
+            .zip(v)
+            .map(|(w, a)| (w * a) * (w * a))
+            .sum::<f64>()
+            .sqrt()
     }
 }
 

@@ -412,7 +412,11 @@ impl Supervisor {
                 )));
             }
         }
-        if let Some(g) = config.group_targets.iter().find(|g| g.controller >= bank.len()) {
+        if let Some(g) = config
+            .group_targets
+            .iter()
+            .find(|g| g.controller >= bank.len())
+        {
             return Err(FdiError::Bank(format!(
                 "the group target of inputs {:?} is controller {} but the bank has {}",
                 g.inputs,
@@ -488,11 +492,11 @@ impl Supervisor {
             }
         }
         if changed {
-            let group = self.config.group_targets.iter().find(|g| {
-                self.known
-                    .iter()
-                    .any(|(input, _)| g.inputs.contains(input))
-            });
+            let group = self
+                .config
+                .group_targets
+                .iter()
+                .find(|g| self.known.iter().any(|(input, _)| g.inputs.contains(input)));
             let sel = match (group, self.config.fixed_target) {
                 (Some(g), _) => Selection {
                     index: g.controller,

@@ -101,7 +101,11 @@ fn a_fault_on_a_parallel_column_is_isolated_on_its_twin_and_switches_to_the_grou
     let v = plain.verdicts.first().expect("a verdict");
     assert_eq!(v.input, 0);
     // After the onset, within the α = 10 and 0.05 s filters' rise to 0.01 of a 0.05 residual.
-    assert!(v.detect_time > 0.5 && v.detect_time < 0.6, "{}", v.detect_time);
+    assert!(
+        v.detect_time > 0.5 && v.detect_time < 0.6,
+        "{}",
+        v.detect_time
+    );
     // r_0 = 2 (-0.5 u_1) = -u_1 = -u_0 here (the gains give u_0 = u_1): ε̂ = 1.
     let eps = v.eps.expect("an estimate");
     assert!((eps - 1.0).abs() < 0.02, "{eps}");
@@ -141,5 +145,8 @@ fn a_group_target_outside_the_bank_is_refused() {
         },
     )
     .unwrap_err();
-    assert!(e.to_string().contains("controller 3 but the bank has 1"), "{e}");
+    assert!(
+        e.to_string().contains("controller 3 but the bank has 1"),
+        "{e}"
+    );
 }

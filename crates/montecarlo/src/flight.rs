@@ -18,8 +18,7 @@
 //! ([`SupervisorConfig::fixed_target`]) `S_d` later, or improperly to another.
 
 use crate::campaign::{
-    trial_rng,
-    text_fingerprint, CampaignError, CampaignPlan, Cell, FdiRecord, TrialOutcome,
+    text_fingerprint, trial_rng, CampaignError, CampaignPlan, Cell, FdiRecord, TrialOutcome,
 };
 use crate::judge::{Continue, JudgeError, JudgeSettings, TrialJudge};
 use crate::templates::{FaultTemplate, SensorFaultTemplate, TemplateError};
@@ -30,8 +29,8 @@ use fdi_observer::simulation::spec::FdiSection;
 use fdi_observer::simulation::{fdi_from, SimulationError};
 use fdi_observer::{
     BankedGain, ClosedLoop, ControllerBank, Declaration, FaultDetector, FaultSequence, FdiError,
-    GroupTarget, ImproperSwitch, LoopSettings, OracleFdi, Recorder, ResidualGenerator, Rk4Stepper, Sample,
-    SensorModel, SimulationOutcome, Stepper, StopReason, SupervisorConfig, ZohStepper,
+    GroupTarget, ImproperSwitch, LoopSettings, OracleFdi, Recorder, ResidualGenerator, Rk4Stepper,
+    Sample, SensorModel, SimulationOutcome, Stepper, StopReason, SupervisorConfig, ZohStepper,
 };
 use ftc_core::fault::ActuatorFault;
 use ftc_core::injection::{ActuatorFaultKind, ScheduledFault};
@@ -621,7 +620,12 @@ impl SwitchingFlight {
     /// channel's thresholds (identity without it).
     fn calibrated(mut self) -> Result<Self, FlightError> {
         use rayon::prelude::*;
-        let Some(cal) = self.spec.observer.as_ref().and_then(|o| o.calibrate.clone()) else {
+        let Some(cal) = self
+            .spec
+            .observer
+            .as_ref()
+            .and_then(|o| o.calibrate.clone())
+        else {
             return Ok(self);
         };
         if cal.flights == 0 || cal.flights > 100_000 {
@@ -657,9 +661,7 @@ impl SwitchingFlight {
             })
             .collect::<Result<_, _>>()?;
         let Some(o) = self.observer.as_mut() else {
-            return Err(FlightError::Calibration(
-                "needs fdi = \"observer\"".into(),
-            ));
+            return Err(FlightError::Calibration("needs fdi = \"observer\"".into()));
         };
         let inputs: Vec<usize> = o.detector.channel_inputs().collect();
         let adaptive = o.detector.adaptive().cloned();

@@ -397,11 +397,16 @@ fn fdi_level_table(levels: &[crate::campaign::LevelFdi]) -> String {
     );
     for l in levels {
         let detected = match (l.detection_rate, l.detection_interval) {
-            (Some(r), Some(i)) => format!("{} {:.3} [{:.3}, {:.3}]", l.detected, r, i.lower, i.upper),
+            (Some(r), Some(i)) => {
+                format!("{} {:.3} [{:.3}, {:.3}]", l.detected, r, i.lower, i.upper)
+            }
             _ => "-".into(),
         };
         let delay = l.detection_delay.map_or("-".to_string(), |d| {
-            format!("{:.2} [{:.2}, {:.2}] {:.2} {:.2}", d.median, d.q1, d.q3, d.p90, d.max)
+            format!(
+                "{:.2} [{:.2}, {:.2}] {:.2} {:.2}",
+                d.median, d.q1, d.q3, d.p90, d.max
+            )
         });
         s.push_str(&format!(
             "{:>5.0}%  {:>7}  {:>4} {:.3} [{:.3}, {:.3}]  {:<27} {:>6}  {:<30} {}\n",
@@ -541,7 +546,11 @@ impl CampaignReport {
             }
             s.push_str("(a name a+b is a group the residuals cannot tell apart: their B0 columns are nearly parallel)\n");
         }
-        if let Some(levels) = self.summary.as_ref().and_then(|sum| sum.fdi_levels.as_ref()) {
+        if let Some(levels) = self
+            .summary
+            .as_ref()
+            .and_then(|sum| sum.fdi_levels.as_ref())
+        {
             s.push_str(&fdi_level_table(levels));
         }
         if let Some(c) = &self.observer_calibration {
@@ -600,7 +609,11 @@ impl CampaignReport {
         if let Some(line) = crate::spectrum::bank_line(&self.bank) {
             v.push(line);
         }
-        if let Some(levels) = self.summary.as_ref().and_then(|sum| sum.fdi_levels.as_ref()) {
+        if let Some(levels) = self
+            .summary
+            .as_ref()
+            .and_then(|sum| sum.fdi_levels.as_ref())
+        {
             v.extend(fdi_level_lines(levels));
         }
         if let Some(c) = &self.observer_calibration {

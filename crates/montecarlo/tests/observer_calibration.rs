@@ -1,0 +1,167 @@
+//! `[campaign.observer] calibrate` and `group_gains` on the nonlinear B747: the calibration
+//! is a function of the seed, sets each factor to `(1 + margin)` times the quantile of the
+//! fault-free peak ratios, and with the largest of them (quantile 1) none of its own flights
+//! alarms when flown again; a group isolation switches to the group's Theorem 3 gain.
+
+use montecarlo::campaign::{trial_rng, Cell};
+use montecarlo::flight::{
+    FdiMode, FlightSpec, SwitchingCampaignSpec, SwitchingFlight, CALIBRATION_STREAM,
+};
+
+fn spec(observer: serde_json::Value) -> SwitchingCampaignSpec {
+    SwitchingCampaignSpec {
+        actuator: "elevator".into(),
+        fault_levels: vec![0.0, 1.0],
+        controller_levels: vec![0.9],
+        trials_per_cell: 2,
+        seed: 11,
+        flight: FlightSpec {
+            speed: 237.5,
+            altitude: 8000.0,
+            gamma_deg: 0.0,
+            duration: 10.0,
+            dt: 0.02,
+            fault_time: 0.0,
+        },
+        initial_deviation: [0.01, 0.01, 0.01, 2.0, 0.01, 0.01, 0.05, 0.01, 0.0, 10.0],
+        detection_delay: [0.2, 1.0],
+        switching_delay: 0.0,
+        improper_switching_probability: 0.0,
+        q_diag: vec![1.0, 1.0, 1.0, 0.01, 1.0, 1.0, 1.0, 1.0, 1.0, 1e-4],
+        r_diag: vec![1.0, 1.0, 1.0, 1.0, 1e-14, 1e-14, 1e-14, 1e-14],
+        judge: Default::default(),
+        plant: Default::default(),
+        design_model: None,
+        search: None,
+        rare_event: None,
+        replay: None,
+        fdi: FdiMode::Observer,
+        observer: Some(serde_json::from_value(observer).unwrap()),
+        faults: Vec::new(),
+        sensor_faults: Vec::new(),
+        level_parameter: None,
+    }
+}
+
+fn observer(extra: serde_json::Value) -> serde_json::Value {
+    let mut o = serde_json::json!({
+        "alpha": 10.0,
+        "channels": ["elevator", "rudder"],
+        "thresholds": [1e-3],
+        "persistence": 0.1,
+        "filter_time_constant": 0.5,
+        "window": 2.0,
+        "adaptive": { "state_gain": 0.0, "input_gain": 1.0, "time_constant": 0.2,
+                      "input_weights": [1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0] },
+    });
+    for (k, v) in extra.as_object().unwrap() {
+        if v.is_null() {
+            o.as_object_mut().unwrap().remove(k);
+        } else {
+            o[k] = v.clone();
+        }
+    }
+    o
+}
+
+#[test]
+fn calibration_sets_the_factor_from_the_quantile_and_its_flights_do_not_alarm() {
+    let s = spec(observer(serde_json::json!({
+        "calibrate": { "flights": 4, "quantile": 1.0, "margin": 0.05 }
+    })));
+    let flight = SwitchingFlight::new(s.clone()).unwrap();
+    let cal = flight.calibration.clone().expect("calibrated");
+    assert_eq!(cal.first_stream, CALIBRATION_STREAM);
+    assert_eq!(cal.channels.len(), 2);
+    for c in &cal.channels {
+        // Quantile 1 is the largest peak ratio.
+        assert_eq!(c.peak_ratio_quantile, c.peak_ratio_max);
+        assert!((c.factor - 1.05 * c.peak_ratio_quantile).abs() <= 1e-15 * c.factor);
+        assert!((c.levels[0] - 1e-3 * c.factor).abs() <= 1e-15);
+        assert!((c.input_gain.unwrap() - c.factor).abs() <= 1e-15 * c.factor);
+        assert!(c.peak_ratio_max > 0.0);
+    }
+    // Every calibration flight peaked below 1 / 1.05 of its calibrated level: none alarms.
+    let cell = Cell {
+        fault: 0.0,
+        controller: "nominal".into(),
+    };
+    for i in 0..4 {
+        let out = flight
+            .fly(
+                &cell,
+                &mut trial_rng(11, CALIBRATION_STREAM + i),
+                &mut |_| {},
+            )
+            .unwrap();
+        let fdi = out.fdi.unwrap();
+        assert!(!fdi.false_alarm && fdi.detect_time.is_none(), "flight {i}");
+    }
+    // A function of the seed; part of the plan.
+    let again = SwitchingFlight::new(s).unwrap();
+    assert_eq!(again.calibration, flight.calibration);
+    let plain = SwitchingFlight::new(spec(observer(serde_json::json!({})))).unwrap();
+    assert!(plain.calibration.is_none());
+    assert_ne!(
+        plain.plan("t").fingerprint(),
+        flight.plan("t").fingerprint()
+    );
+    // Out-of-range keys are refused with the key.
+    let e = SwitchingFlight::new(spec(observer(serde_json::json!({
+        "calibrate": { "flights": 4, "quantile": 0.0, "margin": 0.05 }
+    }))))
+    .err()
+    .unwrap();
+    assert!(e.to_string().contains("calibrate: quantile = 0"), "{e}");
+}
+
+/// 30 s: a verdict without an informative window waits up to `max_isolation_wait` (10 s).
+fn long(mut s: SwitchingCampaignSpec) -> SwitchingCampaignSpec {
+    s.flight.duration = 30.0;
+    s
+}
+
+#[test]
+fn a_group_isolation_switches_to_the_groups_gain() {
+    // Fixed levels of 1e-3 on the elevator alone (the adaptive allowance uncalibrated would
+    // hide the loss).
+    let flight = SwitchingFlight::new(long(spec(observer(
+        serde_json::json!({ "group_gains": true, "adaptive": null, "channels": ["elevator"] }),
+    ))))
+    .unwrap();
+    let out = flight
+        .trial(
+            &Cell {
+                fault: 1.0,
+                controller: "elevator_90".into(),
+            },
+            &mut trial_rng(11, 0),
+        )
+        .unwrap();
+    let fdi = out.fdi.unwrap();
+    assert_eq!(fdi.isolated.as_deref(), Some("elevator+stabilizer"));
+    assert_eq!(
+        fdi.switched_to.as_deref(),
+        Some("elevator_90+stabilizer_90")
+    );
+    assert!(fdi.group_switch);
+    // Without the key the record is as before: no switched_to, the cell's gain.
+    let plain = SwitchingFlight::new(long(spec(observer(
+        serde_json::json!({ "adaptive": null, "channels": ["elevator"] }),
+    ))))
+    .unwrap();
+    let out = plain
+        .trial(
+            &Cell {
+                fault: 1.0,
+                controller: "elevator_90".into(),
+            },
+            &mut trial_rng(11, 0),
+        )
+        .unwrap();
+    let fdi = out.fdi.unwrap();
+    assert_eq!(fdi.isolated.as_deref(), Some("elevator+stabilizer"));
+    assert!(fdi.switch_time.is_some());
+    assert_eq!(fdi.switched_to, None);
+    assert!(!fdi.group_switch);
+}
