@@ -166,10 +166,13 @@ struct Observer {
     input_names: Vec<String>,
     /// `group_gains`: per group of a monitored channel (more than one actuator), its
     /// inputs and the bank index (in `controllers`) of its gain at each controller level.
-    group_gains: Vec<(Vec<usize>, Vec<usize>)>,
+    group_gains: Vec<GroupGains>,
     /// Every gain name of the loop's bank (the cells' gains, then the group gains).
     gain_names: Vec<String>,
 }
+
+/// A group's inputs and the bank index of its gain at each controller level.
+type GroupGains = (Vec<usize>, Vec<usize>);
 
 /// Calibration flights fly on `trial_rng(seed, CALIBRATION_STREAM + i)`: above every trial
 /// stream (at most 10^6 trials) and every rare-event stream (below 2^53), so that they never
@@ -384,7 +387,7 @@ pub enum FlightError {
         name: String,
         /// What Theorem 3 reported.
         #[source]
-        source: fdi_observer::DesignFailure,
+        source: Box<fdi_observer::DesignFailure>,
     },
     /// `calibrate` could not set a channel's thresholds.
     #[error("campaign.observer.calibrate: {0}")]
@@ -1181,7 +1184,7 @@ fn group_gains(
     q: &Mat<f64>,
     r: &Mat<f64>,
     gains: &mut Vec<BankedGain>,
-) -> Result<Vec<(Vec<usize>, Vec<usize>)>, FlightError> {
+) -> Result<Vec<GroupGains>, FlightError> {
     let mut groups: Vec<Vec<usize>> = Vec::new();
     for input in o.detector.channel_inputs() {
         let g = &o.groups[input];
@@ -1207,7 +1210,7 @@ fn group_gains(
                     group: group.clone(),
                     level,
                     name: name.clone(),
-                    source: e.into(),
+                    source: Box::new(e.into()),
                 })?;
             let gain = reconfigurable_gain(
                 &name,
@@ -1223,7 +1226,7 @@ fn group_gains(
                     group: group.clone(),
                     level,
                     name: name.clone(),
-                    source: *source,
+                    source,
                 },
                 other => FlightError::Loop(other),
             })?;
