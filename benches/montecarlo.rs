@@ -47,16 +47,15 @@ fn spec(fault_levels: Vec<f64>, controller_levels: Vec<f64>, trials: u64) -> Swi
         faults: Vec::new(),
         sensor_faults: Vec::new(),
         level_parameter: None,
+        axes: Vec::new(),
+        random: Vec::new(),
     }
 }
 
 fn campaigns(c: &mut Criterion) {
     let mut group = c.benchmark_group("montecarlo");
     let flight = SwitchingFlight::new(spec(vec![0.9], vec![0.9], 1)).expect("spec");
-    let cell = Cell {
-        fault: 0.9,
-        controller: "elevator_90".into(),
-    };
+    let cell = Cell::new(0.9, "elevator_90");
     group.bench_function("flight60s", |b| {
         b.iter(|| {
             black_box(

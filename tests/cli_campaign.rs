@@ -16,8 +16,13 @@ fn scenario(dir: &Path, trials: u64, duration: f64) -> PathBuf {
     let text = &text[..text.find("[[analyses]]").expect("fig5_7 has [[analyses]]")];
     let text = text
         .replace(
-            "fault_levels = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0]",
-            "fault_levels = [0.0, 1.0]",
+            "values = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0]",
+            "values = [0.0, 1.0]",
+        )
+        .replace(
+            r#"values = ["nominal", "elevator_10", "elevator_20", "elevator_30", "elevator_40", "elevator_50",
+          "elevator_60", "elevator_70", "elevator_80", "elevator_90", "elevator_100"]"#,
+            r#"values = ["nominal", "elevator_100"]"#,
         )
         .replace(
             "controller_levels = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0]",
@@ -30,7 +35,11 @@ fn scenario(dir: &Path, trials: u64, duration: f64) -> PathBuf {
         .replace("duration = 120.0", &format!("duration = {duration:.1}"))
         .replace("dt = 0.01", "dt = 0.02")
         .replace("switching_delay = 0.0", "switching_delay = 2.0");
-    assert!(text.contains("fault_levels = [0.0, 1.0]") && text.contains("dt = 0.02"));
+    assert!(
+        text.contains("values = [0.0, 1.0]")
+            && text.contains(r#"values = ["nominal", "elevator_100"]"#)
+            && text.contains("dt = 0.02")
+    );
     std::fs::create_dir_all(dir).unwrap();
     let path = dir.join("small.toml");
     std::fs::write(&path, text).unwrap();
@@ -261,9 +270,9 @@ fn a_search_reports_its_worst_case_and_the_worst_case_file_flies_it_again() {
     // Every drawn value is reported, with the indicator the margin's sign says.
     let params = search["worst"]["parameters"].as_object().unwrap();
     for k in [
-        "x0_p",
-        "x0_V_TAS",
-        "x0_h",
+        "x0.p",
+        "x0.V_TAS",
+        "x0.h",
         "detection_delay",
         "switch_time",
         "improper",

@@ -190,15 +190,15 @@ fn plot_panels_are_checked_before_anything_is_flown() {
 fn campaign_scenarios_are_checked_by_the_same_path() {
     let text = edit(
         FIG5_7,
-        "0.9, 1.0]\ncontroller_levels",
-        "0.9, 1.4]\ncontroller_levels",
+        "0.9, 1.0]\n\n[[campaign.axes]]",
+        "0.9, 1.4]\n\n[[campaign.axes]]",
     );
     let (file, err) = check_error("levels.toml", &text);
     assert_eq!(
         err,
         expect(
             &file,
-            "campaign.fault_levels[10] = 1.4: a loss of effectiveness must be in [0, 1]"
+            "campaign.axes[0].values[10] = 1.4: a loss of effectiveness must be in [0, 1]"
         )
     );
 

@@ -9,7 +9,9 @@ use std::io::Read;
 use std::path::Path;
 use std::process::{Command, Stdio};
 
-const FIG5_7: &str = include_str!("../configs/thesis/fig5_7.toml");
+/// The shorthand form of Figure 5.7 (the thesis config is written with grid axes and random
+/// parameters; both fly the same campaign, `montecarlo/tests/axes.rs`).
+const FIG5_7: &str = include_str!("data/fig5_7_shorthand.toml");
 const FIG3_4: &str = include_str!("../configs/thesis/fig3_4.toml");
 
 fn edit(text: &str, from: &str, to: &str) -> String {

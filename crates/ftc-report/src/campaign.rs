@@ -67,19 +67,46 @@ pub fn render_profile(
     out: &Path,
 ) -> Result<Vec<String>, ReportError> {
     register_font();
-    let mut faults: Vec<f64> = vec![];
-    let mut controllers: Vec<String> = vec![];
+    // A campaign with grid axes beyond fault level and controller: one profile per
+    // combination of their values (`profile_1`, `profile_2`, ... in grid order).
+    let mut groups: Vec<&std::collections::BTreeMap<String, montecarlo::axes::AxisValue>> = vec![];
     for c in &summary.profile {
-        if !faults.iter().any(|f| (f - c.fault).abs() < 1e-12) {
-            faults.push(c.fault);
-        }
-        if !controllers.contains(&c.controller) {
-            controllers.push(c.controller.clone());
+        if !groups.contains(&&c.axes) {
+            groups.push(&c.axes);
         }
     }
-    Ok(svg_and_png!(out, "profile", (1000, 760), |root| {
-        draw_profile(&root, summary, &faults, &controllers, title)
-    }))
+    let mut files = vec![];
+    for (k, axes) in groups.iter().enumerate() {
+        let part = CampaignSummary {
+            profile: summary
+                .profile
+                .iter()
+                .filter(|c| c.axes == **axes)
+                .cloned()
+                .collect(),
+            ..summary.clone()
+        };
+        let (stem, title) = if groups.len() == 1 {
+            ("profile".to_string(), title.to_string())
+        } else {
+            let label = montecarlo::axes::label(axes);
+            (format!("profile_{}", k + 1), format!("{title}, {label}"))
+        };
+        let mut faults: Vec<f64> = vec![];
+        let mut controllers: Vec<String> = vec![];
+        for c in &part.profile {
+            if !faults.iter().any(|f| (f - c.fault).abs() < 1e-12) {
+                faults.push(c.fault);
+            }
+            if !controllers.contains(&c.controller) {
+                controllers.push(c.controller.clone());
+            }
+        }
+        files.extend(svg_and_png!(out, stem, (1000, 760), |root| {
+            draw_profile(&root, &part, &faults, &controllers, &title)
+        }));
+    }
+    Ok(files)
 }
 
 fn rate_color(rate: f64) -> RGBColor {

@@ -265,10 +265,7 @@ fn fly_recorded(
         .flights
         .iter()
         .map(|f| {
-            let cell = Cell {
-                fault: f.fault,
-                controller: f.controller.clone(),
-            };
+            let cell = Cell::new(f.fault, f.controller.clone());
             let mut rng = trial_rng(scenario.campaign.seed, f.trial);
             let mut trace = FlightTrace::new(&f.label);
             let outcome = flight

@@ -40,18 +40,10 @@ pub const QUICK_ENVELOPE_GRID: [usize; 3] = [2, 1, 2];
 
 /// `--quick` on a campaign: `QUICK_TRIALS_PER_CELL` flights per cell, only the first and
 /// last fault level, and (when no `[[flights]]` entry needs the others) only the first and
-/// last controller level.
+/// last controller level (`SwitchingCampaignSpec::shrink`, grid axes included).
 pub fn shrink(c: &mut CampaignScenario) {
-    let ends = |v: &mut Vec<f64>| {
-        if v.len() > 2 {
-            *v = vec![v[0], v[v.len() - 1]];
-        }
-    };
-    c.campaign.trials_per_cell = c.campaign.trials_per_cell.min(QUICK_TRIALS_PER_CELL);
-    ends(&mut c.campaign.fault_levels);
-    if c.flights.is_empty() {
-        ends(&mut c.campaign.controller_levels);
-    }
+    let keep_bank = !c.flights.is_empty();
+    c.campaign.shrink(QUICK_TRIALS_PER_CELL, keep_bank);
 }
 
 fn pngs(files: &[String], dir: &str) -> Vec<String> {

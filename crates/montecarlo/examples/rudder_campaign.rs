@@ -51,6 +51,8 @@ fn main() -> Result<(), Box<dyn Error>> {
         faults: Vec::new(),
         sensor_faults: Vec::new(),
         level_parameter: None,
+        axes: Vec::new(),
+        random: Vec::new(),
     };
     // Trims the aircraft, designs the bank (nominal LQR + Theorem 2 for 90 %) and checks it.
     let flight = SwitchingFlight::new(spec)?;

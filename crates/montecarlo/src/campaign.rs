@@ -12,6 +12,7 @@
 //! A run that was killed resumes from the records already written; a torn last line is
 //! discarded.
 
+use crate::axes::AxisValue;
 use crate::judge::{margin_agrees, Indicator, TrialVerdict};
 use crate::stats::{chernoff_accuracy, chernoff_sample_size, clopper_pearson, Interval};
 use rand::SeedableRng;
@@ -43,6 +44,31 @@ pub struct Cell {
     pub fault: f64,
     /// The controller of the bank that flies it, by name.
     pub controller: String,
+    /// The values of the campaign's other grid axes in this cell, by key path
+    /// (`[[campaign.axes]]`, [`crate::axes`]); empty (and left out of JSON, so that a
+    /// profile without them keeps its bytes) without such axes.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub axes: BTreeMap<String, AxisValue>,
+}
+
+impl Cell {
+    /// A cell of the two profile axes only.
+    pub fn new(fault: f64, controller: impl Into<String>) -> Self {
+        Self {
+            fault,
+            controller: controller.into(),
+            axes: BTreeMap::new(),
+        }
+    }
+
+    /// `fault 0.5, rudder_90` and the other axes' values (`, switching_delay = 2`).
+    pub fn label(&self) -> String {
+        let mut s = format!("fault {} with `{}`", self.fault, self.controller);
+        for (k, v) in &self.axes {
+            s.push_str(&format!(", {k} = {v}"));
+        }
+        s
+    }
 }
 
 /// The most trials one campaign may plan. A run keeps a few tens of bytes per trial in
@@ -143,10 +169,20 @@ impl CampaignPlan {
             ));
         }
         let cell = &self.cells[id.cell];
-        if record.fault.to_bits() != cell.fault.to_bits() || record.controller != cell.controller {
+        let recorded = Cell {
+            fault: record.fault,
+            controller: record.controller.clone(),
+            axes: record.axes.clone(),
+        };
+        if record.fault.to_bits() != cell.fault.to_bits()
+            || record.controller != cell.controller
+            || record.axes != cell.axes
+        {
             return Some(format!(
-                "cell {} is fault {} with `{}`, the record says fault {} with `{}`",
-                id.cell, cell.fault, cell.controller, record.fault, record.controller
+                "cell {} is {}, the record says {}",
+                id.cell,
+                cell.label(),
+                recorded.label()
             ));
         }
         if record.indicator != record.verdict.indicator.value() {
@@ -323,6 +359,9 @@ pub struct TrialRecord {
     pub fault: f64,
     /// The cell's controller, by name.
     pub controller: String,
+    /// The cell's other grid axes (see [`Cell::axes`]).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub axes: BTreeMap<String, AxisValue>,
     /// 1, 2 or 3 (Table 5.2).
     pub indicator: u8,
     /// The judge's full verdict on the flight.
@@ -341,6 +380,9 @@ pub struct CellSummary {
     pub fault: f64,
     /// The cell's controller, by name.
     pub controller: String,
+    /// The cell's other grid axes (see [`Cell::axes`]).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub axes: BTreeMap<String, AxisValue>,
     /// Trials of the cell counted here.
     pub n: u64,
     /// Trials judged stable and safe (indicator 1 of Table 5.2).
@@ -370,6 +412,9 @@ pub struct CellFdi {
     pub fault: f64,
     /// The cell's controller, by name.
     pub controller: String,
+    /// The cell's other grid axes (see [`Cell::axes`]).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub axes: BTreeMap<String, AxisValue>,
     /// Flights of the cell with an FDI record.
     pub flights: u64,
     /// Flights with a threshold crossing before the onset (or any, without a fault).
@@ -636,6 +681,7 @@ where
                 replicate: id.replicate,
                 fault: cell.fault,
                 controller: cell.controller.clone(),
+                axes: cell.axes.clone(),
                 indicator: outcome.verdict.indicator.value(),
                 verdict: outcome.verdict,
                 drawn: outcome.drawn,
@@ -1095,6 +1141,7 @@ fn summarize(
             let c = cell.get_or_insert_with(|| CellFdi {
                 fault: plan.cells[e.cell as usize].fault,
                 controller: plan.cells[e.cell as usize].controller.clone(),
+                axes: plan.cells[e.cell as usize].axes.clone(),
                 flights: 0,
                 false_alarms: 0,
                 detected: 0,
@@ -1156,6 +1203,7 @@ fn summarize(
             CellSummary {
                 fault: cell.fault,
                 controller: cell.controller.clone(),
+                axes: cell.axes.clone(),
                 n,
                 stable_safe: c[0],
                 stable_unsafe: c[1],

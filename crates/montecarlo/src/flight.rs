@@ -53,7 +53,9 @@ pub struct SwitchingCampaignSpec {
     /// Name of the failing actuator (an Appendix B input: elevator, aileron, rudder,
     /// stabilizer).
     pub actuator: String,
-    /// Loss of effectiveness of each fault cell, in `[0, 1]` (thesis: 0, 0.1, ..., 1).
+    /// Loss of effectiveness of each fault cell, in `[0, 1]` (thesis: 0, 0.1, ..., 1); may
+    /// be given as the `fault_level` grid axis instead.
+    #[serde(default)]
     pub fault_levels: Vec<f64>,
     /// The bank: the nominal LQR plus one Theorem 2 gain designed for each of these levels
     /// (thesis: 0.1, ..., 1). Every fault level is flown with every controller.
@@ -65,9 +67,13 @@ pub struct SwitchingCampaignSpec {
     /// Trim condition and integration.
     pub flight: FlightSpec,
     /// Half-widths of the uniform initial deviations from trim, per thesis state (SI units,
-    /// radians), e.g. `[0.01, 0.01, 0.01, 2.0, 0.01, 0.01, 0.02, 0.01, 0.0, 10.0]`.
+    /// radians), e.g. `[0.01, 0.01, 0.01, 2.0, 0.01, 0.01, 0.02, 0.01, 0.0, 10.0]`
+    /// (default: zeros; `[[campaign.random]]` with `x0.<state>` draws them instead).
+    #[serde(default)]
     pub initial_deviation: [f64; 10],
-    /// Detection-and-isolation delay `t_d`, drawn uniformly in `[min, max]` seconds.
+    /// Detection-and-isolation delay `t_d`, drawn uniformly in `[min, max]` seconds
+    /// (default `[0, 0]`; a point draws nothing).
+    #[serde(default)]
     pub detection_delay: [f64; 2],
     /// Switching delay `S_d`, seconds (thesis: 0 for Figure 5.7, 5 for Figure 5.8).
     pub switching_delay: f64,
@@ -124,6 +130,20 @@ pub struct SwitchingCampaignSpec {
     /// without it there is one fault level.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub level_parameter: Option<String>,
+    /// `[[campaign.axes]]`: grid axes by key path ([`crate::axes`]); without them the cells
+    /// are `fault_levels` x the bank.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub axes: Vec<crate::axes::AxisSpec>,
+    /// `[[campaign.random]]`: per-flight values drawn by key path, in file order, before every
+    /// other draw of the flight ([`crate::axes`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub random: Vec<crate::axes::RandomSpec>,
+}
+
+/// The name of the bank's Theorem 2 gain for `actuator` at design level `level`
+/// (`elevator_10`).
+pub fn gain_name(actuator: &str, level: f64) -> String {
+    format!("{}_{:.0}", actuator, level * 100.0)
 }
 
 impl SwitchingCampaignSpec {
@@ -321,6 +341,59 @@ pub enum FlightError {
     /// The closed loop of the bank could not be linearized at trim.
     #[error("the bank's closed loop at trim: {0}")]
     Spectrum(#[from] crate::spectrum::SpectrumError),
+    /// A `[[campaign.axes]]` or `[[campaign.random]]` entry that cannot be used.
+    #[error("campaign.{key}: path `{path}`{value}: {reason}")]
+    KeyPath {
+        /// `axes[i]` or `random[i]`.
+        key: String,
+        /// The entry's path.
+        path: String,
+        /// ` = <value>` for a value of an axis, else empty.
+        value: String,
+        /// Why not.
+        reason: String,
+    },
+    /// An axis value the spec does not parse once set at its path.
+    #[error("campaign.{key}: {path} = {value}: {source}")]
+    AxisValue {
+        /// `axes[i]`.
+        key: String,
+        /// The axis's path.
+        path: String,
+        /// The value.
+        value: String,
+        /// What the parse said.
+        #[source]
+        source: Box<toml::de::Error>,
+    },
+    /// An axis value the spec's checks refuse once set at its path.
+    #[error("campaign.{key}: {path} = {value}: {source}")]
+    AxisCheck {
+        /// `axes[i]`.
+        key: String,
+        /// The axis's path.
+        path: String,
+        /// The value.
+        value: String,
+        /// What the check said.
+        #[source]
+        source: Box<FlightError>,
+    },
+    /// The flight of one combination of the grid axes could not be built.
+    #[error("with {combination}: {source}")]
+    Combination {
+        /// `switching_delay = 2, ...`.
+        combination: String,
+        /// Why.
+        #[source]
+        source: Box<FlightError>,
+    },
+    /// A cell's axis values are not a combination of the grid.
+    #[error("{combination} is not a combination of the campaign's grid axes")]
+    NotInGrid {
+        /// The values asked for.
+        combination: String,
+    },
     /// A fault template that cannot be flown, at its key path below `campaign.`.
     #[error("campaign.{path}: {source}")]
     Template {
@@ -370,6 +443,10 @@ pub struct SwitchingFlight {
     /// The linearized closed loop of the flown plant with each gain of the bank at trim
     /// (for the uncertain linear plant: at Δ = 0), in bank order.
     pub spectra: Vec<crate::spectrum::GainSpectrum>,
+    /// `[[campaign.random]]`, checked.
+    random: Vec<crate::axes::RandomDraw>,
+    /// The other combinations of the non-profile grid axes (this flight flies the first).
+    pub(crate) grid: Option<Box<crate::axes::Grid>>,
 }
 
 /// One sample of a flight, for figures (Figures 5.5 and 5.6).
@@ -394,6 +471,10 @@ pub struct FlightSample<'a> {
 impl SwitchingFlight {
     /// Trims the aircraft and designs the bank; checks the spec's numbers first.
     pub fn new(spec: SwitchingCampaignSpec) -> Result<Self, FlightError> {
+        let spec = crate::axes::with_profile_levels(spec)?;
+        if crate::axes::has_grid(&spec) {
+            return crate::axes::build_grid(spec);
+        }
         let design_model = spec
             .design_model
             .unwrap_or(DesignModel::for_plant(spec.plant));
@@ -403,10 +484,16 @@ impl SwitchingFlight {
             .input_index(&spec.actuator)
             .ok_or_else(|| FlightError::UnknownActuator(spec.actuator.clone()))?;
         check_spec(&spec)?;
+        let random = crate::axes::random_draws(&spec)?;
         let input_names: Vec<String> = model.inputs.iter().map(|i| i.name.clone()).collect();
+        let drawn: Vec<_> = random
+            .iter()
+            .map(|d| (&d.target, d.param.clone()))
+            .collect();
+        let (faults, sensor_faults) = crate::axes::templates_with_random(&spec, &drawn);
         crate::templates::check_templates(
-            &spec.faults,
-            &spec.sensor_faults,
+            &faults,
+            &sensor_faults,
             spec.level_parameter.as_deref(),
             &spec.fault_levels,
             &input_names,
@@ -442,7 +529,7 @@ impl SwitchingFlight {
         let mut bank = Vec::with_capacity(spec.controller_levels.len() + 1);
         bank.push(nominal_gain("nominal", a0, b0, q.as_ref(), r.as_ref()).map_err(design_error)?);
         for &level in &spec.controller_levels {
-            let name = format!("{}_{:.0}", spec.actuator, level * 100.0);
+            let name = gain_name(&spec.actuator, level);
             let fault =
                 ActuatorFault::new(actuator_index, level).map_err(|e| FlightError::Design {
                     name: name.clone(),
@@ -503,7 +590,7 @@ impl SwitchingFlight {
                 )?
             }
         };
-        Ok(Self {
+        let flight = Self {
             spec,
             actuator_index,
             input_names,
@@ -515,7 +602,11 @@ impl SwitchingFlight {
             x_trim: point.x.to_vec(),
             u_trim,
             spectra,
-        })
+            random,
+            grid: None,
+        };
+        crate::axes::cells(&flight)?;
+        Ok(flight)
     }
 
     /// The model the bank was designed on.
@@ -530,17 +621,8 @@ impl SwitchingFlight {
     /// and model data, the trim point, every gain of the bank) with the ranges of the drawn
     /// values, so that records of another experiment are never resumed or merged.
     pub fn plan(&self, name: &str) -> CampaignPlan {
-        let cells = self
-            .spec
-            .fault_levels
-            .iter()
-            .flat_map(|&fault| {
-                self.bank.iter().map(move |g| Cell {
-                    fault,
-                    controller: g.name.clone(),
-                })
-            })
-            .collect();
+        // `new` built the cells once already: they cannot fail here.
+        let cells = crate::axes::cells(self).unwrap_or_default();
         let rows = |k: &Mat<f64>| -> Vec<Vec<f64>> {
             (0..k.nrows())
                 .map(|i| (0..k.ncols()).map(|j| k[(i, j)]).collect())
@@ -551,37 +633,75 @@ impl SwitchingFlight {
             .iter()
             .map(|g| serde_json::json!({ "name": g.name, "k": rows(&g.k) }))
             .collect();
-        let mut spec = self.spec.clone();
+        let mut spec = self.grid.as_ref().map_or(&self.spec, |g| &g.spec).clone();
         spec.search = None;
         spec.rare_event = None;
-        let experiment = serde_json::json!({
+        let mut experiment = serde_json::json!({
             "spec": spec,
             "design_model_fnv1a": text_fingerprint(self.design_model().toml()),
             "aircraft_data_fnv1a": text_fingerprint(b747_dynamics::data::B747_TOML),
             "trim": { "x": self.x_trim, "u": self.u_trim },
             "bank": bank,
         });
+        let mut drawn_ranges = self.drawn_ranges();
+        if let Some(g) = &self.grid {
+            // Each other combination's own experiment (its resolved spec, trim and bank), and
+            // the hull of every combination's intervals.
+            let others: Vec<serde_json::Value> =
+                g.flights.iter().map(|f| f.plan(name).experiment).collect();
+            experiment["combinations"] = serde_json::json!(g.combinations);
+            experiment["other_combinations"] = serde_json::Value::Array(others);
+            for f in &g.flights {
+                for (k, [lo, hi]) in f.drawn_ranges() {
+                    let r = drawn_ranges.entry(k).or_insert([lo, hi]);
+                    *r = [r[0].min(lo), r[1].max(hi)];
+                }
+            }
+        }
         let mut plan = CampaignPlan::new(name, self.spec.seed, cells, self.spec.trials_per_cell);
         plan.experiment = experiment;
-        plan.drawn_ranges = self.drawn_ranges();
+        plan.drawn_ranges = drawn_ranges;
         plan
     }
 
     /// What [`SwitchingFlight::fly`] draws, and the interval each value lies in.
     fn drawn_ranges(&self) -> BTreeMap<String, [f64; 2]> {
+        use crate::axes::{range_of, Target};
         let spec = &self.spec;
-        let mut ranges = BTreeMap::new();
+        let mut ranges = crate::axes::random_ranges(&self.random);
         for (i, &half) in spec.initial_deviation.iter().enumerate() {
-            ranges.insert(format!("x0_{}", state::NAMES[i]), [-half, half]);
+            // With random parameters a zero half-width records nothing.
+            if self.random.is_empty() || half > 0.0 {
+                ranges.insert(format!("x0_{}", state::NAMES[i]), [-half, half]);
+            }
         }
-        let [td_min, td_max] = spec.detection_delay;
-        let templates = crate::templates::ranges(
-            &spec.faults,
-            &spec.sensor_faults,
-            spec.level_parameter.as_deref(),
-            &spec.fault_levels,
-            spec.flight.fault_time,
-        );
+        let [td_min, td_max] =
+            range_of(&self.random, &Target::DetectionDelay).unwrap_or(spec.detection_delay);
+        let [sd_min, sd_max] =
+            range_of(&self.random, &Target::SwitchingDelay).unwrap_or([spec.switching_delay; 2]);
+        let fault_time =
+            range_of(&self.random, &Target::FaultTime).unwrap_or([spec.flight.fault_time; 2]);
+        let drawn: Vec<_> = self
+            .random
+            .iter()
+            .map(|d| (&d.target, d.param.clone()))
+            .collect();
+        let (faults, sensor_faults) = crate::axes::templates_with_random(spec, &drawn);
+        let template_ranges = |t: f64| {
+            crate::templates::ranges(
+                &faults,
+                &sensor_faults,
+                spec.level_parameter.as_deref(),
+                &spec.fault_levels,
+                t,
+            )
+        };
+        // A drawn fault time is a template's default onset: the hull of both ends.
+        let mut templates = template_ranges(fault_time[0]);
+        for (k, [lo, hi]) in template_ranges(fault_time[1]) {
+            let r = templates.entry(k).or_insert([lo, hi]);
+            *r = [r[0].min(lo), r[1].max(hi)];
+        }
         // The first onset is the least of the templates' onsets: its range runs from the
         // least low end to the least high end.
         let onsets: Vec<[f64; 2]> = templates
@@ -590,7 +710,7 @@ impl SwitchingFlight {
             .map(|(_, r)| *r)
             .collect();
         let onset = if onsets.is_empty() {
-            [spec.flight.fault_time; 2]
+            fault_time
         } else {
             [
                 onsets.iter().map(|r| r[0]).fold(f64::INFINITY, f64::min),
@@ -602,10 +722,7 @@ impl SwitchingFlight {
             // Rounded additions are monotone: the ends bound every drawn switch time.
             ranges.insert(
                 "switch_time".into(),
-                [
-                    onset[0] + td_min + spec.switching_delay,
-                    onset[1] + td_max + spec.switching_delay,
-                ],
+                [onset[0] + td_min + sd_min, onset[1] + td_max + sd_max],
             );
         }
         ranges.extend(templates);
@@ -654,6 +771,12 @@ impl SwitchingFlight {
         pins: &BTreeMap<String, f64>,
         observe: &mut dyn FnMut(&FlightSample<'_>),
     ) -> Result<TrialOutcome, FlightError> {
+        // A cell of another combination of the grid axes flies that combination's flight.
+        let combination = crate::axes::flight_of(self, &cell.axes)?;
+        if !std::ptr::eq(combination, self) {
+            let own = Cell::new(cell.fault, cell.controller.clone());
+            return combination.fly_pinned(&own, rng, pins, observe);
+        }
         let spec = &self.spec;
         let target = self
             .bank
@@ -665,30 +788,37 @@ impl SwitchingFlight {
         // Draws, always in the same order so that a trial is a function of its stream.
         let mut drawn = BTreeMap::new();
         let mut x = vec![0.0; N_STATES];
+        // The random parameters first: a file that draws the initial deviations and t_d
+        // there (with zero half-widths and a point t_d) draws the shorthand's stream.
+        let per = crate::axes::draw(&self.random, spec, rng, pins, &mut x, &mut drawn);
+        let (switching_delay, fault_time) = (per.switching_delay, per.fault_time);
         for (i, half) in spec.initial_deviation.iter().enumerate() {
             // `check_spec` keeps the half-widths finite, so the width 2 h is finite too.
-            x[i] = if *half > 0.0 {
+            let mut d = if *half > 0.0 {
                 uniform(rng, -half, *half)?
             } else {
                 0.0
             };
             let name = format!("x0_{}", state::NAMES[i]);
             if let Some(&v) = pins.get(&name) {
-                x[i] = v;
+                d = v;
             }
-            drawn.insert(name, x[i]);
+            x[i] += d;
+            if self.random.is_empty() || *half > 0.0 {
+                drawn.insert(name, d);
+            }
         }
         let [td_min, td_max] = spec.detection_delay;
-        let mut detection_delay = if td_max > td_min {
-            uniform(rng, td_min, td_max)?
-        } else {
-            td_min
+        let mut detection_delay = match per.detection_delay {
+            Some(v) => v,
+            None if td_max > td_min => uniform(rng, td_min, td_max)?,
+            None => td_min,
         };
         if let Some(&v) = pins.get("detection_delay") {
             detection_delay = v;
         }
         let improper_draw: f64 = rng.random();
-        let improper = improper_draw < spec.improper_switching_probability && self.bank.len() > 1;
+        let improper = improper_draw < per.improper_switching_probability && self.bank.len() > 1;
         let other: usize = rng.random_range(0..self.bank.len().max(2) - 1);
         let switched_to = if improper {
             if other >= target {
@@ -703,13 +833,17 @@ impl SwitchingFlight {
         // The templates draw after every draw of the thesis's flight, so that the shorthand
         // keeps its streams (and Figures 5.7 and 5.8 their records).
         let templated = if spec.has_templates() {
+            let (faults, sensor_faults) = match &per.templates {
+                Some((f, s)) => (&f[..], &s[..]),
+                None => (&spec.faults[..], &spec.sensor_faults[..]),
+            };
             let d = crate::templates::draw(
-                &spec.faults,
-                &spec.sensor_faults,
+                faults,
+                sensor_faults,
                 spec.level_parameter.as_deref(),
                 cell.fault,
                 &self.input_names,
-                spec.flight.fault_time,
+                fault_time,
                 rng,
                 pins,
             )
@@ -721,15 +855,15 @@ impl SwitchingFlight {
         let onset = templated
             .as_ref()
             .and_then(|d| d.first_onset())
-            .unwrap_or(spec.flight.fault_time);
-        let switch_time = onset + detection_delay + spec.switching_delay;
+            .unwrap_or(fault_time);
+        let switch_time = onset + detection_delay + switching_delay;
         let faults = if let Some(d) = &templated {
             FaultSequence::new(d.faults.clone(), inputs)?
         } else if cell.fault > 0.0 {
             FaultSequence::new(
                 vec![ScheduledFault {
                     input: self.actuator_index,
-                    start_time: spec.flight.fault_time,
+                    start_time: fault_time,
                     kind: ActuatorFaultKind::LossOfEffectiveness { eps: cell.fault },
                 }],
                 inputs,
@@ -781,7 +915,7 @@ impl SwitchingFlight {
         // The nonlinear plant carries actuator and engine states after the ten thesis states.
         x.resize(stepper.state_dim(), 0.0);
         let supervisor = SupervisorConfig {
-            switching_delay: spec.switching_delay,
+            switching_delay,
             fixed_target: Some(target),
             improper: if improper {
                 vec![ImproperSwitch {
@@ -1059,20 +1193,21 @@ pub struct WorkEstimate {
 /// [`MAX_STEPS_PER_FLIGHT`] or [`MAX_CAMPAIGN_STEPS`], with the numbers. `ftc check` and
 /// `ftc run` both call it (through [`SwitchingFlight::new`]), so they agree.
 pub fn estimate_work(spec: &SwitchingCampaignSpec) -> Result<WorkEstimate, FlightError> {
-    let f = &spec.flight;
-    let steps = (f.duration / f.dt).round();
-    if !(steps.is_finite() && steps <= MAX_STEPS_PER_FLIGHT as f64) {
-        return Err(FlightError::TooMuchWork {
-            what: "flight.duration / flight.dt",
-            estimate: format!("{} / {} = {steps:.3e} steps a flight", f.duration, f.dt),
-            limit: format!("{MAX_STEPS_PER_FLIGHT:.0e}"),
-        });
+    // Grid axes may set the flight's length: the longest combination counts.
+    let mut steps_per_flight = 0;
+    for (_, s) in crate::axes::resolved_specs(spec)? {
+        let f = &s.flight;
+        let steps = (f.duration / f.dt).round();
+        if !(steps.is_finite() && steps <= MAX_STEPS_PER_FLIGHT as f64) {
+            return Err(FlightError::TooMuchWork {
+                what: "flight.duration / flight.dt",
+                estimate: format!("{} / {} = {steps:.3e} steps a flight", f.duration, f.dt),
+                limit: format!("{MAX_STEPS_PER_FLIGHT:.0e}"),
+            });
+        }
+        steps_per_flight = steps_per_flight.max(steps as u64 + 1);
     }
-    let steps_per_flight = steps as u64 + 1;
-    let cells = spec
-        .fault_levels
-        .len()
-        .saturating_mul(spec.controller_levels.len() + 1);
+    let cells = crate::axes::cell_count(spec);
     let flights = crate::campaign::check_trial_count(cells, spec.trials_per_cell)?;
     let search_flights = spec.search.as_ref().map_or(0, |s| s.budget);
     // Which cells have no failure is known only after the Monte Carlo: every cell counts.
@@ -1117,23 +1252,37 @@ pub fn load_factor(x: &[f64], xdot: &[f64]) -> f64 {
     x[state::V] * gamma_dot / G0 + gamma.cos() * x[state::PHI].cos()
 }
 
+/// [`check_spec`] of a spec a grid axis value resolved to.
+pub(crate) fn check_resolved(spec: &SwitchingCampaignSpec) -> Result<(), FlightError> {
+    check_spec(spec)
+}
+
 fn check_spec(spec: &SwitchingCampaignSpec) -> Result<(), FlightError> {
     let invalid = |what: &str, value: f64, reason| FlightError::Invalid {
         what: what.to_string(),
         value,
         reason,
     };
+    // Levels given as the `fault_level` axis are named there.
+    let axis = spec
+        .axes
+        .iter()
+        .position(|a| a.path == crate::axes::FAULT_LEVEL);
+    let level_key = |k: usize| match axis {
+        Some(i) => format!("axes[{i}].values[{k}]"),
+        None => format!("fault_levels[{k}]"),
+    };
     for (k, &v) in spec.fault_levels.iter().enumerate() {
         if spec.has_templates() && !v.is_finite() {
             return Err(invalid(
-                &format!("fault_levels[{k}]"),
+                &level_key(k),
                 v,
                 "with fault templates a level is the multiplier of level_parameter: a finite number",
             ));
         }
         if !spec.has_templates() && !(0.0..=1.0).contains(&v) {
             return Err(invalid(
-                &format!("fault_levels[{k}]"),
+                &level_key(k),
                 v,
                 "a loss of effectiveness must be in [0, 1]",
             ));
@@ -1221,6 +1370,7 @@ fn check_spec(spec: &SwitchingCampaignSpec) -> Result<(), FlightError> {
         "a diagonal input weight must be finite and > 0 (R positive definite)",
     )?;
     estimate_work(spec)?;
+    crate::axes::random_draws(spec)?;
     Ok(())
 }
 

@@ -25,6 +25,8 @@
 //!   plain Monte Carlo to count (cross-entropy adapted proposals), with an interval.
 //! - [`spectrum`]: the linearized closed loop of the flown aircraft with each gain of the
 //!   bank at the trim point (eigenvalues, the slowest mode), which no finite flight can show.
+//! - [`axes`]: campaigns over any flight: grid axes and per-flight random parameters by key
+//!   path into `[campaign]`.
 //! - [`flight`]: the switching flights of Section 5.5.1 on the nonlinear B747, each trial
 //!   flown through `fdi_observer::ClosedLoop` with the judge as its `Recorder`: an oracle
 //!   FDI (the thesis's drawn detection delay) or the observer (`FdiMode::Observer`, with
@@ -45,7 +47,7 @@
 //! use montecarlo::judge::{JudgeSettings, TrialJudge};
 //! use rand::Rng;
 //!
-//! let cells = vec![Cell { fault: 0.0, controller: "nominal".into() }];
+//! let cells = vec![Cell::new(0.0, "nominal")];
 //! let plan = CampaignPlan::new("toy", 7, cells, 20);
 //! // A "flight": a bank angle decaying from a random initial value.
 //! let trial = |_: &_, _: &Cell, rng: &mut rand_chacha::ChaCha8Rng| {
@@ -73,6 +75,7 @@
 
 #![warn(missing_docs)]
 
+pub mod axes;
 pub mod campaign;
 pub mod flight;
 pub mod judge;

@@ -30,6 +30,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// The estimator's settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -450,6 +451,9 @@ pub struct RareEventSpec {
     /// See `fault`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub controller: Option<String>,
+    /// The cell's values of the other grid axes (`[[campaign.axes]]`), by path.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub axes: BTreeMap<String, crate::axes::AxisValue>,
 }
 
 fn default_method() -> String {
@@ -507,6 +511,7 @@ impl RareEventSpec {
             plan,
             self.fault,
             self.controller.as_deref(),
+            &self.axes,
             "rare_event (give both fault and controller)",
         )
     }
@@ -534,6 +539,9 @@ pub struct CellEstimate {
     pub fault: f64,
     /// The cell's controller.
     pub controller: String,
+    /// The cell's other grid axes.
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub axes: std::collections::BTreeMap<String, crate::axes::AxisValue>,
     /// The importance-sampling estimate of `P(margin < 0)`.
     pub estimate: RareEventEstimate,
     /// Monte Carlo flights of the cell.
@@ -596,6 +604,7 @@ pub fn estimate_campaign(
         out.push(CellEstimate {
             fault: c.fault,
             controller: c.controller.clone(),
+            axes: c.axes.clone(),
             monte_carlo_flights: c.n,
             monte_carlo_failures: failures,
             monte_carlo_interval: [mc.lower, mc.upper],

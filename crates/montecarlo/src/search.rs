@@ -21,6 +21,7 @@
 //! A search that finds no failure is not a proof that there is none: the method is a local,
 //! stochastic optimizer over a finite budget of flights (docs/montecarlo.md).
 
+use crate::axes::AxisValue;
 use crate::campaign::{trial_rng, CampaignPlan, Cell, TrialOutcome, TrialRecord};
 use crate::flight::{FlightError, SwitchingFlight};
 use rand::{Rng, SeedableRng};
@@ -55,6 +56,9 @@ pub struct SearchSpec {
     #[serde(default)]
     /// The controller of that cell, by name; give both `fault` and `controller` or neither.
     pub controller: Option<String>,
+    /// The cell's values of the other grid axes (`[[campaign.axes]]`), by path.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub axes: BTreeMap<String, AxisValue>,
 }
 
 fn default_method() -> String {
@@ -76,6 +80,9 @@ pub struct Replay {
     pub fault: f64,
     /// The cell's controller, by name.
     pub controller: String,
+    /// The cell's values of the other grid axes, by path.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub axes: BTreeMap<String, AxisValue>,
     /// 0-based index of the trial whose random stream [`trial_rng`]`(seed, stream)` (`seed` the
     /// campaign's) the flight draws the unpinned values from.
     pub stream: u64,
@@ -405,16 +412,34 @@ pub fn search_space(plan: &CampaignPlan) -> Vec<(String, [f64; 2])> {
         let index: usize = index.parse().unwrap_or(usize::MAX);
         spec[list][index][key].get("choice").is_some()
     };
+    let random = |k: &str| {
+        spec["random"]
+            .as_array()
+            .and_then(|r| r.iter().find(|e| e["path"] == k))
+            .cloned()
+    };
     plan.drawn_ranges
         .iter()
         .filter(|(k, [lo, hi])| {
             let delta =
                 (k.starts_with("delta1_") || k.starts_with("delta2_")) && !k.ends_with("_max_abs");
             let template = k.starts_with("faults[") || k.starts_with("sensor_faults[");
+            let drawn = random(k);
+            let per_flight = [
+                "switching_delay",
+                "improper_switching_probability",
+                "flight.fault_time",
+            ]
+            .contains(&k.as_str());
+            // A random parameter drawn from a choice: the values between were not asked for.
+            let choice = drawn.as_ref().is_some_and(|e| e.get("choice").is_some());
             (k.starts_with("x0_")
+                || k.starts_with("x0.")
                 || *k == "detection_delay"
+                || per_flight
                 || delta
                 || (template && Some(k.as_str()) != level && !is_choice(k)))
+                && !choice
                 && hi > lo
                 && (hi - lo).is_finite()
         })
@@ -582,15 +607,15 @@ pub enum CampaignSearchError {
     #[error("search.method = `{0}`: the only method is `cem` (the cross-entropy method)")]
     /// `search.method` is not `cem`; the field is the method given.
     UnknownMethod(String),
-    #[error("{what}: fault {fault} with `{controller}` is not a cell of this campaign")]
-    /// A search or replay names a (fault, controller) pair that is not a cell of the campaign.
+    #[error("{what}: {cell} is not a cell of this campaign")]
+    /// A search or replay names a (fault, controller, other axes) cell that is not a cell of
+    /// the campaign.
     NoSuchCell {
         /// Which section names it (`search ...` or `replay`).
         what: &'static str,
-        /// The fault level named (NaN when the search gave only a controller).
-        fault: f64,
-        /// The controller named (empty when the search gave only a fault).
-        controller: String,
+        /// The cell named (`fault 0.5 with `rudder_90``; a fault NaN when only a controller
+        /// was given, an empty controller when only a fault).
+        cell: String,
     },
     #[error("replay.values.{name}: not a continuous draw of this campaign ({known})")]
     /// A replay pins a value that is not a continuous draw of the campaign.
@@ -653,6 +678,7 @@ impl SearchSpec {
             plan,
             self.fault,
             self.controller.as_deref(),
+            &self.axes,
             "search (give both fault and controller)",
         )
     }
@@ -664,21 +690,28 @@ pub(crate) fn named_cell(
     plan: &CampaignPlan,
     fault: Option<f64>,
     controller: Option<&str>,
+    axes: &BTreeMap<String, AxisValue>,
     what: &'static str,
 ) -> Result<Option<usize>, CampaignSearchError> {
-    if fault.is_none() && controller.is_none() {
+    if fault.is_none() && controller.is_none() && axes.is_empty() {
         return Ok(None);
     }
     let fault = fault.unwrap_or(f64::NAN);
     let controller = controller.unwrap_or_default().to_owned();
     plan.cells
         .iter()
-        .position(|c| c.fault.to_bits() == fault.to_bits() && c.controller == controller)
+        .position(|c| {
+            c.fault.to_bits() == fault.to_bits() && c.controller == controller && c.axes == *axes
+        })
         .map(Some)
         .ok_or(CampaignSearchError::NoSuchCell {
             what,
-            fault,
-            controller,
+            cell: Cell {
+                fault,
+                controller,
+                axes: axes.clone(),
+            }
+            .label(),
         })
 }
 
@@ -744,6 +777,7 @@ pub fn search_campaign(
     let replay = Replay {
         fault: objective.cell.fault,
         controller: objective.cell.controller.clone(),
+        axes: objective.cell.axes.clone(),
         stream: objective.stream,
         values: objective.pins(&result.best_x),
     };
@@ -757,18 +791,31 @@ pub fn search_campaign(
 }
 
 impl Replay {
+    /// The replayed cell.
+    pub fn cell(&self) -> Cell {
+        Cell {
+            fault: self.fault,
+            controller: self.controller.clone(),
+            axes: self.axes.clone(),
+        }
+    }
+
     /// The one-trial plan of this replay within the campaign's `plan`, after checking that
     /// its cell is one of the plan's and its values are continuous draws in their intervals.
     pub fn plan(&self, mut plan: CampaignPlan) -> Result<CampaignPlan, CampaignSearchError> {
+        let wanted = self.cell();
         let cell = plan
             .cells
             .iter()
-            .find(|c| c.fault.to_bits() == self.fault.to_bits() && c.controller == self.controller)
+            .find(|c| {
+                c.fault.to_bits() == self.fault.to_bits()
+                    && c.controller == self.controller
+                    && c.axes == self.axes
+            })
             .cloned()
             .ok_or(CampaignSearchError::NoSuchCell {
                 what: "replay",
-                fault: self.fault,
-                controller: self.controller.clone(),
+                cell: wanted.label(),
             })?;
         let space = search_space(&plan);
         for (name, &value) in &self.values {
@@ -803,12 +850,8 @@ impl Replay {
         seed: u64,
         observe: &mut dyn FnMut(&crate::flight::FlightSample<'_>),
     ) -> Result<TrialOutcome, FlightError> {
-        let cell = Cell {
-            fault: self.fault,
-            controller: self.controller.clone(),
-        };
         flight.fly_pinned(
-            &cell,
+            &self.cell(),
             &mut trial_rng(seed, self.stream),
             &self.values,
             observe,

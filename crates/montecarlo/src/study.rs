@@ -113,6 +113,10 @@ impl CampaignStudy {
             let key = match &e {
                 FlightError::Invalid { .. } => "campaign.",
                 FlightError::UnknownActuator(_) => "campaign.actuator: ",
+                // These name their key below `campaign.` themselves.
+                FlightError::KeyPath { .. }
+                | FlightError::AxisValue { .. }
+                | FlightError::AxisCheck { .. } => "",
                 _ => "campaign: ",
             };
             StudyError::Campaign {
@@ -414,6 +418,15 @@ impl SearchReport {
     }
 }
 
+/// `  (switching_delay = 2)` after a row of a cell with other grid axes, else nothing.
+fn axes_suffix(axes: &BTreeMap<String, crate::axes::AxisValue>) -> String {
+    if axes.is_empty() {
+        String::new()
+    } else {
+        format!("  ({})", crate::axes::label(axes))
+    }
+}
+
 impl CampaignReport {
     /// The readable report: the profile table, the replay, the search, the flights.
     pub fn to_text(&self) -> String {
@@ -438,7 +451,7 @@ impl CampaignReport {
             );
             for c in &sum.profile {
                 s.push_str(&format!(
-                    "{:>5.0}%  {:<16} {:>3}  {:>4}  {:>6}  {:>8}  {:.2} [{:.2}, {:.2}]\n",
+                    "{:>5.0}%  {:<16} {:>3}  {:>4}  {:>6}  {:>8}  {:.2} [{:.2}, {:.2}]{}\n",
                     c.fault * 100.0,
                     c.controller,
                     c.n,
@@ -447,7 +460,8 @@ impl CampaignReport {
                     c.unstable,
                     c.stable_safe_rate,
                     c.interval.lower,
-                    c.interval.upper
+                    c.interval.upper,
+                    axes_suffix(&c.axes)
                 ));
             }
         }
@@ -460,7 +474,7 @@ impl CampaignReport {
                 let isolated: Vec<String> =
                     c.isolated.iter().map(|(k, v)| format!("{k} {v}")).collect();
                 s.push_str(&format!(
-                    "{:>5.0}%  {:<16} {:>3}  {:>12}  {:>8}  {:>6}  {:<26} {}\n",
+                    "{:>5.0}%  {:<16} {:>3}  {:>12}  {:>8}  {:>6}  {:<26} {}{}\n",
                     c.fault * 100.0,
                     c.controller,
                     c.flights,
@@ -468,7 +482,8 @@ impl CampaignReport {
                     c.detected,
                     c.missed,
                     delay,
-                    isolated.join(", ")
+                    isolated.join(", "),
+                    axes_suffix(&c.axes)
                 ));
             }
             s.push_str("(a name a+b is a group the residuals cannot tell apart: their B0 columns are nearly parallel)\n");

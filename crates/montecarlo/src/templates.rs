@@ -149,7 +149,7 @@ const ONSET: FaultParameter = FaultParameter {
 
 impl Param {
     /// The values the support reaches that bound it (both ends, every choice; a normal's mean).
-    fn support(&self) -> Result<Vec<f64>, TemplateError> {
+    pub(crate) fn support(&self) -> Result<Vec<f64>, TemplateError> {
         let bad = |distribution, values: &[f64], reason| TemplateError::Distribution {
             distribution,
             values: values.to_vec(),
@@ -185,7 +185,7 @@ impl Param {
         }
     }
 
-    fn is_normal(&self) -> bool {
+    pub(crate) fn is_normal(&self) -> bool {
         matches!(self, Param::Drawn(Distribution::Normal(_)))
     }
 

@@ -11,10 +11,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 fn plan() -> CampaignPlan {
     let cells = (0..4)
-        .map(|k| Cell {
-            fault: k as f64 * 0.3,
-            controller: format!("K{k}"),
-        })
+        .map(|k| Cell::new(k as f64 * 0.3, format!("K{k}")))
         .collect();
     let mut plan = CampaignPlan::new("reproducibility", 42, cells, 25);
     plan.experiment = serde_json::json!({ "plant": "toy bank excursion", "dt": 0.1 });

@@ -40,14 +40,13 @@ fn spec() -> SwitchingCampaignSpec {
         faults: Vec::new(),
         sensor_faults: Vec::new(),
         level_parameter: None,
+        axes: Vec::new(),
+        random: Vec::new(),
     }
 }
 
 fn cell(fault: f64, controller: &str) -> Cell {
-    Cell {
-        fault,
-        controller: controller.into(),
-    }
+    Cell::new(fault, controller)
 }
 
 #[test]

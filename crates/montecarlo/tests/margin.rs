@@ -39,6 +39,8 @@ fn spec() -> SwitchingCampaignSpec {
         faults: Vec::new(),
         sensor_faults: Vec::new(),
         level_parameter: None,
+        axes: Vec::new(),
+        random: Vec::new(),
     }
 }
 

@@ -44,6 +44,8 @@ fn spec(scale: f64, trials: u64) -> SwitchingCampaignSpec {
         faults: Vec::new(),
         sensor_faults: Vec::new(),
         level_parameter: None,
+        axes: Vec::new(),
+        random: Vec::new(),
         replay: None,
         fdi: Default::default(),
         observer: None,
@@ -91,6 +93,7 @@ fn the_importance_sampling_estimate_agrees_with_plain_monte_carlo_on_a_b747_cell
         confidence: None,
         fault: Some(1.0),
         controller: Some("nominal".into()),
+        axes: Default::default(),
     };
     let estimates = estimate_campaign(&flight, &plan, &summary, &rare).unwrap();
     let e = &estimates[0];

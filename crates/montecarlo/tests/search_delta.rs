@@ -36,6 +36,8 @@ fn spec() -> SwitchingCampaignSpec {
         faults: Vec::new(),
         sensor_faults: Vec::new(),
         level_parameter: None,
+        axes: Vec::new(),
+        random: Vec::new(),
         replay: None,
         fdi: Default::default(),
         observer: None,
@@ -61,10 +63,7 @@ fn every_delta_of_the_appendix_b_set_is_a_searched_draw_and_pins_the_flight() {
     // 9 initial deviations (psi's half-width is 0), the detection delay, 34 δ's.
     assert_eq!(space.len(), 9 + 1 + 34, "{names:?}");
 
-    let cell = Cell {
-        fault: 0.9,
-        controller: "rudder_90".into(),
-    };
+    let cell = Cell::new(0.9, "rudder_90");
     let a = flight.trial(&cell, &mut trial_rng(2026, 1)).unwrap();
     let deltas: Vec<f64> = (1..=25).map(|k| a.drawn[&format!("delta1_{k}")]).collect();
     assert!(deltas.iter().all(|d| d.abs() <= 1.0));

@@ -51,6 +51,8 @@ fn spec() -> SwitchingCampaignSpec {
         ],
         sensor_faults: vec![],
         level_parameter: Some("faults[0].position".into()),
+        axes: Vec::new(),
+        random: Vec::new(),
     }
 }
 
@@ -59,10 +61,7 @@ fn template(v: serde_json::Value) -> FaultTemplate {
 }
 
 fn cell(fault: f64) -> Cell {
-    Cell {
-        fault,
-        controller: "nominal".into(),
-    }
+    Cell::new(fault, "nominal")
 }
 
 #[test]
