@@ -182,6 +182,7 @@ fn cell(fault: f64, controller: &str, counts: [u64; 3]) -> montecarlo::campaign:
     montecarlo::campaign::CellSummary {
         fault,
         controller: controller.into(),
+        axes: Default::default(),
         n,
         stable_safe: counts[0],
         stable_unsafe: counts[1],

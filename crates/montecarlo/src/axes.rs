@@ -264,7 +264,7 @@ pub(crate) fn random_draws(spec: &SwitchingCampaignSpec) -> Result<Vec<RandomDra
         let target = target(spec, &r.path).map_err(bad)?;
         let param = r.param().map_err(bad)?;
         let support = param.support().map_err(|source| FlightError::Template {
-            path: format!("{key}"),
+            path: key.clone(),
             source,
         })?;
         let bounded = |lo: f64, hi: f64, open_hi: bool, what: &str| -> Result<(), FlightError> {
@@ -489,6 +489,11 @@ fn set(root: &mut toml::Value, path: &str, value: toml::Value) -> Result<(), Str
     Err("an empty path".into())
 }
 
+/// One combination of the non-profile axes: (axis index, path, value) of each.
+pub(crate) type Combination = Vec<(usize, String, AxisValue)>;
+/// Axis values by path.
+pub(crate) type AxisValues = BTreeMap<String, AxisValue>;
+
 /// Paths a grid axis may not set.
 const NOT_AXES: &[&str] = &[
     "seed",
@@ -541,9 +546,7 @@ fn resolve(
 /// the right type for the profile axes, each other value set alone and checked by the spec's
 /// own checks, at most [`MAX_COMBINATIONS`] combinations. Returns the combinations of the
 /// non-profile axes (one empty combination without them).
-pub(crate) fn combinations(
-    spec: &SwitchingCampaignSpec,
-) -> Result<Vec<Vec<(usize, String, AxisValue)>>, FlightError> {
+pub(crate) fn combinations(spec: &SwitchingCampaignSpec) -> Result<Vec<Combination>, FlightError> {
     let mut count: usize = 1;
     for (i, a) in spec.axes.iter().enumerate() {
         let key = format!("axes[{i}]");
@@ -611,7 +614,7 @@ pub(crate) fn combinations(
             }
         }
     }
-    let mut out: Vec<Vec<(usize, String, AxisValue)>> = vec![Vec::new()];
+    let mut out: Vec<Combination> = vec![Vec::new()];
     for (i, a) in spec.axes.iter().enumerate() {
         if is_profile(&a.path) {
             continue;
@@ -647,7 +650,7 @@ pub(crate) fn cell_count(spec: &SwitchingCampaignSpec) -> usize {
 /// The spec a flight of each combination flies (the spec itself without non-profile axes).
 pub(crate) fn resolved_specs(
     spec: &SwitchingCampaignSpec,
-) -> Result<Vec<(BTreeMap<String, AxisValue>, SwitchingCampaignSpec)>, FlightError> {
+) -> Result<Vec<(AxisValues, SwitchingCampaignSpec)>, FlightError> {
     if !has_grid(spec) {
         return Ok(vec![(BTreeMap::new(), spec.clone())]);
     }
