@@ -36,10 +36,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let spec: SwitchingCampaignSpec = serde_json::from_value(spec)?;
     let flight = SwitchingFlight::new(spec)?;
-    let cell = Cell {
-        fault: 0.9,
-        controller: "elevator_90".into(),
-    };
+    let cell = Cell::new(0.9, "elevator_90");
     let mut stable_and_safe = 0;
     for trial in 0..flights {
         let outcome = flight.trial(&cell, &mut trial_rng(5007, trial))?;

@@ -40,6 +40,8 @@ fn spec(observer: serde_json::Value) -> SwitchingCampaignSpec {
         faults: Vec::new(),
         sensor_faults: Vec::new(),
         level_parameter: None,
+        axes: Vec::new(),
+        random: Vec::new(),
     }
 }
 
@@ -82,10 +84,7 @@ fn calibration_sets_the_factor_from_the_quantile_and_its_flights_do_not_alarm() 
         assert!(c.peak_ratio_max > 0.0);
     }
     // Every calibration flight peaked below 1 / 1.05 of its calibrated level: none alarms.
-    let cell = Cell {
-        fault: 0.0,
-        controller: "nominal".into(),
-    };
+    let cell = Cell::new(0.0, "nominal");
     for i in 0..4 {
         let out = flight
             .fly(
@@ -131,10 +130,7 @@ fn a_group_isolation_switches_to_the_groups_gain() {
     .unwrap();
     let out = flight
         .trial(
-            &Cell {
-                fault: 1.0,
-                controller: "elevator_90".into(),
-            },
+            &Cell::new(1.0, "elevator_90"),
             &mut trial_rng(11, 0),
         )
         .unwrap();
@@ -152,10 +148,7 @@ fn a_group_isolation_switches_to_the_groups_gain() {
     .unwrap();
     let out = plain
         .trial(
-            &Cell {
-                fault: 1.0,
-                controller: "elevator_90".into(),
-            },
+            &Cell::new(1.0, "elevator_90"),
             &mut trial_rng(11, 0),
         )
         .unwrap();
