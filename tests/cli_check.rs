@@ -61,10 +61,24 @@ fn every_thesis_scenario_checks_ok_with_its_name_and_studies() {
             "{path}: {}",
             String::from_utf8_lossy(&out.stderr)
         );
-        assert_eq!(
-            String::from_utf8_lossy(&out.stdout),
-            format!("ok: {file} ({kind})\n")
-        );
+        let text = String::from_utf8_lossy(&out.stdout);
+        let first = text.lines().next().unwrap_or_default();
+        assert_eq!(first, format!("ok: {file} ({kind})"));
+        // A campaign's second line is its work; Figures 5.7 and 5.8 are 121 cells x 50
+        // flights of 120 s at 100 Hz.
+        if ["fig5_7", "fig5_8"].contains(&file) {
+            assert_eq!(
+                text.lines().nth(1),
+                Some("work: 121 cells, 6050 flights (6050 Monte Carlo, 0 search, 0 rare-event at most) x 12001 steps = 7.261e7 steps")
+            );
+        } else if kind.starts_with("campaign") {
+            assert!(
+                text.lines().nth(1).is_some_and(|l| l.starts_with("work: ")),
+                "{text}"
+            );
+        } else {
+            assert_eq!(text.lines().count(), 1, "{text}");
+        }
     }
     let v = json(&ftc(&["check", "configs/thesis/fig5_7.toml", "--json"]));
     assert_eq!(v["scenario"], "fig5_7");

@@ -47,13 +47,20 @@ pub struct CheckOutcome {
     pub scenario: String,
     /// The studies the file holds, in run order.
     pub studies: Vec<Study>,
+    /// What the campaign will fly, if the file has one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub work: Option<montecarlo::flight::WorkEstimate>,
 }
 
 impl CheckOutcome {
-    /// `ok: <scenario name> (<studies>)`.
+    /// `ok: <scenario name> (<studies>)`, and a campaign's work on a second line.
     pub fn to_text(&self) -> String {
         let studies: Vec<&str> = self.studies.iter().map(|s| s.as_str()).collect();
-        format!("ok: {} ({})", self.scenario, studies.join(", "))
+        let work = self
+            .work
+            .map(|w| format!("\n{}", w.line()))
+            .unwrap_or_default();
+        format!("ok: {} ({}){work}", self.scenario, studies.join(", "))
     }
 }
 
@@ -126,10 +133,14 @@ fn check_studies(p: &ScenarioParts, path: Option<&Path>) -> Result<CheckedParts,
 
 /// Checks a parsed scenario with the validation `ftc run` does before it computes.
 pub fn check_parsed(p: &ScenarioParts, path: Option<&Path>) -> Result<CheckOutcome, FtcError> {
-    check_studies(p, path)?;
+    let checked = check_studies(p, path)?;
     Ok(CheckOutcome {
         scenario: p.meta.name.clone(),
         studies: p.studies(),
+        // The flight was built, so its spec's work estimate passed already.
+        work: checked
+            .campaign
+            .and_then(|(c, _)| montecarlo::flight::estimate_work(&c.campaign).ok()),
     })
 }
 

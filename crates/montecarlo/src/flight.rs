@@ -1478,7 +1478,7 @@ pub const MAX_STEPS_PER_FLIGHT: u64 = 10_000_000;
 pub const MAX_CAMPAIGN_STEPS: u64 = 100_000_000_000;
 
 /// The work a campaign asks for, computed from its spec before anything is built.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub struct WorkEstimate {
     /// Cells of the profile.
     pub cells: u64,
@@ -1493,6 +1493,22 @@ pub struct WorkEstimate {
     pub steps_per_flight: u64,
     /// Steps of all the flights together (Monte Carlo, search and rare-event).
     pub steps: u64,
+}
+
+impl WorkEstimate {
+    /// One line: the flights of each kind, the steps of a flight and of them all.
+    pub fn line(&self) -> String {
+        format!(
+            "work: {} cells, {} flights ({} Monte Carlo, {} search, {} rare-event at most) x {} steps = {:.3e} steps",
+            self.cells,
+            self.flights + self.search_flights + self.rare_event_flights,
+            self.flights,
+            self.search_flights,
+            self.rare_event_flights,
+            self.steps_per_flight,
+            self.steps as f64
+        )
+    }
 }
 
 /// Estimates the work of `spec` and refuses what is beyond [`crate::campaign::MAX_TRIALS`],

@@ -129,10 +129,7 @@ fn a_group_isolation_switches_to_the_groups_gain() {
     ))))
     .unwrap();
     let out = flight
-        .trial(
-            &Cell::new(1.0, "elevator_90"),
-            &mut trial_rng(11, 0),
-        )
+        .trial(&Cell::new(1.0, "elevator_90"), &mut trial_rng(11, 0))
         .unwrap();
     let fdi = out.fdi.unwrap();
     assert_eq!(fdi.isolated.as_deref(), Some("elevator+stabilizer"));
@@ -147,10 +144,7 @@ fn a_group_isolation_switches_to_the_groups_gain() {
     ))))
     .unwrap();
     let out = plain
-        .trial(
-            &Cell::new(1.0, "elevator_90"),
-            &mut trial_rng(11, 0),
-        )
+        .trial(&Cell::new(1.0, "elevator_90"), &mut trial_rng(11, 0))
         .unwrap();
     let fdi = out.fdi.unwrap();
     assert_eq!(fdi.isolated.as_deref(), Some("elevator+stabilizer"));
