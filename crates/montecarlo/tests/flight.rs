@@ -2,46 +2,30 @@
 //! loop, the draws follow the spec, a trial is a function of its stream, and the raw
 //! Appendix B weights Q = R = I do diverge on the nonlinear aircraft (docs/montecarlo.md).
 
+mod common;
+
+use common::{thesis_spec, Flights};
 use montecarlo::campaign::{trial_rng, Cell};
 use montecarlo::flight::{
-    load_factor, FdiMode, FlightSpec, PlantKind, SwitchingCampaignSpec, SwitchingFlight,
+    load_factor, FdiMode, PlantKind, SwitchingCampaignSpec, SwitchingFlight,
 };
 use montecarlo::judge::Indicator;
 
 fn spec() -> SwitchingCampaignSpec {
     SwitchingCampaignSpec {
-        actuator: "elevator".into(),
-        fault_levels: vec![0.0, 0.9],
-        controller_levels: vec![0.9],
-        trials_per_cell: 3,
-        seed: 11,
-        flight: FlightSpec {
-            speed: 237.5,
-            altitude: 8000.0,
-            gamma_deg: 0.0,
-            duration: 30.0,
-            dt: 0.02,
-            fault_time: 2.0,
-        },
-        initial_deviation: [0.01, 0.01, 0.01, 2.0, 0.01, 0.01, 0.05, 0.01, 0.0, 10.0],
-        detection_delay: [0.2, 1.0],
         switching_delay: 5.0,
-        improper_switching_probability: 0.0,
-        q_diag: vec![1.0, 1.0, 1.0, 0.01, 1.0, 1.0, 1.0, 1.0, 1.0, 1e-4],
-        r_diag: vec![1.0, 1.0, 1.0, 1.0, 1e-14, 1e-14, 1e-14, 1e-14],
-        judge: Default::default(),
-        plant: Default::default(),
-        design_model: None,
-        search: None,
-        rare_event: None,
-        replay: None,
-        fdi: Default::default(),
-        observer: None,
-        faults: Vec::new(),
-        sensor_faults: Vec::new(),
-        level_parameter: None,
-        axes: Vec::new(),
-        random: Vec::new(),
+        ..thesis_spec(
+            "elevator",
+            &[0.0, 0.9],
+            &[0.9],
+            3,
+            11,
+            Flights {
+                duration: 30.0,
+                dt: 0.02,
+                fault_time: 2.0,
+            },
+        )
     }
 }
 

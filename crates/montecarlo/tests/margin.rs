@@ -2,45 +2,31 @@
 //! reduced campaign of the nonlinear B747 that has flights of every class, and each cell
 //! reports its worst margin and the trial that has it.
 
+mod common;
+
+use common::{thesis_spec, Flights};
 use montecarlo::campaign::{run_campaign, Shard, TrialRecord};
-use montecarlo::flight::{FlightSpec, SwitchingCampaignSpec, SwitchingFlight};
+use montecarlo::flight::{SwitchingCampaignSpec, SwitchingFlight};
 use montecarlo::judge::{margin_agrees, Indicator};
 
 fn spec() -> SwitchingCampaignSpec {
     SwitchingCampaignSpec {
-        actuator: "elevator".into(),
-        fault_levels: vec![0.0, 1.0],
-        controller_levels: vec![0.9],
-        trials_per_cell: 6,
-        seed: 5,
-        flight: FlightSpec {
-            speed: 237.5,
-            altitude: 8000.0,
-            gamma_deg: 0.0,
-            duration: 30.0,
-            dt: 0.02,
-            fault_time: 2.0,
-        },
         // Initial banks up to 40 deg: some flights start outside the 35 deg of the safe set.
         initial_deviation: [0.02, 0.02, 0.02, 2.0, 0.02, 0.01, 0.7, 0.02, 0.0, 10.0],
-        detection_delay: [0.2, 1.0],
         switching_delay: 5.0,
         improper_switching_probability: 0.3,
-        q_diag: vec![1.0, 1.0, 1.0, 0.01, 1.0, 1.0, 1.0, 1.0, 1.0, 1e-4],
-        r_diag: vec![1.0, 1.0, 1.0, 1.0, 1e-14, 1e-14, 1e-14, 1e-14],
-        judge: Default::default(),
-        plant: Default::default(),
-        design_model: None,
-        search: None,
-        rare_event: None,
-        replay: None,
-        fdi: Default::default(),
-        observer: None,
-        faults: Vec::new(),
-        sensor_faults: Vec::new(),
-        level_parameter: None,
-        axes: Vec::new(),
-        random: Vec::new(),
+        ..thesis_spec(
+            "elevator",
+            &[0.0, 1.0],
+            &[0.9],
+            6,
+            5,
+            Flights {
+                duration: 30.0,
+                dt: 0.02,
+                fault_time: 2.0,
+            },
+        )
     }
 }
 

@@ -3,45 +3,30 @@
 //! fault-free peak ratios, and with the largest of them (quantile 1) none of its own flights
 //! alarms when flown again; a group isolation switches to the group's Theorem 3 gain.
 
+mod common;
+
+use common::{thesis_spec, Flights};
 use montecarlo::campaign::{trial_rng, Cell};
 use montecarlo::flight::{
-    FdiMode, FlightSpec, SwitchingCampaignSpec, SwitchingFlight, CALIBRATION_STREAM,
+    FdiMode, SwitchingCampaignSpec, SwitchingFlight, CALIBRATION_STREAM,
 };
 
 fn spec(observer: serde_json::Value) -> SwitchingCampaignSpec {
     SwitchingCampaignSpec {
-        actuator: "elevator".into(),
-        fault_levels: vec![0.0, 1.0],
-        controller_levels: vec![0.9],
-        trials_per_cell: 2,
-        seed: 11,
-        flight: FlightSpec {
-            speed: 237.5,
-            altitude: 8000.0,
-            gamma_deg: 0.0,
-            duration: 10.0,
-            dt: 0.02,
-            fault_time: 0.0,
-        },
-        initial_deviation: [0.01, 0.01, 0.01, 2.0, 0.01, 0.01, 0.05, 0.01, 0.0, 10.0],
-        detection_delay: [0.2, 1.0],
-        switching_delay: 0.0,
-        improper_switching_probability: 0.0,
-        q_diag: vec![1.0, 1.0, 1.0, 0.01, 1.0, 1.0, 1.0, 1.0, 1.0, 1e-4],
-        r_diag: vec![1.0, 1.0, 1.0, 1.0, 1e-14, 1e-14, 1e-14, 1e-14],
-        judge: Default::default(),
-        plant: Default::default(),
-        design_model: None,
-        search: None,
-        rare_event: None,
-        replay: None,
         fdi: FdiMode::Observer,
         observer: Some(serde_json::from_value(observer).unwrap()),
-        faults: Vec::new(),
-        sensor_faults: Vec::new(),
-        level_parameter: None,
-        axes: Vec::new(),
-        random: Vec::new(),
+        ..thesis_spec(
+            "elevator",
+            &[0.0, 1.0],
+            &[0.9],
+            2,
+            11,
+            Flights {
+                duration: 10.0,
+                dt: 0.02,
+                fault_time: 0.0,
+            },
+        )
     }
 }
 

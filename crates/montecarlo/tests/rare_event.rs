@@ -6,49 +6,32 @@
 //! Heavy (thousands of 120 s flights of the nonlinear B747):
 //! `cargo test --release -p montecarlo --test rare_event -- --ignored` (`./run test` runs it).
 
+mod common;
+
+use common::{thesis_spec, Flights, FIG5_7_BOX};
 use montecarlo::campaign::{run_campaign, Shard};
-use montecarlo::flight::{FlightSpec, SwitchingCampaignSpec, SwitchingFlight};
+use montecarlo::flight::{SwitchingCampaignSpec, SwitchingFlight};
 use montecarlo::rare_event::{estimate_campaign, RareEventSpec, RareEventStatus};
 
 /// Figure 5.7's box of initial deviations (p q r, V, alpha beta phi theta psi, h).
-const FIG5_7_BOX: [f64; 10] = [0.01, 0.01, 0.01, 2.0, 0.01, 0.01, 0.05, 0.01, 0.0, 10.0];
 /// How much wider than Figure 5.7's box the check case draws.
 const SCALE: f64 = 1.8;
 
 fn spec(scale: f64, trials: u64) -> SwitchingCampaignSpec {
     SwitchingCampaignSpec {
-        actuator: "elevator".into(),
-        fault_levels: vec![1.0],
-        controller_levels: vec![1.0],
-        trials_per_cell: trials,
-        seed: 5007,
-        flight: FlightSpec {
-            speed: 237.5,
-            altitude: 8000.0,
-            gamma_deg: 0.0,
-            duration: 120.0,
-            dt: 0.01,
-            fault_time: 0.0,
-        },
         initial_deviation: FIG5_7_BOX.map(|h| h * scale),
-        detection_delay: [0.2, 1.0],
-        switching_delay: 0.0,
-        improper_switching_probability: 0.0,
-        q_diag: vec![1.0, 1.0, 1.0, 0.01, 1.0, 1.0, 1.0, 1.0, 1.0, 1e-4],
-        r_diag: vec![1.0, 1.0, 1.0, 1.0, 1e-14, 1e-14, 1e-14, 1e-14],
-        judge: Default::default(),
-        plant: Default::default(),
-        design_model: None,
-        search: None,
-        rare_event: None,
-        faults: Vec::new(),
-        sensor_faults: Vec::new(),
-        level_parameter: None,
-        axes: Vec::new(),
-        random: Vec::new(),
-        replay: None,
-        fdi: Default::default(),
-        observer: None,
+        ..thesis_spec(
+            "elevator",
+            &[1.0],
+            &[1.0],
+            trials,
+            5007,
+            Flights {
+                duration: 120.0,
+                dt: 0.01,
+                fault_time: 0.0,
+            },
+        )
     }
 }
 

@@ -2,45 +2,30 @@
 //! Appendix B's all-scalar Δ1 (25) and Δ2 (9) is a drawn value in `[-1, 1]`, a flight with
 //! every drawn value pinned is the same flight on any stream, and a search moves the δ's.
 
+mod common;
+
+use common::{thesis_spec, Flights};
 use montecarlo::campaign::{trial_rng, Cell};
-use montecarlo::flight::{FlightSpec, PlantKind, SwitchingCampaignSpec, SwitchingFlight};
+use montecarlo::flight::{PlantKind, SwitchingCampaignSpec, SwitchingFlight};
 use montecarlo::search::{cross_entropy, search_space, CemSettings, FlightObjective, Objective};
 use std::collections::BTreeMap;
 
 fn spec() -> SwitchingCampaignSpec {
     SwitchingCampaignSpec {
-        actuator: "rudder".into(),
-        fault_levels: vec![0.9],
-        controller_levels: vec![0.9],
-        trials_per_cell: 2,
-        seed: 2026,
-        flight: FlightSpec {
-            speed: 237.5,
-            altitude: 8000.0,
-            gamma_deg: 0.0,
-            duration: 20.0,
-            dt: 0.02,
-            fault_time: 0.0,
-        },
-        initial_deviation: [0.01, 0.01, 0.01, 2.0, 0.01, 0.01, 0.05, 0.01, 0.0, 10.0],
-        detection_delay: [0.2, 1.0],
         switching_delay: 2.0,
-        improper_switching_probability: 0.0,
-        q_diag: vec![1.0, 1.0, 1.0, 0.01, 1.0, 1.0, 1.0, 1.0, 1.0, 1e-4],
-        r_diag: vec![1.0, 1.0, 1.0, 1.0, 1e-14, 1e-14, 1e-14, 1e-14],
-        judge: Default::default(),
         plant: PlantKind::LinearUncertain,
-        design_model: None,
-        search: None,
-        rare_event: None,
-        faults: Vec::new(),
-        sensor_faults: Vec::new(),
-        level_parameter: None,
-        axes: Vec::new(),
-        random: Vec::new(),
-        replay: None,
-        fdi: Default::default(),
-        observer: None,
+        ..thesis_spec(
+            "rudder",
+            &[0.9],
+            &[0.9],
+            2,
+            2026,
+            Flights {
+                duration: 20.0,
+                dt: 0.02,
+                fault_time: 0.0,
+            },
+        )
     }
 }
 

@@ -3,25 +3,25 @@
 //! `b747_dynamics::linearize` (instantaneous actuators) closed with the same gains: the
 //! actuators are fast, so the slow modes agree.
 
+mod common;
+
+use common::{thesis_spec, Flights};
 use b747_dynamics::{linearize, trim, Aircraft, TrimRequest};
 use montecarlo::flight::{SwitchingCampaignSpec, SwitchingFlight};
 
 fn spec() -> SwitchingCampaignSpec {
-    serde_json::from_value(serde_json::json!({
-        "actuator": "elevator",
-        "fault_levels": [0.0, 1.0],
-        "controller_levels": [0.5, 1.0],
-        "trials_per_cell": 1,
-        "seed": 1,
-        "flight": { "speed": 237.5, "altitude": 8000.0, "gamma_deg": 0.0,
-                    "duration": 10.0, "dt": 0.01, "fault_time": 0.0 },
-        "initial_deviation": [0.01, 0.01, 0.01, 2.0, 0.01, 0.01, 0.05, 0.01, 0.0, 10.0],
-        "detection_delay": [0.2, 1.0],
-        "switching_delay": 0.0,
-        "q_diag": [1.0, 1.0, 1.0, 0.01, 1.0, 1.0, 1.0, 1.0, 1.0, 1e-4],
-        "r_diag": [1.0, 1.0, 1.0, 1.0, 1e-14, 1e-14, 1e-14, 1e-14],
-    }))
-    .unwrap()
+    thesis_spec(
+        "elevator",
+        &[0.0, 1.0],
+        &[0.5, 1.0],
+        1,
+        1,
+        Flights {
+                duration: 10.0,
+                dt: 0.01,
+                fault_time: 0.0,
+            },
+    )
 }
 
 #[test]

@@ -1,40 +1,17 @@
 //! Campaigns that fly the fault library: templates with drawn parameters, every value in the
 //! record, the same bytes for one and two threads, and typed refusals with the key path.
 
+mod common;
+
+use common::{thesis_spec, Flights};
 use montecarlo::campaign::{run_campaign, trial_rng, Cell, Shard};
-use montecarlo::flight::{FlightSpec, SwitchingCampaignSpec, SwitchingFlight};
+use montecarlo::flight::{SwitchingCampaignSpec, SwitchingFlight};
 use montecarlo::templates::{FaultTemplate, SensorFaultTemplate};
 use serde_json::json;
 
 fn spec() -> SwitchingCampaignSpec {
     SwitchingCampaignSpec {
-        actuator: "rudder".into(),
-        fault_levels: vec![0.5, 1.0],
-        controller_levels: vec![],
-        trials_per_cell: 3,
-        seed: 17,
-        flight: FlightSpec {
-            speed: 237.5,
-            altitude: 8000.0,
-            gamma_deg: 0.0,
-            duration: 20.0,
-            dt: 0.02,
-            fault_time: 2.0,
-        },
-        initial_deviation: [0.01, 0.01, 0.01, 2.0, 0.01, 0.01, 0.05, 0.01, 0.0, 10.0],
         detection_delay: [0.5, 1.0],
-        switching_delay: 0.0,
-        improper_switching_probability: 0.0,
-        q_diag: vec![1.0, 1.0, 1.0, 0.01, 1.0, 1.0, 1.0, 1.0, 1.0, 1e-4],
-        r_diag: vec![1.0, 1.0, 1.0, 1.0, 1e-14, 1e-14, 1e-14, 1e-14],
-        judge: Default::default(),
-        plant: Default::default(),
-        design_model: None,
-        search: None,
-        rare_event: None,
-        replay: None,
-        fdi: Default::default(),
-        observer: None,
         faults: vec![
             template(json!({
                 "input": "rudder", "kind": "hard_over", "position": 0.2,
@@ -49,10 +26,19 @@ fn spec() -> SwitchingCampaignSpec {
                 "remaining": { "uniform": [0.0, 0.5] }, "start_time": 3.0,
             })),
         ],
-        sensor_faults: vec![],
         level_parameter: Some("faults[0].position".into()),
-        axes: Vec::new(),
-        random: Vec::new(),
+        ..thesis_spec(
+            "rudder",
+            &[0.5, 1.0],
+            &[],
+            3,
+            17,
+            Flights {
+                duration: 20.0,
+                dt: 0.02,
+                fault_time: 2.0,
+            },
+        )
     }
 }
 
