@@ -6,9 +6,7 @@ mod common;
 
 use common::{thesis_spec, Flights};
 use montecarlo::campaign::{trial_rng, Cell};
-use montecarlo::flight::{
-    load_factor, FdiMode, PlantKind, SwitchingCampaignSpec, SwitchingFlight,
-};
+use montecarlo::flight::{load_factor, FdiMode, PlantKind, SwitchingCampaignSpec, SwitchingFlight};
 use montecarlo::judge::Indicator;
 
 fn spec() -> SwitchingCampaignSpec {

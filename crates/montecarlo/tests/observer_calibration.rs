@@ -7,9 +7,7 @@ mod common;
 
 use common::{thesis_spec, Flights};
 use montecarlo::campaign::{trial_rng, Cell};
-use montecarlo::flight::{
-    FdiMode, SwitchingCampaignSpec, SwitchingFlight, CALIBRATION_STREAM,
-};
+use montecarlo::flight::{FdiMode, SwitchingCampaignSpec, SwitchingFlight, CALIBRATION_STREAM};
 
 fn spec(observer: serde_json::Value) -> SwitchingCampaignSpec {
     SwitchingCampaignSpec {

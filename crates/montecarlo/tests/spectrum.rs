@@ -5,8 +5,8 @@
 
 mod common;
 
-use common::{thesis_spec, Flights};
 use b747_dynamics::{linearize, trim, Aircraft, TrimRequest};
+use common::{thesis_spec, Flights};
 use montecarlo::flight::{SwitchingCampaignSpec, SwitchingFlight};
 
 fn spec() -> SwitchingCampaignSpec {
@@ -17,10 +17,10 @@ fn spec() -> SwitchingCampaignSpec {
         1,
         1,
         Flights {
-                duration: 10.0,
-                dt: 0.01,
-                fault_time: 0.0,
-            },
+            duration: 10.0,
+            dt: 0.01,
+            fault_time: 0.0,
+        },
     )
 }
 
