@@ -2,7 +2,7 @@
 //! and the states and state derivatives of single flights (Figures 5.5 and 5.6), SVG and PNG,
 //! drawn from `montecarlo`'s results.
 
-use crate::{draw_error, register_font, svg_and_png, DrawError, ReportError};
+use crate::{draw_error, draw_legend, register_font, svg_and_png, DrawError, ReportError};
 use montecarlo::campaign::CampaignSummary;
 use montecarlo::flight::FlightSample;
 use montecarlo::judge::JudgeSettings;
@@ -411,14 +411,7 @@ where
                     .map_err(draw_error)?;
             }
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 12))
-            .draw()
-            .map_err(draw_error)?;
+        draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
     }
     Ok(())
 }
@@ -734,13 +727,6 @@ where
         .map_err(draw_error)?
         .label("0: the boundary of stable and safe")
         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], red.stroke_width(2)));
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 12))
-        .draw()
-        .map_err(draw_error)?;
+    draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
     Ok(())
 }

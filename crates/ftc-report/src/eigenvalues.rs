@@ -1,6 +1,6 @@
 //! The closed-loop eigenvalues over a fault grid (thesis Figure 4.4), SVG and PNG.
 
-use crate::{draw_error, register_font, svg_and_png, DrawError, ReportError};
+use crate::{draw_error, draw_legend, register_font, svg_and_png, DrawError, ReportError};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::fmt::Write as _;
@@ -149,14 +149,7 @@ where
                 BLACK.stroke_width(1),
             ))
             .map_err(draw_error)?;
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 12))
-            .draw()
-            .map_err(draw_error)?;
+        draw_legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
     }
     Ok(())
 }

@@ -3,7 +3,7 @@
 //! Clopper-Pearson interval, on a log scale (the estimates are of probabilities the Monte
 //! Carlo sample is too small to see).
 
-use crate::{draw_error, register_font, svg_and_png, DrawError, ReportError};
+use crate::{draw_error, draw_legend, register_font, svg_and_png, DrawError, ReportError};
 use montecarlo::rare_event::{CellEstimate, RareEventStatus};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -142,13 +142,6 @@ where
             (rate > 0.0).then(|| Circle::new((k as f64 + offset, rate), 4, MONTE_CARLO.filled()))
         }))
         .map_err(draw_error)?;
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 12))
-        .draw()
-        .map_err(draw_error)?;
+    draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
     Ok(())
 }
