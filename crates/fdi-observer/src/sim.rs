@@ -912,12 +912,10 @@ impl<'a> ClosedLoop<'a> {
                     } else {
                         residual.update(dt, &u_prev, &y, &mut r);
                     }
-                    if detector.adaptive().is_some() {
-                        // The adaptive levels follow this sample's measured state and the
-                        // command held over the step that ended here.
-                        residual.measured_state(&y, &mut x_meas);
-                        detector.observe_signals(&x_meas, &u_prev);
-                    }
+                    // The state the gain flies on below; the adaptive levels follow it and
+                    // the command held over the step that ended here.
+                    residual.measured_state(&y, &mut x_meas);
+                    detector.observe_signals(&x_meas, &u_prev);
                     detector.update(t, &r, &u_prev, &mut events);
                 }
                 Fdi::Oracle { oracle, sensors } => {
@@ -961,7 +959,8 @@ impl<'a> ClosedLoop<'a> {
             let active = self.supervisor.active();
             // Control: u = K (C⁺ y - x_cmd), the true state for an oracle.
             match &self.fdi {
-                Fdi::Observer { residual, .. } => residual.measured_state(&y, &mut x_meas),
+                // Measured already, before the detector.
+                Fdi::Observer { .. } => {}
                 Fdi::Oracle { sensors: None, .. } => x_meas.copy_from_slice(&x[..nd]),
                 Fdi::Oracle {
                     sensors: Some(_), ..
