@@ -12,7 +12,9 @@
 //! 40 flights of `campaign_2x2x10`. `montecarlo/flight60s_allocated` is the flight of
 //! `flight60s` flown by the allocated servo loop (`lqi_oracle`: the LQI and one
 //! `control_allocation` WLS solve per sample, the allocator told the elevator's loss at its
-//! isolation), to set beside `flight60s`.
+//! isolation), to set beside `flight60s`. `montecarlo/flight60s_observer_isolated` is the
+//! observer flight with the sensor bank of `fdi_observer::isolation` beside the residuals
+//! (the eight sensors of `configs/studies/fdi_sensor_faults_isolated.toml`).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use montecarlo::campaign::{run_campaign, trial_rng, Cell, Shard};
@@ -99,11 +101,32 @@ fn campaigns(c: &mut Criterion) {
         }))
         .expect("observer section"),
     );
+    let mut with_sensor_bank = with_observer.clone();
     let observed = SwitchingFlight::new(with_observer).expect("spec");
     group.bench_function("flight60s_observer", |b| {
         b.iter(|| {
             black_box(
                 observed
+                    .trial(&cell, &mut trial_rng(5007, 3))
+                    .expect("flight"),
+            )
+        })
+    });
+    // The sensor bank of `configs/studies/fdi_sensor_faults_isolated.toml` beside it.
+    if let Some(section) = with_sensor_bank.observer.as_mut() {
+        section.sensor_isolation = Some(
+            serde_json::from_value(serde_json::json!({
+                "sensors": ["p", "q", "r", "alpha", "phi", "theta", "psi", "h"],
+                "threshold": 3e-3,
+            }))
+            .expect("sensor_isolation section"),
+        );
+    }
+    let isolated = SwitchingFlight::new(with_sensor_bank).expect("spec");
+    group.bench_function("flight60s_observer_isolated", |b| {
+        b.iter(|| {
+            black_box(
+                isolated
                     .trial(&cell, &mut trial_rng(5007, 3))
                     .expect("flight"),
             )

@@ -26,7 +26,9 @@
 //! - [`recover`]: recoverability: the trim of a failed or damaged aircraft as a bounded
 //!   problem (attitude and every healthy effector within its limits, the failed ones held,
 //!   least change from the healthy trim), why there is none when there is none, and the
-//!   moment authority left at it.
+//!   moment authority left at it. [`stabilizable`]: whether the effectors left reach every
+//!   unstable mode of that trim (the PBH test; a trim no effector can hold is not
+//!   recoverable).
 //! - [`damage`]: airframe damage (coefficients by name, mass, inertia, centre of gravity)
 //!   applied to the aircraft, the RECOVER presets (`vertical_tail_loss`, `el_al_1862`) and a
 //!   scenario's damage table; [`ActuatedB747::with_damage`] flies it from an onset.
@@ -67,6 +69,7 @@ pub mod recover;
 pub mod recover_study;
 pub mod report;
 pub mod simulate;
+pub mod stabilizable;
 pub mod trim;
 
 pub use aircraft::{

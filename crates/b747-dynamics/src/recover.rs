@@ -41,7 +41,10 @@
 
 use crate::aircraft::{input, state, Aircraft, N_INPUTS, N_STATES};
 use crate::atmosphere::ALTITUDE_RANGE;
+use crate::linearize::{jacobian, StepControl};
+use crate::stabilizable::{stabilizability, Stabilizability, StabilizabilityError};
 use crate::trim::{trim, TrimError, TrimRequest};
+use faer::Mat;
 use ftc_core::injection::ActuatorFaultKind;
 use serde::Serialize;
 use std::fmt;
@@ -137,6 +140,9 @@ pub enum RecoverError {
         /// What is wrong.
         message: String,
     },
+    /// The PBH test of the trim failed (a solver, or a linearization that is not finite).
+    #[error("the stabilizability test of the trim: {0}")]
+    Stability(#[source] StabilizabilityError),
     /// A fault kind whose parameters are invalid.
     #[error("fault {index}: {source}")]
     Kind {
@@ -349,6 +355,18 @@ pub enum NotRecoverable {
         /// `deg` or `N`.
         unit: &'static str,
     },
+    /// A trim exists, but one of its unstable modes is reached by no effector that still
+    /// follows its command (the PBH test of [`crate::stabilizable`]).
+    Unstabilizable {
+        /// The failed effectors and where they are held (text).
+        held: String,
+        /// The mode's growth rate, 1/s.
+        re: f64,
+        /// Its frequency, rad/s (0 for a real mode).
+        im: f64,
+        /// `σ_min([λI - A, B]) / σ_max([A, B])` (at most `PBH_TOLERANCE`).
+        pbh_margin: f64,
+    },
     /// Even with every bound widened the equations cannot be balanced: the one with the
     /// largest residual left.
     Unbalanced {
@@ -381,6 +399,22 @@ impl fmt::Display for NotRecoverable {
                     "not recoverable: {held}the trim needs {n} of {unknown} and the limit is {l}"
                 )
             }
+            Self::Unstabilizable {
+                held,
+                re,
+                im,
+                pbh_margin,
+            } => {
+                let mode = if *im > 0.0 {
+                    format!("{re:+.4} ± {im:.4}j")
+                } else {
+                    format!("{re:+.4}")
+                };
+                write!(
+                    f,
+                    "not recoverable: {held}the trim has an unstable mode at {mode} 1/s that no effector left can move (PBH margin {pbh_margin:.1e})"
+                )
+            }
             Self::Unbalanced {
                 held,
                 equation,
@@ -396,13 +430,17 @@ impl fmt::Display for NotRecoverable {
 /// The answer to a recoverability request.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Recovery {
-    /// Whether a trim exists within every limit.
+    /// Whether a trim exists within every limit and the effectors that still work reach
+    /// each of its unstable modes ([`crate::stabilizable`]).
     pub recoverable: bool,
     /// The least-change trim, when it exists.
     pub trim: Option<RecoveredTrim>,
     /// The authority left at it.
     pub authority: Option<Authority>,
-    /// Why no trim exists, when it does not.
+    /// The PBH test of the trim's unstable modes against the healthy effectors, when a trim
+    /// exists.
+    pub stability: Option<Stabilizability>,
+    /// Why the aircraft cannot be recovered: no trim, or a trim no effector can hold.
     pub reason: Option<NotRecoverable>,
     /// The text of `reason`.
     pub message: Option<String>,
@@ -998,8 +1036,20 @@ pub fn recovery_trim(ac: &Aircraft, req: &RecoveryRequest) -> Result<Recovery, R
             .map(|k| unknown_name(p.which[k]))
             .collect();
         let authority = authority(&p, &z);
+        let stability = trim_stability(&p, &x, &u)?;
+        // A trim whose unstable mode no healthy effector reaches cannot be held.
+        let unreached = stability.unstable_modes.iter().find(|m| !m.reached);
+        let reason = unreached.map(|m| NotRecoverable::Unstabilizable {
+            held: held_text(ac, &req.effectors),
+            re: m.re,
+            im: m.im,
+            pbh_margin: m.pbh_margin,
+        });
         return Ok(Recovery {
-            recoverable: true,
+            recoverable: reason.is_none(),
+            message: reason.as_ref().map(|r| r.to_string()),
+            reason,
+            stability: Some(stability),
             trim: Some(RecoveredTrim {
                 x,
                 u,
@@ -1010,8 +1060,6 @@ pub fn recovery_trim(ac: &Aircraft, req: &RecoveryRequest) -> Result<Recovery, R
                 on_limit,
             }),
             authority: Some(authority),
-            reason: None,
-            message: None,
         });
     }
     // No trim within the limits: widen them to say which one is in the way.
@@ -1070,10 +1118,51 @@ pub fn recovery_trim(ac: &Aircraft, req: &RecoveryRequest) -> Result<Recovery, R
         recoverable: false,
         trim: None,
         authority: None,
+        stability: None,
         message: Some(reason.to_string()),
         reason: Some(reason),
     })
 }
+
+/// The PBH test of the trim `(x, u)`: `A` on the eight rigid-body states, `B` the columns of
+/// the unknowns that are effectors, each scaled by half its range (what it can still do).
+fn trim_stability(
+    p: &Problem,
+    x: &[f64; N_STATES],
+    u: &[f64; N_INPUTS],
+) -> Result<Stabilizability, RecoverError> {
+    let f = |x: &[f64], u: &[f64], out: &mut [f64]| p.ac.derivative_unlimited(x, u, out);
+    let mut x_typical = [1.0; N_STATES];
+    x_typical[state::V] = 100.0;
+    x_typical[state::H] = 1000.0;
+    let mut u_typical = [1.0; N_INPUTS];
+    for t in &mut u_typical[input::ENGINE1..] {
+        *t = p.ac.engines.max_thrust(x[state::H]) / p.ac.engines.thrust_unit;
+    }
+    let j = jacobian(f, x, u, &x_typical, &u_typical, StepControl::default());
+    let free: Vec<(usize, f64)> = (0..p.n())
+        .filter(|&k| p.which[k] >= N_ATT)
+        .map(|k| (p.which[k] - N_ATT, 0.5 * (p.ub[k] - p.lb[k]) * p.unit[k]))
+        .collect();
+    let rows = RIGID_BODY_STATES;
+    let a = Mat::<f64>::from_fn(rows.len(), rows.len(), |i, k| j.a[(rows[i], rows[k])]);
+    let b = Mat::<f64>::from_fn(rows.len(), free.len(), |i, k| {
+        j.b[(rows[i], free[k].0)] * free[k].1
+    });
+    stabilizability(a.as_ref(), b.as_ref()).map_err(RecoverError::Stability)
+}
+
+/// The states of the PBH test: every state but the heading and the altitude.
+const RIGID_BODY_STATES: [usize; 8] = [
+    state::P,
+    state::Q,
+    state::R,
+    state::V,
+    state::ALPHA,
+    state::BETA,
+    state::PHI,
+    state::THETA,
+];
 
 fn worst_equation(r: &[f64; N_EQ]) -> (&'static str, f64) {
     let mut best = (EQUATIONS[0], r[0]);

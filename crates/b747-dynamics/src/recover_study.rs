@@ -5,6 +5,7 @@
 use crate::aircraft::{input, state, Aircraft};
 use crate::damage::DamageSpec;
 use crate::recover::{recoverability, Authority, RecoverError, Recovery};
+use crate::stabilizable::Stabilizability;
 use ftc_core::injection::ActuatorFaultKind;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -298,7 +299,10 @@ pub struct RecoverabilityReport {
     pub residual: Option<f64>,
     /// The authority left at it.
     pub authority: Option<Authority>,
-    /// Why not, when no trim exists.
+    /// The PBH test of the trim's unstable modes against the healthy effectors (null
+    /// without a trim).
+    pub stability: Option<Stabilizability>,
+    /// Why not, when no trim exists or no effector reaches one of its unstable modes.
     pub message: Option<String>,
     /// The sweep's parameter path.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -378,6 +382,7 @@ impl CheckedRecoverability {
             }),
             residual: base.trim.as_ref().map(|t| t.residual),
             authority: base.authority.clone(),
+            stability: base.stability.clone(),
             message: base.message.clone(),
             sweep_path: None,
             sweep: None,
@@ -483,6 +488,9 @@ impl RecoverabilityReport {
                 a.plus[0], a.minus[0], a.plus[1], a.minus[1], a.plus[2], a.minus[2]
             ));
         }
+        if let Some(st) = &self.stability {
+            out.push(stability_line(st));
+        }
         if let Some(m) = &self.message {
             out.push(m.clone());
         }
@@ -506,4 +514,28 @@ impl RecoverabilityReport {
         }
         out
     }
+}
+
+/// The PBH test in one line: every unstable mode of the trim and whether it is reached.
+fn stability_line(st: &Stabilizability) -> String {
+    if st.unstable_modes.is_empty() {
+        return "unstable modes at the trim: none".into();
+    }
+    let modes: Vec<String> = st
+        .unstable_modes
+        .iter()
+        .map(|m| {
+            let at = if m.im > 0.0 {
+                format!("{:+.4} ± {:.4}j 1/s", m.re, m.im)
+            } else {
+                format!("{:+.4} 1/s", m.re)
+            };
+            let by = if m.reached { "reached" } else { "not reached" };
+            format!(
+                "{at} ({by} by the effectors left, PBH margin {:.1e})",
+                m.pbh_margin
+            )
+        })
+        .collect();
+    format!("unstable modes at the trim: {}", modes.join("; "))
 }

@@ -1,9 +1,12 @@
 //! Recoverability: the trim of the failed aircraft and the authority left at it.
 
+use b747_dynamics::linearize::{jacobian, StepControl};
 use b747_dynamics::recover::{
     recoverability, zonotope_axis_extent, NotRecoverable, Recovery, EQUATIONS,
 };
+use b747_dynamics::stabilizable::stabilizability;
 use b747_dynamics::{input, state, trim, Aircraft, TrimRequest};
+use faer::Mat;
 use ftc_core::injection::ActuatorFaultKind;
 
 const V: f64 = 237.5;
@@ -289,4 +292,61 @@ fn a_sweep_bisects_the_boundary() {
         .recoverable
     };
     assert!(!just(b[0] - 1e-6) && just(b[0] + 1e-6), "boundary {}", b[0]);
+}
+
+/// The healthy aircraft is open-loop stable at the campaigns' condition: nothing to test.
+/// Without its fin, its dutch roll diverges (+0.1055 ± 0.26j 1/s) and the
+/// aileron and the differential thrust still reach it; the elevator and the stabilizer alone
+/// do not.
+#[test]
+fn the_tailless_dutch_roll_is_reached_by_the_lateral_effectors_only() {
+    let healthy = recover(&[]);
+    let s = healthy.stability.as_ref().expect("a trim has its PBH test");
+    assert!(s.unstable_modes.is_empty() && s.stabilizable, "{s:?}");
+
+    let ac = Aircraft::b747();
+    let tail = b747_dynamics::damage::vertical_tail_loss(&ac);
+    let tailless = b747_dynamics::damage::apply(&ac, &tail).expect("the preset applies");
+    let rudder_gone = [(
+        input::RUDDER,
+        ActuatorFaultKind::LossOfEffectiveness { eps: 1.0 },
+    )];
+    let r = recoverability(&tailless, V, H, 0.0, &rudder_gone).unwrap();
+    let s = r.stability.as_ref().unwrap();
+    assert_eq!(s.unstable_modes.len(), 1, "{s:?}");
+    let mode = s.unstable_modes[0];
+    assert!(
+        (0.2..0.3).contains(&mode.im) && (0.1..0.11).contains(&mode.re),
+        "{mode:?}"
+    );
+    assert!(mode.reached && mode.pbh_margin > 1e-4, "{mode:?}");
+    assert!(r.recoverable && r.reason.is_none(), "{r:?}");
+
+    // The same trim with the aileron and the engines held there as well: the elevator and
+    // the stabilizer are all that is left, and they do not reach the dutch roll. (Asked of
+    // `recoverability` directly, this trim has seven equations in six unknowns, which its
+    // solver balances only to 4e-9; the test is made on the trim above.)
+    let t = r.trim.as_ref().unwrap();
+    let f = |x: &[f64], u: &[f64], out: &mut [f64]| tailless.derivative_unlimited(x, u, out);
+    let j = jacobian(f, &t.x, &t.u, &[1.0; 10], &[1.0; 8], StepControl::default());
+    let rigid = [0, 1, 2, 3, 4, 5, 6, 7];
+    let a = Mat::<f64>::from_fn(8, 8, |i, k| j.a[(rigid[i], rigid[k])]);
+    let pitch_only = [input::ELEVATOR, input::STABILIZER];
+    let b = Mat::<f64>::from_fn(8, 2, |i, k| j.b[(rigid[i], pitch_only[k])]);
+    let blind = stabilizability(a.as_ref(), b.as_ref()).unwrap();
+    assert!(
+        (blind.unstable_modes[0].re - mode.re).abs() < 1e-6 * mode.re,
+        "{blind:?}"
+    );
+    assert!(
+        !blind.stabilizable && blind.unstable_modes[0].pbh_margin < 1e-9,
+        "{blind:?}"
+    );
+    let with_aileron = [input::ELEVATOR, input::STABILIZER, input::AILERON];
+    let b = Mat::<f64>::from_fn(8, 3, |i, k| j.b[(rigid[i], with_aileron[k])]);
+    assert!(
+        stabilizability(a.as_ref(), b.as_ref())
+            .unwrap()
+            .stabilizable
+    );
 }
