@@ -171,3 +171,38 @@ fn scenario_analyses_that_name_no_gain_of_the_bank_are_refused_at_check() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// `lqi` is a gain of a campaign's bank exactly when the campaign flies the servo loop.
+#[test]
+fn the_servo_gain_is_in_the_bank_of_a_campaign_with_the_allocated_loop_only() {
+    let text =
+        std::fs::read_to_string(common::root().join("configs/studies/fig5_7_allocated.toml"))
+            .unwrap();
+    assert!(text.contains("gain = \"lqi\""));
+    let file = write_file("ftc-analyses", "servo.toml", &text);
+    let out = ftc(&["check", file.to_str().unwrap()]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let without = text
+        .replace(
+            "[campaign.allocated]\nallocation = [\"passive\", \"oracle\", \"estimated\"]\n",
+            "",
+        )
+        .replace(
+            "values = [\"nominal\", \"lqi_passive\", \"lqi_oracle\", \"lqi_estimated\"]",
+            "values = [\"nominal\"]",
+        );
+    assert_ne!(without, text);
+    let file = write_file("ftc-analyses", "no_servo.toml", &without);
+    let out = ftc(&["check", file.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = stderr_line(&out);
+    assert!(
+        err.contains("`lqi` is not a gain of the bank (its gains: nominal, elevator_10,"),
+        "{err}"
+    );
+}

@@ -125,6 +125,13 @@ pub enum ModelError {
         /// The repeated name.
         name: String,
     },
+    /// The states to integrate of [`LinearModel::with_integrators`] are not states of the
+    /// model, or one is given twice.
+    #[error("{message}")]
+    Invalid {
+        /// Which index, and the model's size.
+        message: String,
+    },
     /// Only one of a factor pair (`E1`/`F1` or `E2`/`F2`) was given.
     #[error("[uncertainty] has {present} without {missing}; they come as a pair")]
     UnpairedFactor {
@@ -251,6 +258,60 @@ impl LinearModel {
         let (e2, f2) = factor_pair((e2, f2), ["E2", "F2"], n, m, format!("B is {n}x{m}"))?;
         self.uncertainty = Some(NormBoundedData { e1, f1, e2, f2 });
         Ok(self)
+    }
+
+    /// The model augmented with the integrals of some of its states, `ż_k = x_{outputs[k]}`:
+    /// `A_a = [[A, 0], [C, 0]]`, `B_a = [B; 0]`, the norm-bounded factors padded with zero
+    /// rows and columns for `z` (the integrators are exact: no uncertainty enters them). A
+    /// servo loop's state feedback `u = K [x; z]` is a gain of this model. The new states are
+    /// named `int_<state>`, unit `<unit> s`. Errors: an index that is not a state, or one
+    /// given twice.
+    pub fn with_integrators(&self, outputs: &[usize]) -> Result<Self, ModelError> {
+        let (n, m, k) = (self.n_states(), self.n_inputs(), outputs.len());
+        let mut states = self.states.clone();
+        for (i, &o) in outputs.iter().enumerate() {
+            let s = self.states.get(o).ok_or_else(|| ModelError::Invalid {
+                message: format!(
+                    "integrators: output {i} is state {o}, and the model has {n} states"
+                ),
+            })?;
+            if outputs[..i].contains(&o) {
+                return Err(ModelError::Invalid {
+                    message: format!("integrators: state {o} ({}) is given twice", s.name),
+                });
+            }
+            states.push(Signal::new(
+                format!("int_{}", s.name),
+                format!("{} s", s.unit),
+            ));
+        }
+        let a = Mat::from_fn(n + k, n + k, |i, j| match (i < n, j < n) {
+            (true, true) => self.a[(i, j)],
+            (false, true) if outputs[i - n] == j => 1.0,
+            _ => 0.0,
+        });
+        let b = Mat::from_fn(n + k, m, |i, j| if i < n { self.b[(i, j)] } else { 0.0 });
+        let mut out = Self::checked(states, self.inputs.clone(), a, b)?;
+        out.name = format!("{} with integrators", self.name);
+        out.description = self.description.clone();
+        out.source = self.source.clone();
+        if let Some(u) = &self.uncertainty {
+            let rows = |e: &Option<Mat<f64>>| {
+                e.as_ref().map(|e| {
+                    Mat::from_fn(n + k, e.ncols(), |i, j| if i < n { e[(i, j)] } else { 0.0 })
+                })
+            };
+            let f1 = u.f1.as_ref().map(|f| {
+                Mat::from_fn(f.nrows(), n + k, |i, j| if j < n { f[(i, j)] } else { 0.0 })
+            });
+            out = out.with_uncertainty(NormBoundedData {
+                e1: rows(&u.e1),
+                f1,
+                e2: rows(&u.e2),
+                f2: u.f2.clone(),
+            })?;
+        }
+        Ok(out)
     }
 
     /// The checks [`LinearModel::new`] and the model files share (entries already finite).
@@ -524,6 +585,45 @@ mod new_tests {
         )
         .unwrap()
         .with_name("t")
+    }
+
+    #[test]
+    fn with_integrators_appends_the_integral_of_each_chosen_state() {
+        let m = model()
+            .with_uncertainty(NormBoundedData {
+                e1: Some(mat![[1.0], [0.0]]),
+                f1: Some(mat![[0.0, 2.0]]),
+                e2: None,
+                f2: None,
+            })
+            .unwrap();
+        let a = m.with_integrators(&[0]).unwrap();
+        // The double integrator with the integral of x: a triple integrator, whose
+        // controllability matrix [B, AB, A²B] is the anti-identity (full rank: LQI exists).
+        assert_eq!(a.n_states(), 3);
+        assert_eq!(a.states[2].name, "int_x");
+        assert_eq!(a.states[2].unit, "m s");
+        let expected_a = [[0.0, 1.0, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0]];
+        for (i, row) in expected_a.iter().enumerate() {
+            for (j, v) in row.iter().enumerate() {
+                assert_eq!(a.a[(i, j)], *v, "A[{i}][{j}]");
+            }
+        }
+        assert_eq!((a.b[(0, 0)], a.b[(1, 0)], a.b[(2, 0)]), (0.0, 1.0, 0.0));
+        let u = a.uncertainty.as_ref().unwrap();
+        let (e1, f1) = (u.e1.as_ref().unwrap(), u.f1.as_ref().unwrap());
+        assert_eq!(
+            (e1.nrows(), e1.ncols(), f1.nrows(), f1.ncols()),
+            (3, 1, 1, 3)
+        );
+        assert_eq!(
+            (e1[(0, 0)], e1[(2, 0)], f1[(0, 1)], f1[(0, 2)]),
+            (1.0, 0.0, 2.0, 0.0)
+        );
+        let e = model().with_integrators(&[2]).unwrap_err().to_string();
+        assert!(e.contains("state 2") && e.contains("2 states"), "{e}");
+        let e = model().with_integrators(&[1, 1]).unwrap_err().to_string();
+        assert!(e.contains("given twice") && e.contains("(v)"), "{e}");
     }
 
     #[cfg(feature = "toml")]

@@ -25,10 +25,30 @@ pub fn gain_set(model: &LinearModel, bank: &[fdi_observer::BankedGain]) -> GainS
                     .iter()
                     .map(|f| (f.input, f.eps_max))
                     .collect(),
+                model: None,
             })
             .collect(),
     }
 }
+
+/// The servo loop's gain (`[campaign.allocated]`) as `[[analyses]]` certify it, named `lqi`:
+/// `u = P K [x; z]` on `model` augmented with the integrators the servo feeds back. No fault
+/// box: its margin is over the model's uncertainty with every effector healthy (the
+/// allocator, not the gain, answers a fault).
+pub fn servo_gain(
+    model: &LinearModel,
+    servo: &montecarlo::allocated::ServoDesign,
+) -> Result<NamedGain, FtcError> {
+    Ok(NamedGain {
+        name: SERVO_GAIN.into(),
+        k: servo.effector_gain(),
+        faults: vec![],
+        model: Some(model.with_integrators(&montecarlo::allocated::INTEGRATED)?),
+    })
+}
+
+/// The name `[[analyses]]` give the servo loop's gain.
+pub const SERVO_GAIN: &str = "lqi";
 
 /// Checks `[[analyses]]` before anything runs ([`lmi_synthesis::analysis::check_analyses`]);
 /// model files are relative to `base`.

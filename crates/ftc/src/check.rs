@@ -236,7 +236,13 @@ fn bank_names(
                 .map(|g| g.name.clone())
                 .collect(),
         ),
-        (None, Some(c)) => Some(c.bank.iter().map(|g| g.name.clone()).collect()),
+        (None, Some(c)) => Some(
+            c.bank
+                .iter()
+                .map(|g| g.name.clone())
+                .chain(c.servo.as_ref().map(|_| analyze::SERVO_GAIN.to_string()))
+                .collect(),
+        ),
         (None, None) => None,
     }
 }
@@ -330,7 +336,11 @@ pub fn run_parsed_with(
             files.extend(o.files.iter().cloned());
             if bank.is_none() {
                 let model = ftc_core::LinearModel::from_toml_str(flight.design_model().toml())?;
-                bank = Some(analyze::gain_set(&model, &flight.bank));
+                let mut set = analyze::gain_set(&model, &flight.bank);
+                if let Some(servo) = &flight.servo {
+                    set.gains.push(analyze::servo_gain(&model, servo)?);
+                }
+                bank = Some(set);
             }
             Some(o)
         }

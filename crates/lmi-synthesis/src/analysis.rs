@@ -359,6 +359,10 @@ pub struct NamedGain {
     pub k: Mat<f64>,
     /// `(input, eps_max)` of each actuator it was designed to lose.
     pub faults: Vec<(usize, f64)>,
+    /// The model the gain closes the loop on when it is not the set's: a servo's gain feeds
+    /// back integrators too, so its model is the set's augmented with them
+    /// ([`LinearModel::with_integrators`]). `None`: the set's model.
+    pub model: Option<LinearModel>,
 }
 
 /// The bank of a simulation or a campaign, on the model its gains were designed on.
@@ -427,13 +431,15 @@ pub fn run_analyses(
                         invalid(format!("analyses: `{g}` is not a gain of the bank"))
                     })?;
                 let name = spec.name.clone().unwrap_or_else(|| g.clone());
-                jobs.push((name, Job::Gain(&set.model, gain)));
+                jobs.push((
+                    name,
+                    Job::Gain(gain.model.as_ref().unwrap_or(&set.model), gain),
+                ));
             }
-            (None, true, Some(set)) => jobs.extend(
-                set.gains
-                    .iter()
-                    .map(|gain| (gain.name.clone(), Job::Gain(&set.model, gain))),
-            ),
+            (None, true, Some(set)) => jobs.extend(set.gains.iter().map(|gain| {
+                let model = gain.model.as_ref().unwrap_or(&set.model);
+                (gain.name.clone(), Job::Gain(model, gain))
+            })),
             _ => jobs.push((
                 spec.name.clone().unwrap_or_else(|| "analysis".into()),
                 Job::Spec(spec),

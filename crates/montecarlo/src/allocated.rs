@@ -336,6 +336,14 @@ fn max_real_part(m: &Mat<f64>) -> Result<f64, FlightError> {
 }
 
 impl ServoDesign {
+    /// The servo's state feedback on the effectors, `u = P K [x; z]` (8 x 13, input units):
+    /// the unsaturated allocator's map times the regulator, a gain of the design model
+    /// augmented with the integrals of [`INTEGRATED`] (`LinearModel::with_integrators`),
+    /// whose certified margin `[[analyses]]` computes.
+    pub fn effector_gain(&self) -> Mat<f64> {
+        &self.p * &self.k
+    }
+
     /// Designs the LQI on `model` (10 states, 8 inputs) with the campaign's `q_diag` and the
     /// spec's weights, and the allocator for `limits`, sample time `dt`. Refused, naming the
     /// key, for weights that are not positive and finite, and when the CARE fails or the
@@ -969,6 +977,52 @@ impl ControlLaw for AllocatedLaw {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `[[analyses]]` certify the servo as the gain `P K` of the design model augmented with
+    /// the integrators (`LinearModel::with_integrators`): that loop is the one the CARE
+    /// designed, so its spectrum is the design's check, and a wrong order of the integrated
+    /// states or a missing allocator map would move it.
+    #[test]
+    fn the_effector_gain_closes_the_designed_loop_on_the_augmented_model() {
+        let model = LinearModel::from_toml_str(
+            b747_dynamics::calibration::APPENDIX_B_PHYSICAL_ENGINES_TOML,
+        )
+        .unwrap();
+        let limits = EffectorLimits {
+            lower: vec![-0.4, -0.35, -0.44, -0.2, -4e6, -4e6, -4e6, -4e6],
+            upper: vec![0.3, 0.35, 0.44, 0.05, 8e6, 8e6, 8e6, 8e6],
+            rate: vec![
+                Some(0.7),
+                Some(0.78),
+                Some(0.87),
+                Some(0.7),
+                None,
+                None,
+                None,
+                None,
+            ],
+            lag: vec![0.05, 0.05, 0.05, 0.05, 1.5, 1.5, 1.5, 1.5],
+        };
+        let q = [1.0, 1.0, 1.0, 0.01, 1.0, 1.0, 1.0, 1.0, 1.0, 1e-4];
+        let d = ServoDesign::new(&model, &q, &AllocatedSpec::default(), &limits, 0.01).unwrap();
+        let g = d.effector_gain();
+        assert_eq!((g.nrows(), g.ncols()), (N_INPUTS, NA));
+        let aug = model.with_integrators(&INTEGRATED).unwrap();
+        let closed: Mat<f64> = &aug.a + &aug.b * &g;
+        let worst = max_real_part(&closed).unwrap();
+        assert!(worst < 0.0, "{worst}");
+        assert!(
+            (worst - d.checked_max_real_part).abs() < 1e-9,
+            "{worst} against the design's {}",
+            d.checked_max_real_part
+        );
+        // The same gain on the model without the integrators' rows is another loop.
+        let wrong = model
+            .with_integrators(&[state::V, state::H, state::PSI])
+            .unwrap();
+        let other = max_real_part(&(&wrong.a + &wrong.b * &g)).unwrap();
+        assert!((other - worst).abs() > 1e-3, "{other} {worst}");
+    }
 
     /// The fast path (`P_n v` inside the bounds) gives the active-set solver's answer, and
     /// a demand beyond the bounds goes to the solver.
