@@ -57,6 +57,7 @@ fn spec(fault_levels: Vec<f64>, controller_levels: Vec<f64>, trials: u64) -> Swi
         random: Vec::new(),
         allocated: None,
         damage: None,
+        sensors: None,
     }
 }
 

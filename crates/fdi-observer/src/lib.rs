@@ -19,6 +19,10 @@
 //! - [`SensorModel`]: `y = Cx + noise + sensor faults` (Section 3.1.1); [`FaultSequence`]:
 //!   actuator faults at the plant input (`ftc_core::FaultSchedule`, several in sequence per
 //!   actuator).
+//! - [`SurfaceMonitor`]: effector position sensors (each surface's deflection, each engine's
+//!   thrust) and one residual per effector against its actuator model
+//!   ([`SurfaceSensorDesign`], [`EffectorDynamics`]): each offset fault isolated to its own
+//!   effector ([`ClosedLoop::with_surface_sensors`]).
 //! - [`ClosedLoop`]: plant ([`Stepper`]: exact zero-order hold [`ZohStepper`] for linear
 //!   models, fixed-step [`Rk4Stepper`] for any `ftc_core::Plant`) + faults + sensors +
 //!   observer + supervisor + controller, with an optional outer-loop integrator for tracking
@@ -84,6 +88,7 @@ pub mod sensors;
 pub mod sim;
 pub mod simulation;
 pub mod supervisor;
+pub mod surface;
 
 pub use detection::{
     quantile, AdaptiveThreshold, Detection, DetectorEvents, DetectorSettings, FaultDetector,
@@ -105,6 +110,7 @@ pub use supervisor::{
     BankedGain, ControllerBank, DesignedFor, GroupTarget, ImproperSwitch, Selection, Supervisor,
     SupervisorConfig, SwitchEvent,
 };
+pub use surface::{EffectorDynamics, SurfaceMonitor, SurfaceSensorDesign};
 
 use thiserror::Error;
 

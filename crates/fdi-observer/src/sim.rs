@@ -27,6 +27,7 @@ use crate::oracle::OracleFdi;
 use crate::residual::ResidualGenerator;
 use crate::sensors::SensorModel;
 use crate::supervisor::{ControllerBank, Supervisor, SupervisorConfig, SwitchEvent};
+use crate::surface::SurfaceMonitor;
 use crate::FdiError;
 use faer::MatRef;
 use ftc_core::injection::ActuatorFaultKind;
@@ -471,6 +472,16 @@ pub trait ControlLaw: Send {
     /// act on (the leading states, deviation, after tracking), and `u_prev`, the command held
     /// over the last step. An `Err` ends the run with [`FdiError::ControlLaw`].
     fn command(&mut self, t: f64, x: &[f64], u_prev: &[f64], u: &mut [f64]) -> Result<(), String>;
+    /// What the observer FDI concluded, as the supervisor hears it (called after
+    /// [`ControlLaw::isolated`] for each verdict passed on): `by_position` when an effector
+    /// position residual ([`crate::surface`]) named it, else Theorem 1's residual, whose
+    /// `verdict.eps` is its estimate of a loss of effectiveness. Ignored by default: a law
+    /// that is told the true fault reads [`ControlLaw::isolated`].
+    fn observed(&mut self, _t: f64, _verdict: &IsolationVerdict, _by_position: bool) {}
+    /// The effector position sensors' readings at this sample, one per input in input units
+    /// (deviation; NaN for an effector not measured), before [`ControlLaw::command`]; only in
+    /// a loop with them ([`ClosedLoop::with_surface_sensors`]). Ignored by default.
+    fn measured_positions(&mut self, _t: f64, _positions: &[f64]) {}
 }
 
 /// Keeps every `every`-th sample of everything.
@@ -602,6 +613,10 @@ pub struct SimulationOutcome {
     /// too).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub held_verdicts: Vec<IsolationVerdict>,
+    /// With effector position sensors ([`ClosedLoop::with_surface_sensors`]): the verdicts
+    /// their residuals gave (also in `verdicts`), one effector each.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub position_verdicts: Vec<IsolationVerdict>,
 }
 
 /// Where the loop's detections and isolation verdicts come from. One per loop, so the size
@@ -635,6 +650,8 @@ pub struct ClosedLoop<'a> {
     law: Option<Box<dyn ControlLaw + 'a>>,
     /// The sensor-isolation bank beside Theorem 1's residuals, when set.
     isolator: Option<SensorIsolator>,
+    /// The effector position sensors and their residuals, when set.
+    surface: Option<SurfaceMonitor>,
 }
 
 impl<'a> ClosedLoop<'a> {
@@ -799,6 +816,7 @@ impl<'a> ClosedLoop<'a> {
             settings,
             law: None,
             isolator: None,
+            surface: None,
         })
     }
 
@@ -833,6 +851,51 @@ impl<'a> ClosedLoop<'a> {
         }
         self.isolator = Some(isolator);
         Ok(self)
+    }
+
+    /// Adds effector position sensors ([`crate::surface`]) to an observer loop: a verdict of
+    /// their residuals names one effector and goes to the supervisor; Theorem 1's verdicts
+    /// that come while a position residual is raised (or has isolated) are held back
+    /// (`SimulationOutcome::held_verdicts`), since the position sensors tell the effectors
+    /// apart where Theorem 1 gives only a group. Each effector's position must be a plant
+    /// state.
+    pub fn with_surface_sensors(mut self, monitor: SurfaceMonitor) -> Result<Self, FdiError> {
+        if !matches!(self.fdi, Fdi::Observer { .. }) {
+            return Err(FdiError::InvalidParameter {
+                name: "surface_sensors".into(),
+                value: 0.0,
+                reason: "needs the observer FDI, not an oracle".into(),
+            });
+        }
+        let (n, m) = (self.stepper.state_dim(), self.stepper.input_dim());
+        dim("surface sensor inputs", monitor.design().effectors.len(), m)?;
+        if let Some((i, e)) = monitor
+            .design()
+            .effectors
+            .iter()
+            .enumerate()
+            .find_map(|(i, e)| e.filter(|e| e.state >= n).map(|e| (i, e)))
+        {
+            return Err(FdiError::InvalidParameter {
+                name: format!("surface_sensors.effectors[{i}].state"),
+                value: e.state as f64,
+                reason: format!("the plant has {n} states (0-based index)"),
+            });
+        }
+        if (monitor.dt() - self.settings.dt).abs() > 1e-12 * self.settings.dt {
+            return Err(FdiError::InvalidParameter {
+                name: "surface_sensors.dt".into(),
+                value: monitor.dt(),
+                reason: format!("the loop samples every {} s", self.settings.dt),
+            });
+        }
+        self.surface = Some(monitor);
+        Ok(self)
+    }
+
+    /// The effector position sensors, when the loop has them.
+    pub fn surface_sensors(&self) -> Option<&SurfaceMonitor> {
+        self.surface.as_ref()
     }
 
     /// The sensor-isolation bank, when the loop has one.
@@ -931,6 +994,9 @@ impl<'a> ClosedLoop<'a> {
         if let Some(iso) = self.isolator.as_mut() {
             iso.reset();
         }
+        if let Some(s) = self.surface.as_mut() {
+            s.reset();
+        }
         if let Some(law) = self.law.as_mut() {
             law.reset();
         }
@@ -978,7 +1044,14 @@ impl<'a> ClosedLoop<'a> {
             samples: 0,
             sensor_verdicts: vec![],
             held_verdicts: vec![],
+            position_verdicts: vec![],
         };
+        // The position residuals' events of a sample, the loss-of-effectiveness mask their
+        // sensors read, and their readings in input units (empty without them).
+        let mut position_events = DetectorEvents::default();
+        let with_surface = self.surface.is_some();
+        let mut effectiveness_only = vec![false; if with_surface { m } else { 0 }];
+        let mut positions = vec![f64::NAN; if with_surface { m } else { 0 }];
         // The measurement the loop used at the last sample (a reconstruction in place of an
         // excluded sensor), what the reconstructions integrate over the step.
         let mut y_used_prev = vec![0.0; p];
@@ -1039,6 +1112,29 @@ impl<'a> ClosedLoop<'a> {
                     residual.measured_state(&y, &mut x_meas);
                     detector.observe_signals(&x_meas, &u_prev);
                     detector.update(t, &r, &u_prev, &mut events);
+                    if let Some(mon) = self.surface.as_mut() {
+                        position_events.detections.clear();
+                        position_events.verdicts.clear();
+                        if step == 0 {
+                            mon.start(&x, rng);
+                        } else {
+                            for (i, e) in effectiveness_only.iter_mut().enumerate() {
+                                *e = matches!(
+                                    self.faults.active_fault(i, t).map(|f| &f.kind),
+                                    Some(ActuatorFaultKind::LossOfEffectiveness { .. })
+                                );
+                            }
+                            mon.update(
+                                t,
+                                &x,
+                                &u_prev,
+                                &effectiveness_only,
+                                rng,
+                                &mut position_events,
+                            );
+                        }
+                        mon.measured_inputs(&mut positions);
+                    }
                 }
                 Fdi::Oracle { oracle, sensors } => {
                     if let Some(s) = sensors {
@@ -1047,14 +1143,23 @@ impl<'a> ClosedLoop<'a> {
                     oracle.update(t, &mut events)
                 }
             }
-            for d in &events.detections {
+            for d in events.detections.iter().chain(&position_events.detections) {
                 recorder.event(&LoopEvent::Detection(d));
                 out.threshold_crossings.push(*d);
             }
-            for v in &events.verdicts {
-                if self.isolator.as_ref().is_some_and(|iso| iso.alarm()) {
+            let surface_alarm = self.surface.as_ref().is_some_and(|s| s.alarm());
+            let theorem1 = events.verdicts.iter().map(|v| (v, false));
+            for (v, by_position) in
+                theorem1.chain(position_events.verdicts.iter().map(|v| (v, true)))
+            {
+                if !by_position
+                    && (surface_alarm || self.isolator.as_ref().is_some_and(|iso| iso.alarm()))
+                {
                     out.held_verdicts.push(*v);
                     continue;
+                }
+                if by_position {
+                    out.position_verdicts.push(*v);
                 }
                 recorder.event(&LoopEvent::Verdict(v));
                 out.verdicts.push(*v);
@@ -1080,7 +1185,11 @@ impl<'a> ClosedLoop<'a> {
                 if let Some(law) = self.law.as_mut() {
                     let fault = self.faults.active_fault(v.input, t).map(|f| &f.kind);
                     law.isolated(t, v.input, fault, &u_app);
+                    law.observed(t, v, by_position);
                 }
+            }
+            if let (Some(law), true) = (self.law.as_mut(), with_surface) {
+                law.measured_positions(t, &positions);
             }
             if let Some(sw) = self.supervisor.update(t, &self.bank) {
                 recorder.event(&LoopEvent::Switch(&sw));

@@ -55,6 +55,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         random: Vec::new(),
         allocated: None,
         damage: None,
+        sensors: None,
     };
     // Trims the aircraft, designs the bank (nominal LQR + Theorem 2 for 90 %) and checks it.
     let flight = SwitchingFlight::new(spec)?;

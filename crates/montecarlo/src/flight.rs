@@ -149,6 +149,10 @@ pub struct SwitchingCampaignSpec {
     /// fault's onset, `flight.fault_time` without faults). Left out of the plan when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub damage: Option<b747_dynamics::damage::DamageSpec>,
+    /// `[campaign.sensors]`: effector position sensors (`surface_positions = true`) beside
+    /// the state sensors ([`crate::position_sensors`]). Left out of the plan when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensors: Option<crate::position_sensors::CampaignSensors>,
 }
 
 /// The name of the bank's Theorem 2 gain for `actuator` at design level `level`
@@ -482,6 +486,9 @@ pub enum FlightError {
     /// `fdi = "observer"` without `[campaign.observer]`, or a section that does not fit.
     #[error("campaign.observer: {0}")]
     Observer(String),
+    /// `[campaign.sensors]` was refused (the key and the numbers).
+    #[error(transparent)]
+    Sensors(#[from] crate::position_sensors::SensorsError),
     /// `[campaign.observer]` was refused by the simulation's `[fdi]` checks.
     #[error("campaign.observer: {0}")]
     ObserverSection(#[source] SimulationError),
@@ -635,6 +642,8 @@ pub struct SwitchingFlight {
     damaged: Option<Aircraft>,
     /// The LQI on the allocated loop, with `[campaign.allocated]`.
     pub servo: Option<crate::allocated::ServoDesign>,
+    /// `[campaign.sensors] surface_positions`: the effector position sensors of every flight.
+    surface: Option<fdi_observer::SurfaceMonitor>,
 }
 
 /// One sample of a flight, for figures (Figures 5.5 and 5.6).
@@ -766,6 +775,16 @@ impl SwitchingFlight {
         };
         let actuated = ActuatedB747::new(ac);
         let full_trim = actuated.steady_state(&point.x, &point.u);
+        let surface = match &spec.sensors {
+            Some(s) => s.monitor(
+                &actuated,
+                &full_trim,
+                &point.u,
+                spec.flight.altitude,
+                spec.flight.dt,
+            )?,
+            None => None,
+        };
         let plant = DeviationPlant::new(actuated, full_trim, point.u.to_vec())
             .map_err(|e| FlightError::Model(e.to_string()))?;
         let q = Mat::from_fn(10, 10, |i, j| if i == j { spec.q_diag[i] } else { 0.0 });
@@ -884,6 +903,7 @@ impl SwitchingFlight {
             recovery,
             damaged,
             servo,
+            surface,
         };
         crate::axes::cells(&flight)?;
         match calibrate {
@@ -1530,6 +1550,10 @@ impl SwitchingFlight {
             .and_then(|cl| match &o.isolator {
                 Some(iso) => cl.with_sensor_isolation(iso.clone()),
                 None => Ok(cl),
+            })
+            .and_then(|cl| match &self.surface {
+                Some(mon) => cl.with_surface_sensors(mon.clone()),
+                None => Ok(cl),
             })?,
         };
         if let (Some((_, mode)), Some(design)) = (servo, &self.servo) {
@@ -1807,7 +1831,14 @@ impl Observer {
             detect_time: detected.map(|d| d.time),
             detection_delay: detected.map(|d| d.time - onset),
             isolate_time: isolated.map(|v| v.time),
-            isolated: isolated.map(|v| self.name(v.input)),
+            // A position residual names its own effector, not the group Theorem 1 gives.
+            isolated: isolated.map(|v| {
+                if out.position_verdicts.contains(v) {
+                    self.input_names[v.input].clone()
+                } else {
+                    self.name(v.input)
+                }
+            }),
             isolated_sensor: out
                 .sensor_verdicts
                 .iter()
@@ -2234,6 +2265,26 @@ fn check_spec(spec: &SwitchingCampaignSpec) -> Result<(), FlightError> {
         }
         d.damaged(&Aircraft::b747(), None, "campaign.damage")
             .map_err(|e| FlightError::Damage(e.to_string()))?;
+    }
+    if let Some(sensors) = &spec.sensors {
+        sensors.check(f.dt)?;
+        if sensors.surface_positions {
+            let needs = |what: &str| {
+                Err(crate::position_sensors::SensorsError {
+                    key: "surface_positions",
+                    value: 1.0,
+                    reason: format!("needs {what}"),
+                })
+            };
+            if spec.fdi != FdiMode::Observer {
+                return needs(
+                    "fdi = \"observer\" (the position residuals are part of the observer FDI)",
+                )?;
+            }
+            if spec.plant != PlantKind::NonlinearB747 {
+                return needs("the nonlinear aircraft (plant = \"nonlinear_b747\"): the linear plant has no actuator states to measure")?;
+            }
+        }
     }
     for (i, &h) in spec.initial_deviation.iter().enumerate() {
         if !(0.0..=f64::MAX / 2.0).contains(&h) {

@@ -90,6 +90,7 @@ pub mod campaign;
 pub mod flight;
 pub mod judge;
 pub mod offset;
+pub mod position_sensors;
 pub mod rare_event;
 pub mod recovery;
 pub mod search;
