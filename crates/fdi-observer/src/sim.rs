@@ -472,16 +472,6 @@ pub trait ControlLaw: Send {
     /// act on (the leading states, deviation, after tracking), and `u_prev`, the command held
     /// over the last step. An `Err` ends the run with [`FdiError::ControlLaw`].
     fn command(&mut self, t: f64, x: &[f64], u_prev: &[f64], u: &mut [f64]) -> Result<(), String>;
-    /// What the observer FDI concluded, as the supervisor hears it (called after
-    /// [`ControlLaw::isolated`] for each verdict passed on): `by_position` when an effector
-    /// position residual ([`crate::surface`]) named it, else Theorem 1's residual, whose
-    /// `verdict.eps` is its estimate of a loss of effectiveness. Ignored by default: a law
-    /// that is told the true fault reads [`ControlLaw::isolated`].
-    fn observed(&mut self, _t: f64, _verdict: &IsolationVerdict, _by_position: bool) {}
-    /// The effector position sensors' readings at this sample, one per input in input units
-    /// (deviation; NaN for an effector not measured), before [`ControlLaw::command`]; only in
-    /// a loop with them ([`ClosedLoop::with_surface_sensors`]). Ignored by default.
-    fn measured_positions(&mut self, _t: f64, _positions: &[f64]) {}
 }
 
 /// Keeps every `every`-th sample of everything.
@@ -1046,12 +1036,11 @@ impl<'a> ClosedLoop<'a> {
             held_verdicts: vec![],
             position_verdicts: vec![],
         };
-        // The position residuals' events of a sample, the loss-of-effectiveness mask their
-        // sensors read, and their readings in input units (empty without them).
+        // The position residuals' events of a sample and the loss-of-effectiveness mask their
+        // sensors read (empty without them).
         let mut position_events = DetectorEvents::default();
         let with_surface = self.surface.is_some();
         let mut effectiveness_only = vec![false; if with_surface { m } else { 0 }];
-        let mut positions = vec![f64::NAN; if with_surface { m } else { 0 }];
         // The measurement the loop used at the last sample (a reconstruction in place of an
         // excluded sensor), what the reconstructions integrate over the step.
         let mut y_used_prev = vec![0.0; p];
@@ -1133,7 +1122,6 @@ impl<'a> ClosedLoop<'a> {
                                 &mut position_events,
                             );
                         }
-                        mon.measured_inputs(&mut positions);
                     }
                 }
                 Fdi::Oracle { oracle, sensors } => {
@@ -1185,11 +1173,7 @@ impl<'a> ClosedLoop<'a> {
                 if let Some(law) = self.law.as_mut() {
                     let fault = self.faults.active_fault(v.input, t).map(|f| &f.kind);
                     law.isolated(t, v.input, fault, &u_app);
-                    law.observed(t, v, by_position);
                 }
-            }
-            if let (Some(law), true) = (self.law.as_mut(), with_surface) {
-                law.measured_positions(t, &positions);
             }
             if let Some(sw) = self.supervisor.update(t, &self.bank) {
                 recorder.event(&LoopEvent::Switch(&sw));
