@@ -596,6 +596,15 @@ impl FaultDetector {
         }
     }
 
+    /// `|r̄_k| / J_k1` of channel `k` at the last update (the adaptive part included): how
+    /// far its filtered residual is towards a level-1 crossing; 0 for an unknown channel.
+    pub fn current_ratio(&self, k: usize) -> f64 {
+        let a = self.adaptive.as_ref().map_or(0.0, AdaptiveState::allowance);
+        self.channels.get(k).map_or(0.0, |c| {
+            c.r_filtered.abs() / (c.logic.cfg.levels[0] + c.scale * a)
+        })
+    }
+
     /// The lowest level of each channel at the last update, adaptive part included.
     pub fn current_thresholds(&self, out: &mut [f64]) {
         let a = self.adaptive.as_ref().map_or(0.0, AdaptiveState::allowance);

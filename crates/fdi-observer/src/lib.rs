@@ -73,6 +73,7 @@
 
 #![warn(missing_docs)]
 
+pub mod active;
 pub mod design;
 pub mod detection;
 pub mod faults;
@@ -85,6 +86,7 @@ pub mod sim;
 pub mod simulation;
 pub mod supervisor;
 
+pub use active::{ActiveDiagnosis, ActiveDiagnosisConfig, ExcitationShape, Probe, ProbeTrigger};
 pub use detection::{
     quantile, AdaptiveThreshold, Detection, DetectorEvents, DetectorSettings, FaultDetector,
     IntensityEstimator, IsolationVerdict, ThresholdLevels, ThresholdLogic,

@@ -19,6 +19,7 @@
 //! plant, the ones the design model has: a plant may carry more after them (actuator and
 //! engine lags of `b747_dynamics::ActuatedB747`).
 
+use crate::active::{ActiveDiagnosis, Probe};
 use crate::detection::{Detection, DetectorEvents, FaultDetector, IsolationVerdict};
 use crate::faults::FaultSequence;
 use crate::isolation::{SensorIsolator, SensorVerdict};
@@ -602,6 +603,9 @@ pub struct SimulationOutcome {
     /// too).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub held_verdicts: Vec<IsolationVerdict>,
+    /// With active diagnosis ([`ClosedLoop::with_active_diagnosis`]): the probes flown.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub probes: Vec<Probe>,
 }
 
 /// Where the loop's detections and isolation verdicts come from. One per loop, so the size
@@ -635,6 +639,8 @@ pub struct ClosedLoop<'a> {
     law: Option<Box<dyn ControlLaw + 'a>>,
     /// The sensor-isolation bank beside Theorem 1's residuals, when set.
     isolator: Option<SensorIsolator>,
+    /// Probes of a surface added to its command after the control law, when set.
+    active: Option<ActiveDiagnosis>,
 }
 
 impl<'a> ClosedLoop<'a> {
@@ -799,6 +805,7 @@ impl<'a> ClosedLoop<'a> {
             settings,
             law: None,
             isolator: None,
+            active: None,
         })
     }
 
@@ -832,6 +839,39 @@ impl<'a> ClosedLoop<'a> {
             });
         }
         self.isolator = Some(isolator);
+        Ok(self)
+    }
+
+    /// Adds active diagnosis ([`crate::active`]) to an observer loop: the probe's excitation
+    /// is added to its surface's command after the control law (before the travel limits),
+    /// and the observer and the detector are given the command with it. `None` removes it
+    /// (the loop then flies as one built without it, bit for bit).
+    pub fn with_active_diagnosis(
+        mut self,
+        active: Option<ActiveDiagnosis>,
+    ) -> Result<Self, FdiError> {
+        if let Some(a) = &active {
+            let Fdi::Observer { detector, .. } = &self.fdi else {
+                return Err(FdiError::InvalidParameter {
+                    name: "active".into(),
+                    value: 0.0,
+                    reason: "needs the observer FDI, not an oracle".into(),
+                });
+            };
+            let cfg = a.config();
+            let channel_input = detector.channel_inputs().nth(cfg.channel);
+            if channel_input != Some(cfg.input) {
+                return Err(FdiError::InvalidParameter {
+                    name: "active.channel".into(),
+                    value: cfg.channel as f64,
+                    reason: format!(
+                        "channel {} monitors input {:?}, not the probed input {}",
+                        cfg.channel, channel_input, cfg.input
+                    ),
+                });
+            }
+        }
+        self.active = active;
         Ok(self)
     }
 
@@ -934,6 +974,9 @@ impl<'a> ClosedLoop<'a> {
         if let Some(law) = self.law.as_mut() {
             law.reset();
         }
+        if let Some(a) = self.active.as_mut() {
+            a.reset();
+        }
         let n = self.stepper.state_dim();
         let nd = self.bank.dims().0;
         let m = self.stepper.input_dim();
@@ -978,6 +1021,7 @@ impl<'a> ClosedLoop<'a> {
             samples: 0,
             sensor_verdicts: vec![],
             held_verdicts: vec![],
+            probes: vec![],
         };
         // The measurement the loop used at the last sample (a reconstruction in place of an
         // excluded sensor), what the reconstructions integrate over the step.
@@ -1109,6 +1153,11 @@ impl<'a> ClosedLoop<'a> {
                     .command(t, &x_err, &u_prev, &mut u_cmd)
                     .map_err(|reason| FdiError::ControlLaw { time: t, reason })?,
             }
+            // The probe after the law: the gain sees its effect only through the state.
+            if let (Some(a), Fdi::Observer { detector, .. }) = (self.active.as_mut(), &self.fdi) {
+                let suspicion = detector.current_ratio(a.config().channel);
+                u_cmd[a.config().input] += a.excitation(t, suspicion);
+            }
             for (u, l) in u_cmd.iter_mut().zip(&self.settings.input_limits) {
                 if let Some((lo, hi)) = *l {
                     *u = u.clamp(lo, hi);
@@ -1165,6 +1214,9 @@ impl<'a> ClosedLoop<'a> {
             u_prev.copy_from_slice(&u_cmd);
         }
         out.final_state = x.clone();
+        if let Some(a) = &self.active {
+            out.probes = a.probes().to_vec();
+        }
         Ok(out)
     }
 }

@@ -409,6 +409,19 @@ pub struct FdiRecord {
     /// The first switch went to a group's gain.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub group_switch: bool,
+    /// With `active`: when each probe of the surface started, s.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub probes: Vec<f64>,
+    /// With `active` and `compare`: this flight's robustness margin (the verdict's), beside
+    /// the next field.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub margin_with_probes: Option<f64>,
+    /// With `active` and `compare`: the margin of the same draws flown without the probes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub margin_without_probes: Option<f64>,
+    /// Which term set that margin.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub margin_term_without_probes: Option<String>,
 }
 
 /// One line of `trials.jsonl`.
@@ -595,6 +608,32 @@ pub struct KindFdi {
     pub switched: u64,
     /// Flights whose first switch went to a group's gain (`group_gains`).
     pub group_switches: u64,
+    /// With `[campaign.observer.active]`: the probes flown and what they cost the margin.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub probes: Option<ProbeCost>,
+}
+
+/// What the probes of active diagnosis cost the robustness margin, over one kind's flights:
+/// each flight's margin beside that of the same draws flown without the probes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ProbeCost {
+    /// Flights with at least one probe.
+    pub probed: u64,
+    /// Probes flown, all flights together.
+    pub probes: u64,
+    /// Flights flown again without the probes (`compare`).
+    pub compared: u64,
+    /// Median margin of those flights with the probes.
+    pub margin_median: Option<f64>,
+    /// Median margin of the same draws without them.
+    pub margin_median_without: Option<f64>,
+    /// Median of the per-flight loss (margin without minus margin with; > 0: the probes
+    /// cost margin).
+    pub margin_loss_median: Option<f64>,
+    /// Largest per-flight loss.
+    pub margin_loss_max: Option<f64>,
+    /// Flights with a negative margin with the probes, and without them.
+    pub negative_margin: [u64; 2],
 }
 
 /// Per (kind, level, other axes) counts while the entries are read.
@@ -609,6 +648,9 @@ struct KindCounts {
     switched: u64,
     group_switches: u64,
     delays: Vec<f64>,
+    /// `(flights probed, probes)` and the `(with, without)` margins of compared flights; none
+    /// without active diagnosis.
+    probes: Option<((u64, u64), Vec<(f64, f64)>)>,
 }
 
 impl KindCounts {
@@ -618,6 +660,16 @@ impl KindCounts {
         self.false_alarms += u64::from(record.false_alarm || record.sensor_false_alarm);
         self.switched += u64::from(record.switch_time.is_some());
         self.group_switches += u64::from(record.group_switch);
+        if !record.probes.is_empty() || record.margin_without_probes.is_some() {
+            let ((probed, probes), pairs) = self.probes.get_or_insert_with(Default::default);
+            *probed += u64::from(!record.probes.is_empty());
+            *probes += record.probes.len() as u64;
+            if let (Some(with), Some(without)) =
+                (record.margin_with_probes, record.margin_without_probes)
+            {
+                pairs.push((with, without));
+            }
+        }
         // A flight is detected when an actuator residual crossed its threshold or the
         // sensor bank excluded a sensor after the onset; the delay is the residual's.
         match record.detection_delay {
@@ -697,6 +749,33 @@ impl KindCounts {
             detection_delay: delay,
             switched: self.switched,
             group_switches: self.group_switches,
+            probes: self.probes.map(|((probed, probes), pairs)| {
+                let median = |mut v: Vec<f64>| {
+                    v.sort_by(f64::total_cmp);
+                    let n = v.len();
+                    (n > 0).then(|| {
+                        if n % 2 == 1 {
+                            v[n / 2]
+                        } else {
+                            0.5 * (v[n / 2 - 1] + v[n / 2])
+                        }
+                    })
+                };
+                let loss: Vec<f64> = pairs.iter().map(|(w, wo)| wo - w).collect();
+                ProbeCost {
+                    probed,
+                    probes,
+                    compared: pairs.len() as u64,
+                    margin_median: median(pairs.iter().map(|p| p.0).collect()),
+                    margin_median_without: median(pairs.iter().map(|p| p.1).collect()),
+                    margin_loss_max: loss.iter().copied().reduce(f64::max),
+                    margin_loss_median: median(loss),
+                    negative_margin: [
+                        pairs.iter().filter(|p| p.0 < 0.0).count() as u64,
+                        pairs.iter().filter(|p| p.1 < 0.0).count() as u64,
+                    ],
+                }
+            }),
         }
     }
 }
@@ -1881,6 +1960,10 @@ mod tests {
             switch_time: None,
             switched_to: None,
             group_switch: false,
+            probes: Vec::new(),
+            margin_with_probes: None,
+            margin_without_probes: None,
+            margin_term_without_probes: None,
             isolated_sensor: None,
             sensor_isolate_time: None,
             sensor_false_alarm: false,

@@ -28,7 +28,7 @@ use fdi_observer::design::{nominal_gain, reconfigurable_gain};
 use fdi_observer::simulation::spec::FdiSection;
 use fdi_observer::simulation::{fdi_from, SimulationError};
 use fdi_observer::{
-    BankedGain, ClosedLoop, ControllerBank, Declaration, FaultDetector, FaultSequence, FdiError,
+    ActiveDiagnosis, BankedGain, ClosedLoop, ControllerBank, Declaration, FaultDetector, FaultSequence, FdiError,
     GroupTarget, ImproperSwitch, LoopSettings, OracleFdi, Recorder, ResidualGenerator, Rk4Stepper,
     Sample, SensorModel, SimulationOutcome, Stepper, StopReason, SupervisorConfig, ZohStepper,
 };
@@ -268,6 +268,9 @@ struct Observer {
     gain_names: Vec<String>,
     /// `sensor_isolation`: the nullspace bank flown beside Theorem 1's residuals.
     isolator: Option<fdi_observer::SensorIsolator>,
+    /// `active`: the probes of a surface at rest, and whether each flight is flown again on
+    /// the same draws without them (for the probes' cost to the margin).
+    active: Option<(fdi_observer::ActiveDiagnosisConfig, bool)>,
 }
 
 /// A group's inputs and the bank index of its gain at each controller level.
@@ -822,6 +825,9 @@ impl SwitchingFlight {
             FdiMode::Oracle => None,
             FdiMode::Observer => Some(observer(&spec, &model)?),
         };
+        if let Some((cfg, _)) = observer.as_ref().and_then(|o| o.active.as_ref()) {
+            check_probe_travel(cfg, &plant.plant.aircraft, &point.u, spec.flight.altitude, &input_names)?;
+        }
         let mut loop_gains = bank.clone();
         if let Some(o) = observer.as_mut() {
             if spec.observer.as_ref().is_some_and(|s| s.group_gains) {
@@ -1530,8 +1536,20 @@ impl SwitchingFlight {
             .and_then(|cl| match &o.isolator {
                 Some(iso) => cl.with_sensor_isolation(iso.clone()),
                 None => Ok(cl),
+            })
+            .and_then(|cl| {
+                let probes = o.active.as_ref().map(|(cfg, _)| ActiveDiagnosis::new(cfg.clone()));
+                cl.with_active_diagnosis(probes.transpose()?)
             })?,
         };
+        // The same draws flown again without the probes (a calibration flight is not).
+        let compare = flown == Faults::Drawn
+            && self
+                .observer
+                .as_ref()
+                .and_then(|o| o.active.as_ref())
+                .is_some_and(|(_, compare)| *compare);
+        let mut rng_unprobed = compare.then(|| rng.clone());
         if let (Some((_, mode)), Some(design)) = (servo, &self.servo) {
             cl = cl.with_law(Box::new(design.law(mode, spec.flight.dt)));
         }
@@ -1570,6 +1588,34 @@ impl SwitchingFlight {
         if let StopReason::Diverged { time, .. } = outcome.stop {
             judge.observe(time, &[f64::NAN; N_STATES], &[f64::NAN; N_STATES], f64::NAN)?;
         }
+        let unprobed = match rng_unprobed.as_mut() {
+            None => None,
+            Some(rng2) => {
+                let mut cl = cl.with_active_diagnosis(None)?;
+                let mut judge = TrialJudge::new(spec.judge, spec.flight.duration)?;
+                if let Some(rate) = slowest {
+                    judge = judge.with_slowest_rate(rate);
+                }
+                let mut quiet = |_: &FlightSample<'_>| {};
+                let mut judged = Judged {
+                    judge,
+                    x_trim: &self.x_trim,
+                    observe: &mut quiet,
+                    absolute: [0.0; N_STATES],
+                    error: None,
+                    stop: false,
+                };
+                let out2 = cl.run(rng2, &mut judged)?;
+                if let Some(e) = judged.error {
+                    return Err(e.into());
+                }
+                let mut judge = judged.judge;
+                if let StopReason::Diverged { time, .. } = out2.stop {
+                    judge.observe(time, &[f64::NAN; N_STATES], &[f64::NAN; N_STATES], f64::NAN)?;
+                }
+                Some(judge.verdict())
+            }
+        };
         // The observer finds the fault itself: the drawn delay is not flown (it is still
         // drawn, so that both modes give a trial the same initial condition).
         if self.observer.is_none() {
@@ -1582,16 +1628,23 @@ impl SwitchingFlight {
             Some(d) => d.first_onset().is_some() && !failed.names.is_empty(),
             None => cell.fault > 0.0,
         };
-        let fdi = self
-            .observer
-            .as_ref()
-            .map(|o| o.record(&outcome, onset, faulty, failed));
+        let verdict = judge.verdict();
+        let fdi = self.observer.as_ref().map(|o| {
+            let mut r = o.record(&outcome, onset, faulty, failed);
+            if o.active.is_some() {
+                r.probes = outcome.probes.iter().map(|p| p.start).collect();
+                r.margin_without_probes = unprobed.as_ref().map(|v| v.margin);
+                r.margin_term_without_probes = unprobed.as_ref().map(|v| v.margin_term.clone());
+                r.margin_with_probes = unprobed.as_ref().map(|_| verdict.margin);
+            }
+            r
+        });
         if let Some(d) = templated {
             drawn.extend(d.values);
         }
         Ok((
             TrialOutcome {
-                verdict: judge.verdict(),
+                verdict,
                 drawn,
                 fdi,
                 recovery,
@@ -1701,7 +1754,44 @@ fn observer(spec: &SwitchingCampaignSpec, model: &LinearModel) -> Result<Observe
         group_gains: Vec::new(),
         gain_names: Vec::new(),
         isolator,
+        active: fdi_observer::simulation::active_from(section, model)
+            .map_err(FlightError::ObserverSection)?
+            .map(|cfg| {
+                let compare = section
+                    .active
+                    .as_ref()
+                    .and_then(|a| a.compare)
+                    .unwrap_or(true);
+                (cfg, compare)
+            }),
     })
+}
+
+/// The probe's trim deflection plus or minus its amplitude must stay within the surface's
+/// travel (Table A.1 on the healthy aircraft), or the excitation would be clipped by the
+/// actuator and its size would not be what the key says.
+fn check_probe_travel(
+    cfg: &fdi_observer::ActiveDiagnosisConfig,
+    ac: &Aircraft,
+    u_trim: &[f64],
+    altitude: f64,
+    input_names: &[String],
+) -> Result<(), FlightError> {
+    let (lo, hi) = b747_dynamics::recover::input_limits(ac, cfg.input, altitude);
+    let trim = u_trim.get(cfg.input).copied().unwrap_or(0.0);
+    let room = (hi - trim).min(trim - lo);
+    if cfg.amplitude > room {
+        return Err(FlightError::Observer(format!(
+            "active.amplitude_deg = {:.3}: the {} trims at {:.3} deg and travels {:.3}..{:.3} deg, so a probe may be at most {:.3} deg",
+            cfg.amplitude.to_degrees(),
+            input_names.get(cfg.input).map_or("surface", String::as_str),
+            trim.to_degrees(),
+            lo.to_degrees(),
+            hi.to_degrees(),
+            room.max(0.0).to_degrees()
+        )));
+    }
+    Ok(())
 }
 
 /// `group_gains`: for each group of actuators a monitored channel belongs to (more than
@@ -1834,6 +1924,10 @@ impl Observer {
                     .iter()
                     .any(|(_, gains)| gains.contains(&s.to))
             }),
+            probes: Vec::new(),
+            margin_with_probes: None,
+            margin_without_probes: None,
+            margin_term_without_probes: None,
         }
     }
 }
@@ -2102,7 +2196,15 @@ pub fn estimate_work(spec: &SwitchingCampaignSpec) -> Result<WorkEstimate, Fligh
     let all = flights
         .saturating_add(search_flights)
         .saturating_add(rare_event_flights);
-    let steps = all.saturating_mul(max_steps_per_flight);
+    // `[campaign.observer.active] compare`: every Monte Carlo flight is flown twice.
+    let compared = spec
+        .observer
+        .as_ref()
+        .and_then(|o| o.active.as_ref())
+        .is_some_and(|a| a.compare.unwrap_or(true));
+    let steps = all
+        .saturating_add(if compared { flights } else { 0 })
+        .saturating_mul(max_steps_per_flight);
     if steps > MAX_CAMPAIGN_STEPS {
         return Err(FlightError::TooMuchWork {
             what: "the campaign",

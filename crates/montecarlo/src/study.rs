@@ -517,6 +517,20 @@ fn fdi_kind_lines(kinds: &[crate::campaign::KindFdi]) -> Vec<String> {
             if l.group_switches > 0 {
                 line.push_str(&format!(", {} switches to a group's gain", l.group_switches));
             }
+            if let Some(p) = &l.probes {
+                line.push_str(&format!(", {} probes in {} flights", p.probes, p.probed));
+                if let (Some(w), Some(wo), Some(lm), Some(lx)) = (
+                    p.margin_median,
+                    p.margin_median_without,
+                    p.margin_loss_median,
+                    p.margin_loss_max,
+                ) {
+                    line.push_str(&format!(
+                        "; margin median {w:.4} with them, {wo:.4} without on the same draws (loss median {lm:.4}, max {lx:.4}; negative {} with, {} without)",
+                        p.negative_margin[0], p.negative_margin[1]
+                    ));
+                }
+            }
             line
         })
         .collect()

@@ -911,6 +911,11 @@ pub fn check_simulation(
             "fdi.sensor_isolation: a key of a campaign's [campaign.observer] today (the campaigns measure every state, C = I, which the bank needs); a simulation's [fdi] flies Theorem 1's residuals alone".into(),
         ));
     }
+    if s.fdi.active.is_some() {
+        return Err(invalid(
+            "fdi.active: a key of a campaign's [campaign.observer] today (its probes are judged by the campaign's robustness margin); a simulation's [fdi] flies without probes".into(),
+        ));
+    }
     if s.fdi.calibrate.is_some() || s.fdi.group_gains {
         return Err(invalid(
             "fdi: calibrate and group_gains are keys of a campaign's [campaign.observer] (they fly fault-free flights and pick among a campaign's cells); a simulation's [fdi] gives its levels and adaptive gains directly".into(),
@@ -1120,6 +1125,101 @@ pub fn fdi_from(
             .map_err(|e| invalid(format!("fdi.{e}")))?;
     }
     Ok((residual_design, detector))
+}
+
+/// The probes of `f.active` (`None` without the key), checked against `model` and the
+/// section's channels; the amplitude in radians. Errors name the key under `fdi.active`
+/// (the travel of the surface is the caller's to check: the model does not carry it).
+pub fn active_from(
+    f: &spec::FdiSection,
+    model: &LinearModel,
+) -> Result<Option<crate::active::ActiveDiagnosisConfig>, SimulationError> {
+    use crate::active::{ActiveDiagnosisConfig, ExcitationShape, ProbeTrigger};
+    let Some(a) = &f.active else {
+        return Ok(None);
+    };
+    let key = "fdi.active";
+    let input = input_index(model, &a.surface, &format!("{key}.surface"))?;
+    let channel = f
+        .channels
+        .iter()
+        .position(|c| c.eq_ignore_ascii_case(&model.inputs[input].name))
+        .ok_or_else(|| {
+            invalid(format!(
+                "{key}.surface: `{}` has no residual (channels = [{}]): a probe is judged by its surface's residual",
+                a.surface,
+                f.channels.join(", ")
+            ))
+        })?;
+    let shape = match a.kind.as_str() {
+        "doublet" => ExcitationShape::Doublet,
+        "multisine" => ExcitationShape::Multisine,
+        other => {
+            return Err(invalid(format!(
+                "{key}.kind: `{other}` is not a probe; use doublet or multisine"
+            )))
+        }
+    };
+    positive(&format!("{key}.amplitude_deg"), a.amplitude_deg, true, " deg")?;
+    positive(&format!("{key}.period"), a.period, true, " s")?;
+    let cycles = a.cycles.unwrap_or(1);
+    let max_probes = a.max_probes.unwrap_or(3);
+    for (name, v) in [("cycles", cycles), ("max_probes", max_probes)] {
+        if v == 0 {
+            return Err(invalid(format!("{key}.{name} = 0: must be >= 1")));
+        }
+    }
+    let trigger = match a.trigger.as_deref().unwrap_or("suspicion") {
+        "suspicion" => {
+            if !a.times.is_empty() {
+                return Err(invalid(format!(
+                    "{key}.times: given with trigger = \"suspicion\"; set trigger = \"schedule\" to probe at given times"
+                )));
+            }
+            let fraction = a.suspicion.unwrap_or(0.5);
+            if !(fraction > 0.0 && fraction <= 1.0) {
+                return Err(invalid(format!(
+                    "{key}.suspicion = {fraction}: must be in (0, 1] (a fraction of the surface's lowest level)"
+                )));
+            }
+            let cooldown = a.cooldown.unwrap_or(a.period);
+            positive(&format!("{key}.cooldown"), cooldown, false, " s")?;
+            ProbeTrigger::Suspicion { fraction, cooldown }
+        }
+        "schedule" => {
+            if a.suspicion.is_some() || a.cooldown.is_some() {
+                return Err(invalid(format!(
+                    "{key}.suspicion/cooldown: keys of trigger = \"suspicion\", given with trigger = \"schedule\""
+                )));
+            }
+            if a.times.is_empty() {
+                return Err(invalid(format!(
+                    "{key}.times: empty; trigger = \"schedule\" probes at these times (s)"
+                )));
+            }
+            ProbeTrigger::Schedule {
+                times: a.times.clone(),
+            }
+        }
+        other => {
+            return Err(invalid(format!(
+                "{key}.trigger: `{other}` is not a trigger; use suspicion or schedule"
+            )))
+        }
+    };
+    let cfg = ActiveDiagnosisConfig {
+        input,
+        channel,
+        shape,
+        amplitude: a.amplitude_deg.to_radians(),
+        period: a.period,
+        cycles,
+        trigger,
+        max_probes,
+    };
+    cfg.check()
+        .map_err(|e| invalid(format!("fdi.{e}")))?;
+    Ok(Some(cfg))
 }
 
 /// The sensor-isolation bank of `f.sensor_isolation` (`None` without the key), checked

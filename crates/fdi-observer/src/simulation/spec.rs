@@ -168,6 +168,50 @@ pub struct FdiSection {
     /// residuals (`fdi_observer::isolation`); none: Theorem 1's residuals alone.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sensor_isolation: Option<SensorIsolationSpec>,
+    /// Campaigns only (`[campaign.observer.active]`): probes of a surface at rest
+    /// (`fdi_observer::active`); none: the loop flies without them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub active: Option<ActiveSpec>,
+}
+
+/// `[campaign.observer.active]`: a doublet or multisine on one monitored surface's command,
+/// added after the control law, on a suspicion or at given times.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActiveSpec {
+    /// The probed surface (an input name among `channels`).
+    pub surface: String,
+    /// `"doublet"` or `"multisine"`.
+    pub kind: String,
+    /// Peak of the excitation, deg, > 0 (the trim deflection plus or minus it must stay in
+    /// the surface's travel).
+    pub amplitude_deg: f64,
+    /// Period of the waveform, s, > 0.
+    pub period: f64,
+    /// Periods per probe (default 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cycles: Option<usize>,
+    /// `"suspicion"` (default) or `"schedule"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trigger: Option<String>,
+    /// `trigger = "suspicion"`: the fraction of the lowest level, in `(0, 1]`, the surface's
+    /// filtered residual must reach (default 0.5).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub suspicion: Option<f64>,
+    /// `trigger = "suspicion"`: quiet time after a probe before the next, s (default: one
+    /// period).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cooldown: Option<f64>,
+    /// `trigger = "schedule"`: the start times, s, increasing.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub times: Vec<f64>,
+    /// Probes per flight at most (default 3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_probes: Option<usize>,
+    /// Fly every flight a second time on the same draws without the excitation, and record
+    /// that flight's robustness margin beside the probed one's (default true).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub compare: Option<bool>,
 }
 
 /// `[campaign.observer] sensor_isolation = { sensors, threshold, ... }`: one nullspace
