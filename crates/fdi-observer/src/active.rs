@@ -104,18 +104,18 @@ impl ActiveDiagnosisConfig {
             }
             ProbeTrigger::Schedule { times } => {
                 if times.is_empty() {
-                    return bad("times", 0.0, "trigger = \"schedule\" needs at least one time");
+                    return bad(
+                        "times",
+                        0.0,
+                        "trigger = \"schedule\" needs at least one time",
+                    );
                 }
                 for (i, w) in times.iter().enumerate() {
                     if !(w.is_finite() && *w >= 0.0) {
                         return bad(&format!("times[{i}]"), *w, "must be finite and >= 0 s");
                     }
                     if i > 0 && *w <= times[i - 1] {
-                        return bad(
-                            &format!("times[{i}]"),
-                            *w,
-                            "the times must increase",
-                        );
+                        return bad(&format!("times[{i}]"), *w, "the times must increase");
                     }
                 }
             }
@@ -243,7 +243,10 @@ impl ActiveDiagnosis {
                     }
                 }
                 ProbeTrigger::Suspicion { fraction, cooldown } => {
-                    let quiet = self.probes.last().is_none_or(|p| t >= p.end + cooldown - tol);
+                    let quiet = self
+                        .probes
+                        .last()
+                        .is_none_or(|p| t >= p.end + cooldown - tol);
                     quiet && suspicion >= *fraction
                 }
             };

@@ -641,6 +641,9 @@ pub struct ClosedLoop<'a> {
     isolator: Option<SensorIsolator>,
     /// Probes of a surface added to its command after the control law, when set.
     active: Option<ActiveDiagnosis>,
+    /// With sensor isolation: how long, s, an actuator verdict waits for the sensor bank
+    /// before it reaches the supervisor (0: it goes at once).
+    actuator_hold: f64,
 }
 
 impl<'a> ClosedLoop<'a> {
@@ -806,6 +809,7 @@ impl<'a> ClosedLoop<'a> {
             law: None,
             isolator: None,
             active: None,
+            actuator_hold: 0.0,
         })
     }
 
@@ -872,6 +876,31 @@ impl<'a> ClosedLoop<'a> {
             }
         }
         self.active = active;
+        Ok(self)
+    }
+
+    /// With sensor isolation: every actuator verdict waits `hold` s (>= 0, finite) before
+    /// the supervisor hears of it, and is dropped (kept in
+    /// [`SimulationOutcome::held_verdicts`]) if the bank names a sensor meanwhile. A sensor
+    /// fault moves Theorem 1's residuals, often before the kinematic residuals reach their
+    /// threshold; the wait gives the bank that time, at the price of a later switch for an
+    /// actuator fault.
+    pub fn with_actuator_hold(mut self, hold: f64) -> Result<Self, FdiError> {
+        if !(hold.is_finite() && hold >= 0.0) {
+            return Err(FdiError::InvalidParameter {
+                name: "sensor_isolation.hold".into(),
+                value: hold,
+                reason: "must be finite and >= 0 s".into(),
+            });
+        }
+        if hold > 0.0 && self.isolator.is_none() {
+            return Err(FdiError::InvalidParameter {
+                name: "sensor_isolation.hold".into(),
+                value: hold,
+                reason: "waits for the sensor-isolation bank, which this loop does not have".into(),
+            });
+        }
+        self.actuator_hold = hold;
         Ok(self)
     }
 
@@ -1026,6 +1055,9 @@ impl<'a> ClosedLoop<'a> {
         // The measurement the loop used at the last sample (a reconstruction in place of an
         // excluded sensor), what the reconstructions integrate over the step.
         let mut y_used_prev = vec![0.0; p];
+        // Actuator verdicts waiting for the sensor bank (`actuator_hold`), with when they go.
+        let mut waiting: Vec<(IsolationVerdict, f64)> = Vec::new();
+        let mut ready: Vec<IsolationVerdict> = Vec::new();
         for step in 0..=steps {
             let t = step as f64 * dt;
             // Deviation state and its bounds.
@@ -1095,11 +1127,36 @@ impl<'a> ClosedLoop<'a> {
                 recorder.event(&LoopEvent::Detection(d));
                 out.threshold_crossings.push(*d);
             }
+            ready.clear();
             for v in &events.verdicts {
                 if self.isolator.as_ref().is_some_and(|iso| iso.alarm()) {
                     out.held_verdicts.push(*v);
                     continue;
                 }
+                if self.actuator_hold > 0.0 {
+                    waiting.push((*v, v.time + self.actuator_hold));
+                } else {
+                    ready.push(*v);
+                }
+            }
+            if !waiting.is_empty() {
+                // A sensor named while they waited explains them: they are dropped.
+                let named = out.sensor_verdicts.last().map(|s| s.time);
+                let tol = crate::supervisor::TIME_TOLERANCE;
+                waiting.retain(|(v, due)| {
+                    if named.is_some_and(|s| s >= v.time - tol) {
+                        out.held_verdicts.push(*v);
+                        false
+                    } else if t >= due - tol {
+                        // Issued to the supervisor now.
+                        ready.push(IsolationVerdict { time: t, ..*v });
+                        false
+                    } else {
+                        true
+                    }
+                });
+            }
+            for v in &ready {
                 recorder.event(&LoopEvent::Verdict(v));
                 out.verdicts.push(*v);
                 let fault_time = self

@@ -153,8 +153,14 @@ fn fly(fault: bool, probe: Option<ActiveDiagnosis>) -> SimulationOutcome {
             1e-14
         }
     });
-    let k = design::nominal_gain("nominal", m.a.as_ref(), m.b.as_ref(), q.as_ref(), r.as_ref())
-        .unwrap();
+    let k = design::nominal_gain(
+        "nominal",
+        m.a.as_ref(),
+        m.b.as_ref(),
+        q.as_ref(),
+        r.as_ref(),
+    )
+    .unwrap();
     let bank = ControllerBank::new(vec![k], 10, 8).unwrap();
     let c = faer::Mat::<f64>::identity(10, 10);
     let design = ResidualDesign {

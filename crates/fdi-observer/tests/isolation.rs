@@ -169,6 +169,32 @@ fn hinf_of_a_sensor_fault_has_its_closed_form_limits() {
 /// The linear B747 flown with the nominal LQR, noise-free, with the bank; a sensor or an
 /// actuator fault at 5 s.
 fn fly(sensor_faults: Vec<SensorFault>, actuator: Vec<ScheduledFault>) -> SimulationOutcome {
+    fly_with(sensor_faults, actuator, 1e-4, 0.0)
+}
+
+/// [`fly`] with the bank's threshold and the actuator hold given. The bank holds, besides
+/// the nominal gain, a copy of it labelled as designed for a total aileron and one for a
+/// total rudder loss: the flight is the same whichever flies, and a verdict that reaches
+/// the supervisor shows as a switch.
+fn fly_with(
+    sensor_faults: Vec<SensorFault>,
+    actuator: Vec<ScheduledFault>,
+    bank_threshold: f64,
+    hold: f64,
+) -> SimulationOutcome {
+    let mut cl = loop_with(sensor_faults, actuator, bank_threshold)
+        .with_actuator_hold(hold)
+        .unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    cl.run(&mut rng, &mut ()).unwrap()
+}
+
+/// The loop of [`fly_with`], before the hold.
+fn loop_with(
+    sensor_faults: Vec<SensorFault>,
+    actuator: Vec<ScheduledFault>,
+    bank_threshold: f64,
+) -> ClosedLoop<'static> {
     let m = model();
     let r = reference();
     let q = faer::Mat::<f64>::identity(10, 10);
@@ -189,7 +215,23 @@ fn fly(sensor_faults: Vec<SensorFault>, actuator: Vec<ScheduledFault>) -> Simula
         rr.as_ref(),
     )
     .unwrap();
-    let bank_gains = ControllerBank::new(vec![k], 10, 8).unwrap();
+    let relabelled = |name: &str, input: usize| {
+        BankedGain::new(
+            name,
+            k.k.as_ref(),
+            vec![DesignedFor {
+                input,
+                eps_max: 1.0,
+            }],
+            "the nominal gain, relabelled",
+        )
+    };
+    let gains = vec![
+        k.clone(),
+        relabelled("aileron_100", 1),
+        relabelled("rudder_100", 2),
+    ];
+    let bank_gains = ControllerBank::new(gains, 10, 8).unwrap();
     let c = faer::Mat::<f64>::identity(10, 10);
     let design = ResidualDesign {
         alpha: 10.0,
@@ -235,9 +277,8 @@ fn fly(sensor_faults: Vec<SensorFault>, actuator: Vec<ScheduledFault>) -> Simula
         },
     )
     .unwrap();
-    let mut cl = cl.with_sensor_isolation(bank(&m, &r, 1e-4)).unwrap();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-    cl.run(&mut rng, &mut ()).unwrap()
+    cl.with_sensor_isolation(bank(&m, &r, bank_threshold))
+        .unwrap()
 }
 
 #[test]
@@ -305,6 +346,23 @@ fn bad_sensor_isolation_keys_are_named() {
     assert!(e.contains("named twice"), "{e}");
     let e = err(r#"{"sensors": ["p"], "threshold": 1e-3, "sensor_thresholds": {"q": 1e-3}}"#);
     assert!(e.contains("sensor_thresholds.q"), "{e}");
+    let hold = |si: &str| simulation::actuator_hold_from(&section(si));
+    for bad in ["-0.5", "-1e-9"] {
+        let e = hold(&format!(
+            r#"{{"sensors": ["p"], "threshold": 1e-3, "hold": {bad}}}"#
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("fdi.sensor_isolation.hold"), "{e}");
+    }
+    assert_eq!(
+        hold(r#"{"sensors": ["p"], "threshold": 1e-3, "hold": 1.5}"#).unwrap(),
+        1.5
+    );
+    assert_eq!(
+        hold(r#"{"sensors": ["p"], "threshold": 1e-3}"#).unwrap(),
+        0.0
+    );
     let ok = simulation::sensor_isolation_from(
         &section(r#"{"sensors": ["p", "theta"], "threshold": 1e-3, "sensor_thresholds": {"theta": 2e-3}}"#),
         &m,
@@ -315,4 +373,51 @@ fn bad_sensor_isolation_keys_are_named() {
     assert_eq!(ok.sensors, vec![0, 7]);
     assert_eq!(ok.thresholds, vec![1e-3, 2e-3]);
     assert_eq!(ok.decoupled_inputs, (0..8).collect::<Vec<_>>());
+}
+
+#[test]
+fn explore_hold() {
+    for (output, kind) in [
+        (1usize, SensorFaultKind::Bias { value: 0.005 }),
+        (2, SensorFaultKind::Bias { value: 0.005 }),
+        (7, SensorFaultKind::Bias { value: 0.01 }),
+        (0, SensorFaultKind::Bias { value: 0.0087 }),
+        (2, SensorFaultKind::Bias { value: 0.0087 }),
+        (1, SensorFaultKind::Drift { rate: 0.00087 }),
+        (2, SensorFaultKind::Drift { rate: 0.00087 }),
+        (0, SensorFaultKind::Freezing),
+        (2, SensorFaultKind::Freezing),
+    ] {
+        for th in [1e-4, 1e-3, 3e-3] {
+            let out = fly_with(
+                vec![SensorFault {
+                    output,
+                    start_time: 5.0,
+                    kind,
+                }],
+                vec![],
+                th,
+                0.0,
+            );
+            println!(
+                "{output} {kind:?} th {th}: sensor {:?} verdicts {:?} held {:?} switches {:?}",
+                out.sensor_verdicts
+                    .iter()
+                    .map(|v| (v.output, v.time))
+                    .collect::<Vec<_>>(),
+                out.verdicts
+                    .iter()
+                    .map(|v| (v.input, v.time))
+                    .collect::<Vec<_>>(),
+                out.held_verdicts
+                    .iter()
+                    .map(|v| (v.input, v.time))
+                    .collect::<Vec<_>>(),
+                out.switches
+                    .iter()
+                    .map(|v| (v.to, v.time))
+                    .collect::<Vec<_>>(),
+            );
+        }
+    }
 }

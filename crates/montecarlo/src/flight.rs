@@ -28,9 +28,10 @@ use fdi_observer::design::{nominal_gain, reconfigurable_gain};
 use fdi_observer::simulation::spec::FdiSection;
 use fdi_observer::simulation::{fdi_from, SimulationError};
 use fdi_observer::{
-    ActiveDiagnosis, BankedGain, ClosedLoop, ControllerBank, Declaration, FaultDetector, FaultSequence, FdiError,
-    GroupTarget, ImproperSwitch, LoopSettings, OracleFdi, Recorder, ResidualGenerator, Rk4Stepper,
-    Sample, SensorModel, SimulationOutcome, Stepper, StopReason, SupervisorConfig, ZohStepper,
+    ActiveDiagnosis, BankedGain, ClosedLoop, ControllerBank, Declaration, FaultDetector,
+    FaultSequence, FdiError, GroupTarget, ImproperSwitch, LoopSettings, OracleFdi, Recorder,
+    ResidualGenerator, Rk4Stepper, Sample, SensorModel, SimulationOutcome, Stepper, StopReason,
+    SupervisorConfig, ZohStepper,
 };
 use ftc_core::fault::ActuatorFault;
 use ftc_core::injection::{ActuatorFaultKind, ScheduledFault};
@@ -271,6 +272,8 @@ struct Observer {
     /// `active`: the probes of a surface at rest, and whether each flight is flown again on
     /// the same draws without them (for the probes' cost to the margin).
     active: Option<(fdi_observer::ActiveDiagnosisConfig, bool)>,
+    /// `sensor_isolation.hold`: how long an actuator verdict waits for the sensor bank, s.
+    actuator_hold: f64,
 }
 
 /// A group's inputs and the bank index of its gain at each controller level.
@@ -826,7 +829,13 @@ impl SwitchingFlight {
             FdiMode::Observer => Some(observer(&spec, &model)?),
         };
         if let Some((cfg, _)) = observer.as_ref().and_then(|o| o.active.as_ref()) {
-            check_probe_travel(cfg, &plant.plant.aircraft, &point.u, spec.flight.altitude, &input_names)?;
+            check_probe_travel(
+                cfg,
+                &plant.plant.aircraft,
+                &point.u,
+                spec.flight.altitude,
+                &input_names,
+            )?;
         }
         let mut loop_gains = bank.clone();
         if let Some(o) = observer.as_mut() {
@@ -1538,7 +1547,17 @@ impl SwitchingFlight {
                 None => Ok(cl),
             })
             .and_then(|cl| {
-                let probes = o.active.as_ref().map(|(cfg, _)| ActiveDiagnosis::new(cfg.clone()));
+                if o.actuator_hold > 0.0 {
+                    cl.with_actuator_hold(o.actuator_hold)
+                } else {
+                    Ok(cl)
+                }
+            })
+            .and_then(|cl| {
+                let probes = o
+                    .active
+                    .as_ref()
+                    .map(|(cfg, _)| ActiveDiagnosis::new(cfg.clone()));
                 cl.with_active_diagnosis(probes.transpose()?)
             })?,
         };
@@ -1753,6 +1772,8 @@ fn observer(spec: &SwitchingCampaignSpec, model: &LinearModel) -> Result<Observe
         input_names: model.inputs.iter().map(|i| i.name.clone()).collect(),
         group_gains: Vec::new(),
         gain_names: Vec::new(),
+        actuator_hold: fdi_observer::simulation::actuator_hold_from(section)
+            .map_err(FlightError::ObserverSection)?,
         isolator,
         active: fdi_observer::simulation::active_from(section, model)
             .map_err(FlightError::ObserverSection)?

@@ -462,6 +462,22 @@ fn fdi_kind_table(kinds: &[crate::campaign::KindFdi]) -> String {
             delay,
             l.switched
         ));
+        // Active diagnosis: what the probes cost, on the line below the kind they probed.
+        if let Some(p) = &l.probes {
+            s.push_str(&format!("    {} probes in {} flights", p.probes, p.probed));
+            if let (Some(w), Some(wo), Some(lm), Some(lx)) = (
+                p.margin_median,
+                p.margin_median_without,
+                p.margin_loss_median,
+                p.margin_loss_max,
+            ) {
+                s.push_str(&format!(
+                    "; {} compared: margin median {w:.4} with them, {wo:.4} without on the same draws, loss median {lm:.4}, max {lx:.4}; negative margin in {} with, {} without",
+                    p.compared, p.negative_margin[0], p.negative_margin[1]
+                ));
+            }
+            s.push('\n');
+        }
     }
     s
 }

@@ -1160,7 +1160,12 @@ pub fn active_from(
             )))
         }
     };
-    positive(&format!("{key}.amplitude_deg"), a.amplitude_deg, true, " deg")?;
+    positive(
+        &format!("{key}.amplitude_deg"),
+        a.amplitude_deg,
+        true,
+        " deg",
+    )?;
     positive(&format!("{key}.period"), a.period, true, " s")?;
     let cycles = a.cycles.unwrap_or(1);
     let max_probes = a.max_probes.unwrap_or(3);
@@ -1217,9 +1222,19 @@ pub fn active_from(
         trigger,
         max_probes,
     };
-    cfg.check()
-        .map_err(|e| invalid(format!("fdi.{e}")))?;
+    cfg.check().map_err(|e| invalid(format!("fdi.{e}")))?;
     Ok(Some(cfg))
+}
+
+/// `f.sensor_isolation.hold`, s (0 without the bank or the key), checked finite and >= 0:
+/// how long the loop keeps an actuator verdict from the supervisor while the bank may still
+/// name a sensor ([`crate::ClosedLoop::with_actuator_hold`]).
+pub fn actuator_hold_from(f: &spec::FdiSection) -> Result<f64, SimulationError> {
+    let Some(hold) = f.sensor_isolation.as_ref().and_then(|s| s.hold) else {
+        return Ok(0.0);
+    };
+    positive("fdi.sensor_isolation.hold", hold, false, " s")?;
+    Ok(hold)
 }
 
 /// The sensor-isolation bank of `f.sensor_isolation` (`None` without the key), checked

@@ -237,6 +237,10 @@ pub struct SensorIsolationSpec {
     /// The inputs the residuals are decoupled from, by name (default: every input).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub decouple: Option<Vec<String>>,
+    /// How long, s, an actuator verdict waits for this bank before the supervisor hears of
+    /// it; dropped if the bank names a sensor meanwhile (default 0: no wait).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hold: Option<f64>,
 }
 
 /// `[campaign.observer] calibrate = { flights, quantile, margin }`: fly `flights`
