@@ -599,8 +599,10 @@ pub struct SimulationOutcome {
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub sensor_verdicts: Vec<SensorVerdict>,
     /// With sensor isolation: actuator verdicts held back from the supervisor because a
-    /// sensor residual was raised when they came (a sensor fault moves Theorem 1's residuals
-    /// too).
+    /// sensor residual was raised when they came, or, with
+    /// [`ClosedLoop::with_actuator_hold`], because the bank named a sensor while they waited
+    /// (a sensor fault moves Theorem 1's residuals too). A verdict still waiting when the run
+    /// ends is in neither this list nor `verdicts`.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub held_verdicts: Vec<IsolationVerdict>,
     /// With active diagnosis ([`ClosedLoop::with_active_diagnosis`]): the probes flown.
@@ -884,7 +886,9 @@ impl<'a> ClosedLoop<'a> {
     /// [`SimulationOutcome::held_verdicts`]) if the bank names a sensor meanwhile. A sensor
     /// fault moves Theorem 1's residuals, often before the kinematic residuals reach their
     /// threshold; the wait gives the bank that time, at the price of a later switch for an
-    /// actuator fault.
+    /// actuator fault. A verdict that goes on carries the time it reached the supervisor
+    /// (`time`; `detect_time` is the crossing's). Refused: a negative or non-finite `hold`,
+    /// and a positive one without [`ClosedLoop::with_sensor_isolation`] before it.
     pub fn with_actuator_hold(mut self, hold: f64) -> Result<Self, FdiError> {
         if !(hold.is_finite() && hold >= 0.0) {
             return Err(FdiError::InvalidParameter {

@@ -182,18 +182,19 @@ fn fly_with(
     bank_threshold: f64,
     hold: f64,
 ) -> SimulationOutcome {
-    let mut cl = loop_with(sensor_faults, actuator, bank_threshold)
+    let mut cl = loop_with(sensor_faults, actuator, Some(bank_threshold))
         .with_actuator_hold(hold)
         .unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     cl.run(&mut rng, &mut ()).unwrap()
 }
 
-/// The loop of [`fly_with`], before the hold.
+/// The loop of [`fly_with`] before the hold, without the bank when `bank_threshold` is
+/// `None`.
 fn loop_with(
     sensor_faults: Vec<SensorFault>,
     actuator: Vec<ScheduledFault>,
-    bank_threshold: f64,
+    bank_threshold: Option<f64>,
 ) -> ClosedLoop<'static> {
     let m = model();
     let r = reference();
@@ -277,8 +278,10 @@ fn loop_with(
         },
     )
     .unwrap();
-    cl.with_sensor_isolation(bank(&m, &r, bank_threshold))
-        .unwrap()
+    match bank_threshold {
+        Some(t) => cl.with_sensor_isolation(bank(&m, &r, t)).unwrap(),
+        None => cl,
+    }
 }
 
 #[test]
@@ -376,48 +379,86 @@ fn bad_sensor_isolation_keys_are_named() {
 }
 
 #[test]
-fn explore_hold() {
-    for (output, kind) in [
-        (1usize, SensorFaultKind::Bias { value: 0.005 }),
-        (2, SensorFaultKind::Bias { value: 0.005 }),
-        (7, SensorFaultKind::Bias { value: 0.01 }),
-        (0, SensorFaultKind::Bias { value: 0.0087 }),
-        (2, SensorFaultKind::Bias { value: 0.0087 }),
-        (1, SensorFaultKind::Drift { rate: 0.00087 }),
-        (2, SensorFaultKind::Drift { rate: 0.00087 }),
-        (0, SensorFaultKind::Freezing),
-        (2, SensorFaultKind::Freezing),
-    ] {
-        for th in [1e-4, 1e-3, 3e-3] {
-            let out = fly_with(
-                vec![SensorFault {
-                    output,
-                    start_time: 5.0,
-                    kind,
-                }],
-                vec![],
-                th,
-                0.0,
-            );
-            println!(
-                "{output} {kind:?} th {th}: sensor {:?} verdicts {:?} held {:?} switches {:?}",
-                out.sensor_verdicts
-                    .iter()
-                    .map(|v| (v.output, v.time))
-                    .collect::<Vec<_>>(),
-                out.verdicts
-                    .iter()
-                    .map(|v| (v.input, v.time))
-                    .collect::<Vec<_>>(),
-                out.held_verdicts
-                    .iter()
-                    .map(|v| (v.input, v.time))
-                    .collect::<Vec<_>>(),
-                out.switches
-                    .iter()
-                    .map(|v| (v.to, v.time))
-                    .collect::<Vec<_>>(),
-            );
-        }
+fn an_actuator_verdict_waits_for_the_bank_and_is_dropped_when_it_names_a_sensor() {
+    let frozen_r = || {
+        vec![SensorFault {
+            output: 2,
+            start_time: 5.0,
+            kind: SensorFaultKind::Freezing,
+        }]
+    };
+    let near = |a: f64, b: f64| (a - b).abs() < 1e-9;
+    // The bank at 1e-3 names a frozen r 1.31 s after the rudder residual's verdict: without
+    // a hold the supervisor switches to the rudder gain for a healthy rudder.
+    let now = fly_with(frozen_r(), vec![], 1e-3, 0.0);
+    let v = now.verdicts.first().expect("the rudder residual's verdict");
+    assert_eq!(v.input, 2);
+    assert!(near(v.time, 6.99), "{v:?}");
+    assert_eq!(now.switches.len(), 1);
+    assert_eq!(now.switches[0].to, 2);
+    let s = now.sensor_verdicts.first().expect("r is named");
+    assert_eq!(s.output, 2);
+    assert!(near(s.time, 8.3), "{s:?}");
+    // A 1.5 s hold outlasts that gap: the verdict is dropped, no gain switches, r is named
+    // at the same time (the relabelled gains fly alike, so the flight is the same).
+    let held = fly_with(frozen_r(), vec![], 1e-3, 1.5);
+    assert!(held.switches.is_empty(), "{:?}", held.switches);
+    assert!(held.verdicts.is_empty(), "{:?}", held.verdicts);
+    assert_eq!(held.held_verdicts.len(), 1);
+    assert_eq!(held.held_verdicts[0].input, 2);
+    assert!(near(held.held_verdicts[0].time, 6.99));
+    assert_eq!(held.sensor_verdicts.first().map(|s| s.output), Some(2));
+    assert!(near(held.sensor_verdicts[0].time, 8.3));
+    // A 1 s hold does not: the verdict reaches the supervisor 1 s late, before the bank.
+    let short = fly_with(frozen_r(), vec![], 1e-3, 1.0);
+    assert_eq!(short.switches.len(), 1);
+    assert!(near(short.switches[0].time, 7.99), "{:?}", short.switches);
+    assert!(short.held_verdicts.is_empty());
+
+    // An actuator fault raises no sensor residual on the linear model: its verdict goes on,
+    // `hold` s later, with the same estimate and crossing time. (A rudder stuck 1 deg off
+    // trim: the loop barely moves the rudder after 5 s, so a loss of effectiveness there
+    // would show in no residual.)
+    let rudder = || {
+        vec![ScheduledFault {
+            input: 2,
+            start_time: 5.0,
+            kind: ActuatorFaultKind::StuckAt {
+                position: 1f64.to_radians(),
+            },
+        }]
+    };
+    let at_once = fly_with(vec![], rudder(), 1e-3, 0.0);
+    let later = fly_with(vec![], rudder(), 1e-3, 1.5);
+    let (a, b) = (
+        at_once
+            .verdicts
+            .first()
+            .expect("the stuck rudder is isolated"),
+        later.verdicts.first().expect("and still is with the hold"),
+    );
+    assert_eq!((a.input, b.input), (2, 2));
+    assert!(near(b.time, a.time + 1.5), "{a:?} {b:?}");
+    assert_eq!(a.detect_time, b.detect_time);
+    assert_eq!(a.eps, b.eps);
+    assert_eq!(later.switches.len(), 1);
+    assert!(near(later.switches[0].time, at_once.switches[0].time + 1.5));
+    assert_eq!(later.switches[0].to, 2);
+    assert!(later.sensor_verdicts.is_empty() && later.held_verdicts.is_empty());
+
+    // Refused: a negative or non-finite hold, and a hold with no bank to wait for.
+    for bad in [-0.1, f64::NAN, f64::INFINITY] {
+        let e = loop_with(vec![], vec![], Some(1e-3))
+            .with_actuator_hold(bad)
+            .err()
+            .expect("refused")
+            .to_string();
+        assert!(e.contains("sensor_isolation.hold"), "{e}");
     }
+    let e = loop_with(vec![], vec![], None)
+        .with_actuator_hold(1.0)
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(e.contains("does not have"), "{e}");
 }
