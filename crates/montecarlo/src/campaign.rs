@@ -648,9 +648,19 @@ struct KindCounts {
     switched: u64,
     group_switches: u64,
     delays: Vec<f64>,
-    /// `(flights probed, probes)` and the `(with, without)` margins of compared flights; none
-    /// without active diagnosis.
-    probes: Option<((u64, u64), Vec<(f64, f64)>)>,
+    /// The probes' counts; none without active diagnosis.
+    probes: Option<ProbeCounts>,
+}
+
+/// What [`KindCounts`] keeps of the probes while the entries are read.
+#[derive(Debug, Default)]
+struct ProbeCounts {
+    /// Flights with at least one probe.
+    probed: u64,
+    /// Probes flown.
+    probes: u64,
+    /// `(with, without)` margins of the compared flights.
+    pairs: Vec<(f64, f64)>,
 }
 
 impl KindCounts {
@@ -661,13 +671,13 @@ impl KindCounts {
         self.switched += u64::from(record.switch_time.is_some());
         self.group_switches += u64::from(record.group_switch);
         if !record.probes.is_empty() || record.margin_without_probes.is_some() {
-            let ((probed, probes), pairs) = self.probes.get_or_insert_with(Default::default);
-            *probed += u64::from(!record.probes.is_empty());
-            *probes += record.probes.len() as u64;
+            let c = self.probes.get_or_insert_with(ProbeCounts::default);
+            c.probed += u64::from(!record.probes.is_empty());
+            c.probes += record.probes.len() as u64;
             if let (Some(with), Some(without)) =
                 (record.margin_with_probes, record.margin_without_probes)
             {
-                pairs.push((with, without));
+                c.pairs.push((with, without));
             }
         }
         // A flight is detected when an actuator residual crossed its threshold or the
@@ -749,33 +759,39 @@ impl KindCounts {
             detection_delay: delay,
             switched: self.switched,
             group_switches: self.group_switches,
-            probes: self.probes.map(|((probed, probes), pairs)| {
-                let median = |mut v: Vec<f64>| {
-                    v.sort_by(f64::total_cmp);
-                    let n = v.len();
-                    (n > 0).then(|| {
-                        if n % 2 == 1 {
-                            v[n / 2]
-                        } else {
-                            0.5 * (v[n / 2 - 1] + v[n / 2])
-                        }
-                    })
-                };
-                let loss: Vec<f64> = pairs.iter().map(|(w, wo)| wo - w).collect();
-                ProbeCost {
-                    probed,
-                    probes,
-                    compared: pairs.len() as u64,
-                    margin_median: median(pairs.iter().map(|p| p.0).collect()),
-                    margin_median_without: median(pairs.iter().map(|p| p.1).collect()),
-                    margin_loss_max: loss.iter().copied().reduce(f64::max),
-                    margin_loss_median: median(loss),
-                    negative_margin: [
-                        pairs.iter().filter(|p| p.0 < 0.0).count() as u64,
-                        pairs.iter().filter(|p| p.1 < 0.0).count() as u64,
-                    ],
-                }
-            }),
+            probes: self.probes.map(
+                |ProbeCounts {
+                     probed,
+                     probes,
+                     pairs,
+                 }| {
+                    let median = |mut v: Vec<f64>| {
+                        v.sort_by(f64::total_cmp);
+                        let n = v.len();
+                        (n > 0).then(|| {
+                            if n % 2 == 1 {
+                                v[n / 2]
+                            } else {
+                                0.5 * (v[n / 2 - 1] + v[n / 2])
+                            }
+                        })
+                    };
+                    let loss: Vec<f64> = pairs.iter().map(|(w, wo)| wo - w).collect();
+                    ProbeCost {
+                        probed,
+                        probes,
+                        compared: pairs.len() as u64,
+                        margin_median: median(pairs.iter().map(|p| p.0).collect()),
+                        margin_median_without: median(pairs.iter().map(|p| p.1).collect()),
+                        margin_loss_max: loss.iter().copied().reduce(f64::max),
+                        margin_loss_median: median(loss),
+                        negative_margin: [
+                            pairs.iter().filter(|p| p.0 < 0.0).count() as u64,
+                            pairs.iter().filter(|p| p.1 < 0.0).count() as u64,
+                        ],
+                    }
+                },
+            ),
         }
     }
 }

@@ -1,7 +1,8 @@
 //! `[campaign.observer] calibrate` and `group_gains` on the nonlinear B747: the calibration
 //! is a function of the seed, sets each factor to `(1 + margin)` times the quantile of the
 //! fault-free peak ratios, and with the largest of them (quantile 1) none of its own flights
-//! alarms when flown again; a group isolation switches to the group's Theorem 3 gain.
+//! alarms when flown again; a group isolation switches to the group's Theorem 3 gain; the
+//! sensor bank's `hold` is part of the plan and checked.
 
 mod common;
 
@@ -174,4 +175,32 @@ fn the_calibration_flies_no_fault_whatever_the_templates_say() {
     assert_eq!(fdi.fault_kind.as_deref(), Some("hard_over"));
     assert_eq!(fdi.failed, vec!["rudder".to_string()]);
     assert!(fdi.detect_time.is_some(), "{fdi:?}");
+}
+
+#[test]
+fn the_actuator_hold_is_part_of_the_plan_and_a_bad_one_is_refused_with_its_key() {
+    let bank = |hold: serde_json::Value| {
+        let mut si = serde_json::json!({ "sensors": ["p", "q"], "threshold": 3e-3 });
+        if !hold.is_null() {
+            si["hold"] = hold;
+        }
+        spec(observer(serde_json::json!({ "sensor_isolation": si })))
+    };
+    let none = SwitchingFlight::new(bank(serde_json::Value::Null)).unwrap();
+    let held = SwitchingFlight::new(bank(serde_json::json!(1.75))).unwrap();
+    let plan = held.plan("t");
+    assert_eq!(
+        plan.experiment["spec"]["observer"]["sensor_isolation"]["hold"],
+        serde_json::json!(1.75)
+    );
+    // Records flown with another hold are another campaign's.
+    assert_ne!(none.plan("t").fingerprint(), plan.fingerprint());
+    let e = SwitchingFlight::new(bank(serde_json::json!(-0.5)))
+        .err()
+        .expect("a negative hold is refused")
+        .to_string();
+    assert!(
+        e.contains("fdi.sensor_isolation.hold") && e.contains("-0.5"),
+        "{e}"
+    );
 }
