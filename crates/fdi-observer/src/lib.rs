@@ -77,6 +77,7 @@
 
 #![warn(missing_docs)]
 
+pub mod active;
 pub mod design;
 pub mod detection;
 pub mod faults;
@@ -90,6 +91,7 @@ pub mod simulation;
 pub mod supervisor;
 pub mod surface;
 
+pub use active::{ActiveDiagnosis, ActiveDiagnosisConfig, ExcitationShape, Probe, ProbeTrigger};
 pub use detection::{
     quantile, AdaptiveThreshold, Detection, DetectorEvents, DetectorSettings, FaultDetector,
     IntensityEstimator, IsolationVerdict, ThresholdLevels, ThresholdLogic,

@@ -19,6 +19,7 @@
 //! plant, the ones the design model has: a plant may carry more after them (actuator and
 //! engine lags of `b747_dynamics::ActuatedB747`).
 
+use crate::active::{ActiveDiagnosis, Probe};
 use crate::detection::{Detection, DetectorEvents, FaultDetector, IsolationVerdict};
 use crate::faults::FaultSequence;
 use crate::isolation::{SensorIsolator, SensorVerdict};
@@ -599,14 +600,19 @@ pub struct SimulationOutcome {
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub sensor_verdicts: Vec<SensorVerdict>,
     /// With sensor isolation: actuator verdicts held back from the supervisor because a
-    /// sensor residual was raised when they came (a sensor fault moves Theorem 1's residuals
-    /// too).
+    /// sensor residual was raised when they came, or, with
+    /// [`ClosedLoop::with_actuator_hold`], because the bank named a sensor while they waited
+    /// (a sensor fault moves Theorem 1's residuals too). A verdict still waiting when the run
+    /// ends is in neither this list nor `verdicts`.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub held_verdicts: Vec<IsolationVerdict>,
     /// With effector position sensors ([`ClosedLoop::with_surface_sensors`]): the verdicts
     /// their residuals gave (also in `verdicts`), one effector each.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub position_verdicts: Vec<IsolationVerdict>,
+    /// With active diagnosis ([`ClosedLoop::with_active_diagnosis`]): the probes flown.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub probes: Vec<Probe>,
 }
 
 /// Where the loop's detections and isolation verdicts come from. One per loop, so the size
@@ -642,6 +648,11 @@ pub struct ClosedLoop<'a> {
     isolator: Option<SensorIsolator>,
     /// The effector position sensors and their residuals, when set.
     surface: Option<SurfaceMonitor>,
+    /// Probes of a surface added to its command after the control law, when set.
+    active: Option<ActiveDiagnosis>,
+    /// With sensor isolation: how long, s, an actuator verdict waits for the sensor bank
+    /// before it reaches the supervisor (0: it goes at once).
+    actuator_hold: f64,
 }
 
 impl<'a> ClosedLoop<'a> {
@@ -807,6 +818,8 @@ impl<'a> ClosedLoop<'a> {
             law: None,
             isolator: None,
             surface: None,
+            active: None,
+            actuator_hold: 0.0,
         })
     }
 
@@ -886,6 +899,66 @@ impl<'a> ClosedLoop<'a> {
     /// The effector position sensors, when the loop has them.
     pub fn surface_sensors(&self) -> Option<&SurfaceMonitor> {
         self.surface.as_ref()
+    }
+
+    /// Adds active diagnosis ([`crate::active`]) to an observer loop: the probe's excitation
+    /// is added to its surface's command after the control law (before the travel limits),
+    /// and the observer and the detector are given the command with it. `None` removes it
+    /// (the loop then flies as one built without it, bit for bit).
+    pub fn with_active_diagnosis(
+        mut self,
+        active: Option<ActiveDiagnosis>,
+    ) -> Result<Self, FdiError> {
+        if let Some(a) = &active {
+            let Fdi::Observer { detector, .. } = &self.fdi else {
+                return Err(FdiError::InvalidParameter {
+                    name: "active".into(),
+                    value: 0.0,
+                    reason: "needs the observer FDI, not an oracle".into(),
+                });
+            };
+            let cfg = a.config();
+            let channel_input = detector.channel_inputs().nth(cfg.channel);
+            if channel_input != Some(cfg.input) {
+                return Err(FdiError::InvalidParameter {
+                    name: "active.channel".into(),
+                    value: cfg.channel as f64,
+                    reason: format!(
+                        "channel {} monitors input {:?}, not the probed input {}",
+                        cfg.channel, channel_input, cfg.input
+                    ),
+                });
+            }
+        }
+        self.active = active;
+        Ok(self)
+    }
+
+    /// With sensor isolation: every actuator verdict waits `hold` s (>= 0, finite) before
+    /// the supervisor hears of it, and is dropped (kept in
+    /// [`SimulationOutcome::held_verdicts`]) if the bank names a sensor meanwhile. A sensor
+    /// fault moves Theorem 1's residuals, often before the kinematic residuals reach their
+    /// threshold; the wait gives the bank that time, at the price of a later switch for an
+    /// actuator fault. A verdict that goes on carries the time it reached the supervisor
+    /// (`time`; `detect_time` is the crossing's). Refused: a negative or non-finite `hold`,
+    /// and a positive one without [`ClosedLoop::with_sensor_isolation`] before it.
+    pub fn with_actuator_hold(mut self, hold: f64) -> Result<Self, FdiError> {
+        if !(hold.is_finite() && hold >= 0.0) {
+            return Err(FdiError::InvalidParameter {
+                name: "sensor_isolation.hold".into(),
+                value: hold,
+                reason: "must be finite and >= 0 s".into(),
+            });
+        }
+        if hold > 0.0 && self.isolator.is_none() {
+            return Err(FdiError::InvalidParameter {
+                name: "sensor_isolation.hold".into(),
+                value: hold,
+                reason: "waits for the sensor-isolation bank, which this loop does not have".into(),
+            });
+        }
+        self.actuator_hold = hold;
+        Ok(self)
     }
 
     /// The sensor-isolation bank, when the loop has one.
@@ -990,6 +1063,9 @@ impl<'a> ClosedLoop<'a> {
         if let Some(law) = self.law.as_mut() {
             law.reset();
         }
+        if let Some(a) = self.active.as_mut() {
+            a.reset();
+        }
         let n = self.stepper.state_dim();
         let nd = self.bank.dims().0;
         let m = self.stepper.input_dim();
@@ -1035,6 +1111,7 @@ impl<'a> ClosedLoop<'a> {
             sensor_verdicts: vec![],
             held_verdicts: vec![],
             position_verdicts: vec![],
+            probes: vec![],
         };
         // The position residuals' events of a sample and the loss-of-effectiveness mask their
         // sensors read (empty without them).
@@ -1044,6 +1121,9 @@ impl<'a> ClosedLoop<'a> {
         // The measurement the loop used at the last sample (a reconstruction in place of an
         // excluded sensor), what the reconstructions integrate over the step.
         let mut y_used_prev = vec![0.0; p];
+        // Actuator verdicts waiting for the sensor bank (`actuator_hold`), with when they go.
+        let mut waiting: Vec<(IsolationVerdict, f64)> = Vec::new();
+        let mut ready: Vec<IsolationVerdict> = Vec::new();
         for step in 0..=steps {
             let t = step as f64 * dt;
             // Deviation state and its bounds.
@@ -1136,19 +1216,41 @@ impl<'a> ClosedLoop<'a> {
                 out.threshold_crossings.push(*d);
             }
             let surface_alarm = self.surface.as_ref().is_some_and(|s| s.alarm());
-            let theorem1 = events.verdicts.iter().map(|v| (v, false));
-            for (v, by_position) in
-                theorem1.chain(position_events.verdicts.iter().map(|v| (v, true)))
-            {
-                if !by_position
-                    && (surface_alarm || self.isolator.as_ref().is_some_and(|iso| iso.alarm()))
-                {
+            ready.clear();
+            for v in &events.verdicts {
+                if surface_alarm || self.isolator.as_ref().is_some_and(|iso| iso.alarm()) {
                     out.held_verdicts.push(*v);
                     continue;
                 }
-                if by_position {
-                    out.position_verdicts.push(*v);
+                if self.actuator_hold > 0.0 {
+                    waiting.push((*v, v.time + self.actuator_hold));
+                } else {
+                    ready.push(*v);
                 }
+            }
+            // A position residual names its effector: it needs no wait for the sensor bank.
+            for v in &position_events.verdicts {
+                out.position_verdicts.push(*v);
+                ready.push(*v);
+            }
+            if !waiting.is_empty() {
+                // A sensor named while they waited explains them: they are dropped.
+                let named = out.sensor_verdicts.last().map(|s| s.time);
+                let tol = crate::supervisor::TIME_TOLERANCE;
+                waiting.retain(|(v, due)| {
+                    if named.is_some_and(|s| s >= v.time - tol) {
+                        out.held_verdicts.push(*v);
+                        false
+                    } else if t >= due - tol {
+                        // Issued to the supervisor now.
+                        ready.push(IsolationVerdict { time: t, ..*v });
+                        false
+                    } else {
+                        true
+                    }
+                });
+            }
+            for v in &ready {
                 recorder.event(&LoopEvent::Verdict(v));
                 out.verdicts.push(*v);
                 let fault_time = self
@@ -1201,6 +1303,11 @@ impl<'a> ClosedLoop<'a> {
                 Some(law) => law
                     .command(t, &x_err, &u_prev, &mut u_cmd)
                     .map_err(|reason| FdiError::ControlLaw { time: t, reason })?,
+            }
+            // The probe after the law: the gain sees its effect only through the state.
+            if let (Some(a), Fdi::Observer { detector, .. }) = (self.active.as_mut(), &self.fdi) {
+                let suspicion = detector.current_ratio(a.config().channel);
+                u_cmd[a.config().input] += a.excitation(t, suspicion);
             }
             for (u, l) in u_cmd.iter_mut().zip(&self.settings.input_limits) {
                 if let Some((lo, hi)) = *l {
@@ -1258,6 +1365,9 @@ impl<'a> ClosedLoop<'a> {
             u_prev.copy_from_slice(&u_cmd);
         }
         out.final_state = x.clone();
+        if let Some(a) = &self.active {
+            out.probes = a.probes().to_vec();
+        }
         Ok(out)
     }
 }
