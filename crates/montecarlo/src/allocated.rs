@@ -32,6 +32,11 @@
 //!   [`crate::offset`] observer's estimate, every sample.
 //! - Bumpless transfer: at an isolation the demand starts at what the last command gives by
 //!   the new model and returns to the regulator's with `transfer_time`.
+//! - Re-weighting at an isolation: when the linear loop with the effectors' lags is not
+//!   stable for the new model, each virtual control that now costs more of the effectors'
+//!   travel than healthy is weighted down in `W_v` (the roll demand without the aileron).
+//! - Engagement prefilter: the reference for `ψ, h, V` starts where the aircraft is at the
+//!   first sample and returns to trim with `reference_time`.
 
 use crate::flight::FlightError;
 use b747_dynamics::{input, state, N_INPUTS, N_STATES};
@@ -101,6 +106,11 @@ pub struct AllocatedSpec {
     /// (0: no transfer, the demand is the regulator's at once).
     #[serde(default = "default_transfer_time")]
     pub transfer_time: f64,
+    /// Engagement prefilter: the regulator's reference for `ψ, h, V` starts where the
+    /// aircraft is at its first sample and returns to trim with this time constant, s (0:
+    /// the reference is trim from the first sample).
+    #[serde(default = "default_reference_time")]
+    pub reference_time: f64,
     /// The offset observer of the `estimated` variant.
     #[serde(default)]
     pub estimator: crate::offset::EstimatorSpec,
@@ -144,6 +154,15 @@ fn default_transfer_time() -> f64 {
 fn default_effector_weights() -> [f64; N_INPUTS] {
     [1.0, 1.0, 1.0, 0.3, 1.0, 1.0, 1.0, 1.0]
 }
+/// Why 10 s: from the drawn initial deviation of Figures 5.7/5.8 (h +9.8 m, V -1.8 m/s) the
+/// regulator's answer to the altitude and speed errors at once pitched the nose down to
+/// -0.03 g within 0.9 s (the safe set ends at 0 g); with the errors zeroed the same flight
+/// stays within 0.65..1.08 g. Flown from a reference that starts at the aircraft's
+/// altitude and speed the errors grow over seconds, and every servo cell of
+/// `fig5_7_allocated` and `fig5_8_allocated` is 50 of 50 (docs/allocation.md).
+fn default_reference_time() -> f64 {
+    10.0
+}
 fn default_gamma() -> f64 {
     control_allocation::DEFAULT_GAMMA
 }
@@ -157,6 +176,7 @@ impl Default for AllocatedSpec {
             gamma: default_gamma(),
             effector_weights: default_effector_weights(),
             transfer_time: default_transfer_time(),
+            reference_time: default_reference_time(),
             estimator: Default::default(),
         }
     }
@@ -198,6 +218,7 @@ pub struct ServoDesign {
     b: Mat<f64>,
     gamma: f64,
     transfer_time: f64,
+    reference_time: f64,
     /// The offset observers, one per effector (empty unless `estimated` flies).
     pub observers: Vec<crate::offset::OffsetObserver>,
     lag: Vec<f64>,
@@ -252,20 +273,23 @@ fn invalid(what: String, value: f64, reason: &'static str) -> FlightError {
     }
 }
 
-/// `(W_u² + γ B_n'B_n)⁻¹ γ B_n'` times `S`: the WLS answer without active bounds for the
-/// columns scaled by `effectiveness` (the oracle's weakened model).
+/// `(W_u² + γ B_n'W_v²B_n)⁻¹ γ B_n'W_v²` times `S`: the WLS answer without active bounds
+/// for the columns scaled by `effectiveness` (the oracle's weakened model).
 fn allocator_map(
     bv: &Mat<f64>,
     scale: &[f64],
     effectiveness: &[f64],
     w_u: &[f64],
+    w_v: &[f64; NV],
     gamma: f64,
 ) -> Mat<f64> {
     let m = bv.ncols();
     let bn = Mat::from_fn(NV, m, |i, j| bv[(i, j)] * scale[j] * effectiveness[j]);
+    // W_v² B_n: the rows weighted.
+    let wbn = Mat::from_fn(NV, m, |i, j| w_v[i] * w_v[i] * bn[(i, j)]);
     let w2 = Mat::from_fn(m, m, |i, j| if i == j { w_u[i] * w_u[i] } else { 0.0 });
-    let h: Mat<f64> = w2 + bn.transpose() * &bn * gamma;
-    let rhs: Mat<f64> = bn.transpose() * gamma;
+    let h: Mat<f64> = w2 + bn.transpose() * &wbn * gamma;
+    let rhs: Mat<f64> = wbn.transpose() * gamma;
     let pn = solve(h, rhs);
     Mat::from_fn(m, NV, |j, i| scale[j] * pn[(j, i)])
 }
@@ -388,6 +412,13 @@ impl ServoDesign {
                 "must be finite and >= 0 s",
             ));
         }
+        if !(spec.reference_time.is_finite() && spec.reference_time >= 0.0) {
+            return Err(invalid(
+                "allocated.reference_time".into(),
+                spec.reference_time,
+                "must be finite and >= 0 s",
+            ));
+        }
         if spec.allocation.is_empty() {
             return Err(invalid(
                 "allocated.allocation".into(),
@@ -430,6 +461,7 @@ impl ServoDesign {
             &scale,
             &[1.0; N_INPUTS],
             &spec.effector_weights,
+            &[1.0; NV],
             spec.gamma,
         );
         let b_eff: Mat<f64> = &b * &p;
@@ -507,6 +539,7 @@ impl ServoDesign {
             b,
             gamma: spec.gamma,
             transfer_time: spec.transfer_time,
+            reference_time: spec.reference_time,
             observers,
             lag: limits.lag.clone(),
         })
@@ -527,8 +560,14 @@ impl ServoDesign {
                     let (aa, ba) = augmented(&self.a, &b_eff);
                     max_real_part(&(&aa + &ba * &self.k))
                 };
-                let oracle_p =
-                    allocator_map(&bv, &self.scale, &eff, self.problem.w_u(), self.gamma);
+                let oracle_p = allocator_map(
+                    &bv,
+                    &self.scale,
+                    &eff,
+                    self.problem.w_u(),
+                    &[1.0; NV],
+                    self.gamma,
+                );
                 out.push(SweepPoint {
                     input,
                     loss,
@@ -566,6 +605,19 @@ impl ServoDesign {
                 })
                 .collect(),
             gamma: self.gamma,
+            w_v: [1.0; NV],
+            healthy_cost: {
+                let mut c = [0.0; NV];
+                for (i, ci) in c.iter_mut().enumerate() {
+                    *ci = (0..N_INPUTS)
+                        .map(|j| (self.p[(j, i)] / self.scale[j]).powi(2))
+                        .sum::<f64>()
+                        .sqrt();
+                }
+                c
+            },
+            lagged_max_real_part: f64::NAN,
+            lag: self.lag.clone(),
             stuck: [None; N_INPUTS],
             effectiveness: [1.0; N_INPUTS],
             v_free: [0.0; NV],
@@ -614,6 +666,13 @@ impl ServoDesign {
             } else {
                 0.0
             },
+            reference: [0.0; NZ],
+            reference_decay: if self.reference_time > 0.0 {
+                (-dt / self.reference_time).exp()
+            } else {
+                0.0
+            },
+            engaged: false,
         }
     }
 }
@@ -629,6 +688,15 @@ pub struct AllocatedLaw {
     bn: Vec<[f64; N_INPUTS]>,
     /// `γ` of the allocator, for `P_n` of a changed model.
     gamma: f64,
+    /// The allocator's `W_v` diagonal now.
+    w_v: [f64; NV],
+    /// Per virtual control, the norm of its column of the healthy `P_n`: the share of the
+    /// effectors' travel (half-travels) one unit of it costs.
+    healthy_cost: [f64; NV],
+    /// What [`AllocatedLaw::lagged_mode`] reads.
+    lagged_max_real_part: f64,
+    /// Each effector's lag time constant, s.
+    lag: Vec<f64>,
     /// Per effector: `Some(position)` when the model holds it stuck (scaled units).
     stuck: [Option<f64>; N_INPUTS],
     /// Each effector's column factor in the model (1 healthy, `1 - loss`, 0 lost or stuck).
@@ -653,6 +721,13 @@ pub struct AllocatedLaw {
     /// sample.
     bump: [f64; NV],
     bump_decay: f64,
+    /// The engagement prefilter's reference for `ψ, h, V` (deviations from trim): the
+    /// regulator and the integrators see `x - reference`.
+    reference: [f64; NZ],
+    /// Its per-sample factor, `exp(-dt / reference_time)` (0: trim at once).
+    reference_decay: f64,
+    /// Whether the first sample since the reset has set `reference`.
+    engaged: bool,
     observers: Vec<crate::offset::OffsetObserver>,
     /// `A` (10 rows) and `B`'s columns (8 of 10), physical units, for the observer.
     a_rows: Vec<[f64; N_STATES]>,
@@ -674,8 +749,9 @@ pub struct AllocatedLaw {
     u_lagged: [f64; N_INPUTS],
 }
 
-/// An unattained virtual control above this (rad/s² or m/s²) is a saturation: a fully
-/// attained demand leaves only the `1/γ` part of the WLS trade-off, far below it.
+/// An unattained virtual control above this (rad/s² or m/s², times its `W_v`) is a
+/// saturation: a fully attained demand leaves only the `1/γ` part of the WLS trade-off,
+/// far below it.
 const UNATTAINED_TOLERANCE: f64 = 1e-4;
 
 impl AllocatedLaw {
@@ -731,12 +807,111 @@ impl AllocatedLaw {
         }
         let bn = Mat::from_fn(NV, N_INPUTS, |i, j| self.bn[i][j]);
         let w_u = self.allocator.problem().w_u().to_vec();
-        let pn = allocator_map(&bn, &[1.0; N_INPUTS], &self.effectiveness, &w_u, self.gamma);
+        let ones = [1.0; NV];
+        let mut pn = allocator_map(
+            &bn,
+            &[1.0; N_INPUTS],
+            &self.effectiveness,
+            &w_u,
+            &ones,
+            self.gamma,
+        );
+        let mut w_v = ones;
+        if self.effectiveness != [1.0; N_INPUTS] {
+            let lagged = self.lagged_max_real_part(&pn);
+            self.lagged_max_real_part = lagged;
+            // NaN (a failed eigenvalue solve) is not stable either.
+            if lagged.is_nan() || lagged >= 0.0 {
+                // A virtual control that now costs `c` times its healthy share of the
+                // effectors' travel is weighted `1 / c²`: the allocator gives up what only a
+                // large, slow combination could give (the roll acceleration without the
+                // aileron: the rudder's own rolling moment with its yaw cancelled by 77
+                // half-travels of differential thrust per rad/s², behind the engines' 1.5 s
+                // lag) and the regulator's other channels carry the loop.
+                for (i, w) in w_v.iter_mut().enumerate() {
+                    let cost = (0..N_INPUTS)
+                        .map(|j| pn[(j, i)] * pn[(j, i)])
+                        .sum::<f64>()
+                        .sqrt();
+                    if cost > self.healthy_cost[i] {
+                        *w = (self.healthy_cost[i] / cost).powi(2);
+                    }
+                }
+                pn = allocator_map(
+                    &bn,
+                    &[1.0; N_INPUTS],
+                    &self.effectiveness,
+                    &w_u,
+                    &w_v,
+                    self.gamma,
+                );
+                self.lagged_max_real_part = self.lagged_max_real_part(&pn);
+            }
+        } else {
+            self.lagged_max_real_part = f64::NAN;
+        }
+        if w_v != self.w_v {
+            // The allocator of the new weights, with the effector states it has.
+            let problem = self.allocator.problem().clone().with_weights(&w_u, &w_v);
+            match problem {
+                Ok(p) => {
+                    self.allocator = WlsAllocator::new(p);
+                    self.w_v = w_v;
+                }
+                Err(e) => self.error = Some(format!("the allocator's weights {w_v:?}: {e}")),
+            }
+        }
         for (j, row) in self.pn.iter_mut().enumerate() {
             for (i, r) in row.iter_mut().enumerate() {
                 *r = pn[(j, i)];
             }
         }
+    }
+
+    /// The linear loop's slowest mode with the effectors' first-order lags, the allocator's
+    /// unsaturated map `pn` (scaled units) and the plant's columns as the model has them
+    /// (stuck and lost ones zero: what they push is constant): `[x; z; u]` with
+    /// `τ u̇ = S P_n K [x; z] - u`. NaN when the eigenvalue solve fails.
+    fn lagged_max_real_part(&self, pn: &Mat<f64>) -> f64 {
+        const N: usize = NA + N_INPUTS;
+        // G = S P_n K: the command of each effector per augmented state.
+        let g = |j: usize, c: usize| -> f64 {
+            self.scale[j] * (0..NV).map(|i| pn[(j, i)] * self.k[i][c]).sum::<f64>()
+        };
+        let m = Mat::from_fn(N, N, |r, c| {
+            if r < N_STATES {
+                if c < N_STATES {
+                    self.a_rows[r][c]
+                } else if c >= NA {
+                    self.b_cols[c - NA][r] * self.effectiveness[c - NA]
+                } else {
+                    0.0
+                }
+            } else if r < NA {
+                if c == INTEGRATED[r - N_STATES] {
+                    1.0
+                } else {
+                    0.0
+                }
+            } else {
+                let j = r - NA;
+                let tau = self.lag[j].max(1e-6);
+                let own = if c == r { -1.0 / tau } else { 0.0 };
+                own + if c < NA { g(j, c) / tau } else { 0.0 }
+            }
+        });
+        max_real_part(&m).unwrap_or(f64::NAN)
+    }
+
+    /// The allocator's `W_v` diagonal now (1 unless an isolation re-weighted it).
+    pub fn virtual_weights(&self) -> [f64; NV] {
+        self.w_v
+    }
+
+    /// The slowest mode of the linear loop with the effectors' lags for the allocator's
+    /// model after the last isolation (NaN while every effector is healthy).
+    pub fn lagged_mode(&self) -> f64 {
+        self.lagged_max_real_part
     }
 
     /// The estimated variant's observer: started at the first sample after an isolation,
@@ -809,11 +984,13 @@ impl ControlLaw for AllocatedLaw {
         self.frozen_samples = 0;
         self.solves = 0;
         self.bump = [0.0; NV];
+        self.reference = [0.0; NZ];
+        self.engaged = false;
         self.estimate = None;
         self.pending = None;
         self.u_lagged = [0.0; N_INPUTS];
         self.allocator.reset();
-        let changed = self.effectiveness != [1.0; N_INPUTS];
+        let changed = self.effectiveness != [1.0; N_INPUTS] || self.w_v != [1.0; NV];
         for j in 0..N_INPUTS {
             // Healthy is within every check: this cannot fail.
             let _ = self.allocator.set_state(j, EffectorState::Healthy);
@@ -912,7 +1089,20 @@ impl ControlLaw for AllocatedLaw {
         if self.mode == AllocationMode::Estimated {
             self.track_offset(x, u_prev)?;
         }
+        if !self.engaged {
+            // The reference starts where the aircraft is: an initial altitude or speed
+            // error reaches the regulator over `reference_time`, not as a step.
+            self.engaged = true;
+            if self.reference_decay > 0.0 {
+                for (r, &i) in self.reference.iter_mut().zip(&INTEGRATED) {
+                    *r = x[i];
+                }
+            }
+        }
         self.xa[..N_STATES].copy_from_slice(&x[..N_STATES]);
+        for (r, &i) in self.reference.iter().zip(&INTEGRATED) {
+            self.xa[i] -= r;
+        }
         self.xa[N_STATES..].copy_from_slice(&self.z);
         for ((vi, row), b) in self.v.iter_mut().zip(&self.k).zip(&mut self.bump) {
             *vi = row.iter().zip(&self.xa).map(|(k, x)| k * x).sum::<f64>() + *b;
@@ -928,7 +1118,7 @@ impl ControlLaw for AllocatedLaw {
         let fast = self.unsaturated();
         let saturated = if fast {
             let mut worst = 0.0f64;
-            for (row, v) in self.bn.iter().zip(&self.v) {
+            for ((row, v), w) in self.bn.iter().zip(&self.v).zip(&self.w_v) {
                 let bu: f64 = (0..N_INPUTS)
                     .map(|j| {
                         let e = if self.stuck[j].is_some() {
@@ -939,7 +1129,7 @@ impl ControlLaw for AllocatedLaw {
                         row[j] * e * self.u_n[j]
                     })
                     .sum();
-                worst = worst.max((bu - v).abs());
+                worst = worst.max(w * (bu - v).abs());
             }
             worst > UNATTAINED_TOLERANCE
         } else {
@@ -950,7 +1140,8 @@ impl ControlLaw for AllocatedLaw {
             self.allocator
                 .unattained()
                 .iter()
-                .any(|e| e.abs() > UNATTAINED_TOLERANCE)
+                .zip(&self.w_v)
+                .any(|(e, w)| w * e.abs() > UNATTAINED_TOLERANCE)
         };
         for ((u, n), s) in u.iter_mut().zip(&self.u_n).zip(&self.scale) {
             *u = n * s;
@@ -958,9 +1149,12 @@ impl ControlLaw for AllocatedLaw {
         if saturated {
             self.frozen_samples += 1;
         } else {
-            for (z, &i) in self.z.iter_mut().zip(&INTEGRATED) {
-                *z += self.dt * x[i];
+            for ((z, &i), r) in self.z.iter_mut().zip(&INTEGRATED).zip(&self.reference) {
+                *z += self.dt * (x[i] - r);
             }
+        }
+        for r in self.reference.iter_mut() {
+            *r *= self.reference_decay;
         }
         Ok(())
     }

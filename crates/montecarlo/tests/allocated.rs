@@ -491,3 +491,121 @@ fn jam_sweep() {
         println!("{line}");
     }
 }
+
+/// An aileron stuck at 10 deg (recoverable: `recover_stuck_aileron` finds a trim over its
+/// whole travel). Without the aileron the unsaturated allocator buys the roll acceleration
+/// with the rudder's rolling moment and its yaw cancelled by differential thrust, behind
+/// the engines' 1.5 s lag: the linear loop with the effectors' lags is unstable, and every
+/// oracle and estimated flight of `recover_stuck_aileron_allocated` diverged in bank. At the
+/// isolation the allocator re-weights the rows that now cost more than healthy (roll to
+/// 0.0091, yaw to 0.094; pitch and speed stay 1): the lagged loop's slowest mode is then
+/// -0.074 1/s, and both variants hold the bank within 10 deg after the fault (7.9 and 7.3).
+#[test]
+fn a_stuck_aileron_is_held_by_reweighting_the_roll_demand() {
+    let f = SwitchingFlight::new(spec(
+        "aileron",
+        200.0,
+        serde_json::json!([
+            {"input": "aileron", "kind": "stuck_at", "position": 10.0 * DEG, "start_time": 10.0},
+        ]),
+    ))
+    .unwrap();
+    let d = f.servo.as_ref().unwrap();
+    let mut law = d.law(montecarlo::allocated::AllocationMode::Oracle, 0.01);
+    fdi_observer::ControlLaw::reset(&mut law);
+    assert!(law.lagged_mode().is_nan());
+    assert_eq!(law.virtual_weights(), [1.0; 4]);
+    let applied = [0.0, 10.0 * DEG, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    fdi_observer::ControlLaw::isolated(
+        &mut law,
+        10.0,
+        1,
+        Some(&ftc_core::injection::ActuatorFaultKind::Stuck),
+        &applied,
+    );
+    let w = law.virtual_weights();
+    println!("W_v {w:?}, lagged mode {}", law.lagged_mode());
+    // Roll 0.0091 and yaw 0.094 (without the aileron's yaw the yaw demand costs more too);
+    // pitch and speed keep 1.
+    assert!(w[0] > 0.005 && w[0] < 0.015, "{w:?}");
+    assert!(w[2] > 0.05 && w[2] < 0.15, "{w:?}");
+    assert_eq!([w[1], w[3]], [1.0, 1.0], "{w:?}");
+    assert!(law.lagged_mode() < 0.0, "{}", law.lagged_mode());
+    for name in ["lqi_oracle", "lqi_estimated"] {
+        let r = fly(&f, name, 10.0);
+        println!(
+            "{name}: max bank {} deg, heading rate {} deg/s",
+            r.max_bank_after, r.heading_rate
+        );
+        assert_eq!(r.indicator, Indicator::StableSafe, "{name}");
+        assert!(r.max_bank_after < 10.0, "{name}: {} deg", r.max_bank_after);
+    }
+}
+
+/// The engagement prefilter (`reference_time`): the drawn start of the flight
+/// `fig5_7_allocated` lost in its 20 % cell with `lqi_passive` (h +9.84 m, V -1.83 m/s,
+/// α -0.0099 rad, θ +0.0045 rad, the elevator at 80 % from 0 s). With the reference at
+/// trim from the first sample (`reference_time = 0`) the regulator's answer to the altitude
+/// and speed errors pitches the nose down to a load factor below 0 g within a second (out
+/// of the safe set); with the reference starting where the aircraft is (the default 10 s)
+/// the same flight stays above 0.6 g and below 1.1 g.
+#[test]
+fn the_reference_prefilter_softens_the_start() {
+    let x0 = [
+        ("x0.p", 0.009513587107727853),
+        ("x0.q", -0.004987082549885722),
+        ("x0.r", 0.004962369452153479),
+        ("x0.V_TAS", -1.8305852945400822),
+        ("x0.alpha", -0.009938681547512469),
+        ("x0.beta", -0.0075211754643367355),
+        ("x0.phi", 0.03825978627074056),
+        ("x0.theta", 0.004457162021992218),
+        ("x0.h", 9.84228989815703),
+    ];
+    let mut extremes = Vec::new();
+    for reference_time in [0.0, 10.0] {
+        let mut s = thesis_spec(
+            "elevator",
+            &[0.2],
+            &[],
+            1,
+            5007,
+            Flights {
+                duration: 120.0,
+                dt: 0.01,
+                fault_time: 0.0,
+            },
+        );
+        s.initial_deviation = [0.0; 10];
+        s.detection_delay = [0.9683550633045419; 2];
+        s.random = x0
+            .iter()
+            .map(|(path, v)| {
+                serde_json::from_value(serde_json::json!({"path": path, "uniform": [v, v + 1e-12]}))
+                    .unwrap()
+            })
+            .collect();
+        s.allocated = Some(montecarlo::allocated::AllocatedSpec {
+            reference_time,
+            ..Default::default()
+        });
+        let f = SwitchingFlight::new(s).unwrap();
+        let out = f
+            .fly(
+                &Cell::new(0.2, "lqi_passive"),
+                &mut trial_rng(5007, 0),
+                &mut |_| {},
+            )
+            .unwrap();
+        let e = out.verdict.extremes.unwrap();
+        println!(
+            "reference_time {reference_time}: {:?}, {:.3} .. {:.3} g",
+            out.verdict.indicator, e.min_load_factor, e.max_load_factor
+        );
+        extremes.push((out.verdict.indicator, e.min_load_factor, e.max_load_factor));
+    }
+    assert_eq!(extremes[0].0, Indicator::StableUnsafe, "{extremes:?}");
+    assert!(extremes[0].1 < 0.0, "{extremes:?}");
+    assert_eq!(extremes[1].0, Indicator::StableSafe, "{extremes:?}");
+    assert!(extremes[1].1 > 0.6 && extremes[1].2 < 1.1, "{extremes:?}");
+}
