@@ -1172,12 +1172,8 @@ impl ControlLaw for AllocatedLaw {
 mod tests {
     use super::*;
 
-    /// `[[analyses]]` certify the servo as the gain `P K` of the design model augmented with
-    /// the integrators (`LinearModel::with_integrators`): that loop is the one the CARE
-    /// designed, so its spectrum is the design's check, and a wrong order of the integrated
-    /// states or a missing allocator map would move it.
-    #[test]
-    fn the_effector_gain_closes_the_designed_loop_on_the_augmented_model() {
+    /// The default servo on the design model, about round Table A.1 limits.
+    fn design() -> (LinearModel, ServoDesign) {
         let model = LinearModel::from_toml_str(
             b747_dynamics::calibration::APPENDIX_B_PHYSICAL_ENGINES_TOML,
         )
@@ -1199,6 +1195,16 @@ mod tests {
         };
         let q = [1.0, 1.0, 1.0, 0.01, 1.0, 1.0, 1.0, 1.0, 1.0, 1e-4];
         let d = ServoDesign::new(&model, &q, &AllocatedSpec::default(), &limits, 0.01).unwrap();
+        (model, d)
+    }
+
+    /// `[[analyses]]` certify the servo as the gain `P K` of the design model augmented with
+    /// the integrators (`LinearModel::with_integrators`): that loop is the one the CARE
+    /// designed, so its spectrum is the design's check, and a wrong order of the integrated
+    /// states or a missing allocator map would move it.
+    #[test]
+    fn the_effector_gain_closes_the_designed_loop_on_the_augmented_model() {
+        let (model, d) = design();
         let g = d.effector_gain();
         assert_eq!((g.nrows(), g.ncols()), (N_INPUTS, NA));
         let aug = model.with_integrators(&INTEGRATED).unwrap();
@@ -1222,27 +1228,7 @@ mod tests {
     /// a demand beyond the bounds goes to the solver.
     #[test]
     fn the_unsaturated_answer_is_the_wls_optimum() {
-        let model = LinearModel::from_toml_str(
-            b747_dynamics::calibration::APPENDIX_B_PHYSICAL_ENGINES_TOML,
-        )
-        .unwrap();
-        let limits = EffectorLimits {
-            lower: vec![-0.4, -0.35, -0.44, -0.2, -4e6, -4e6, -4e6, -4e6],
-            upper: vec![0.3, 0.35, 0.44, 0.05, 8e6, 8e6, 8e6, 8e6],
-            rate: vec![
-                Some(0.7),
-                Some(0.78),
-                Some(0.87),
-                Some(0.7),
-                None,
-                None,
-                None,
-                None,
-            ],
-            lag: vec![0.05, 0.05, 0.05, 0.05, 1.5, 1.5, 1.5, 1.5],
-        };
-        let q = [1.0, 1.0, 1.0, 0.01, 1.0, 1.0, 1.0, 1.0, 1.0, 1e-4];
-        let d = ServoDesign::new(&model, &q, &AllocatedSpec::default(), &limits, 0.01).unwrap();
+        let (_, d) = design();
         let mut law = d.law(AllocationMode::Passive, 0.01);
         law.reset();
         let mut reference = WlsAllocator::new(d.problem.clone());
