@@ -159,6 +159,11 @@ fn campaign_of(path: &str) -> Option<SwitchingCampaignSpec> {
     let mut spec: SwitchingCampaignSpec = doc.remove("campaign")?.try_into().unwrap();
     spec.search = None;
     spec.rare_event = None;
+    // The judge is under test, not the thresholds: at most 100 calibration flights (the
+    // observer studies calibrate on 1000, which both lengths would fly again).
+    if let Some(c) = spec.observer.as_mut().and_then(|o| o.calibrate.as_mut()) {
+        c.flights = c.flights.min(100);
+    }
     Some(spec)
 }
 
@@ -188,46 +193,55 @@ fn verdicts_hold_when_every_study_is_flown_three_times_as_long() {
     files.sort();
     files.push("configs/thesis/fig5_7.toml".into());
     files.push("configs/thesis/fig5_8.toml".into());
-    let (mut flown, mut same) = (0u64, 0u64);
-    let mut differ = vec![];
-    for path in &files {
-        let Some(spec) = campaign_of(path) else {
-            continue;
-        };
-        let mut long = spec.clone();
-        long.flight.duration *= 3.0;
-        let (a, b) = (
-            SwitchingFlight::new(spec.clone()).unwrap(),
-            SwitchingFlight::new(long).unwrap(),
-        );
-        let plan = a.plan("sample");
-        let total = plan.total_trials();
-        for k in 0..per_file.min(total) {
-            let index = k * total / per_file.min(total);
-            let cell = &plan.cells[plan.trial(index).cell];
-            let fly = |f: &SwitchingFlight| {
-                f.trial(cell, &mut trial_rng(spec.seed, index))
-                    .unwrap()
-                    .verdict
+    // One file a task: the two flights of a file share its setup (designs, calibration),
+    // and the files are independent, so both cores fly (each flight is sequential).
+    use rayon::prelude::*;
+    let per_path: Vec<(u64, u64, Vec<String>)> = files
+        .par_iter()
+        .map(|path| {
+            let (mut flown, mut same, mut differ) = (0u64, 0u64, vec![]);
+            let Some(spec) = campaign_of(path) else {
+                return (flown, same, differ);
             };
-            let (v, w) = (fly(&a), fly(&b));
-            flown += 1;
-            if v.indicator == w.indicator {
-                same += 1;
-            } else {
-                differ.push(format!(
-                    "{path} trial {index} ({}): {:?} by {:?} at {} s, {:?} by {:?} at {} s with 3x",
-                    cell.label(),
-                    v.indicator,
-                    v.decision.test,
-                    v.decision.length,
-                    w.indicator,
-                    w.decision.test,
-                    w.decision.length
-                ));
+            let mut long = spec.clone();
+            long.flight.duration *= 3.0;
+            let (a, b) = (
+                SwitchingFlight::new(spec.clone()).unwrap(),
+                SwitchingFlight::new(long).unwrap(),
+            );
+            let plan = a.plan("sample");
+            let total = plan.total_trials();
+            for k in 0..per_file.min(total) {
+                let index = k * total / per_file.min(total);
+                let cell = &plan.cells[plan.trial(index).cell];
+                let fly = |f: &SwitchingFlight| {
+                    f.trial(cell, &mut trial_rng(spec.seed, index))
+                        .unwrap()
+                        .verdict
+                };
+                let (v, w) = (fly(&a), fly(&b));
+                flown += 1;
+                if v.indicator == w.indicator {
+                    same += 1;
+                } else {
+                    differ.push(format!(
+                        "{path} trial {index} ({}): {:?} by {:?} at {} s, {:?} by {:?} at {} s with 3x",
+                        cell.label(),
+                        v.indicator,
+                        v.decision.test,
+                        v.decision.length,
+                        w.indicator,
+                        w.decision.test,
+                        w.decision.length
+                    ));
+                }
             }
-        }
-    }
+            (flown, same, differ)
+        })
+        .collect();
+    let flown: u64 = per_path.iter().map(|p| p.0).sum();
+    let same: u64 = per_path.iter().map(|p| p.1).sum();
+    let differ: Vec<String> = per_path.into_iter().flat_map(|p| p.2).collect();
     eprintln!("{same} of {flown} flights keep their class at 3x the duration");
     for d in &differ {
         eprintln!("{d}");
