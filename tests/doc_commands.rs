@@ -178,6 +178,8 @@ fn line_matches(expected: &str, actual: &str) -> bool {
 /// Runs every command of `commands`; returns the failures, each with where the doc has it.
 fn run_all(commands: &[DocCommand], tmp: &Path) -> Vec<String> {
     let mut failures = vec![];
+    let mut ran: std::collections::HashMap<Vec<String>, (bool, String, String)> =
+        std::collections::HashMap::new();
     for c in commands {
         let args: Vec<String> = c.args.iter().map(|a| relocate(a, tmp)).collect();
         // A file the doc only describes (`bad.toml`, no directory) or that an earlier
@@ -191,24 +193,29 @@ fn run_all(commands: &[DocCommand], tmp: &Path) -> Vec<String> {
         if args.iter().any(|a| described_only(a)) {
             continue;
         }
-        let output = Command::new(env!("CARGO_BIN_EXE_ftc"))
-            .args(&args)
-            .current_dir(root())
-            .output()
-            .expect("run ftc");
-        let printed = format!(
-            "{}{}",
-            String::from_utf8_lossy(&output.stdout),
-            String::from_utf8_lossy(&output.stderr)
-        )
-        .replace(&format!("{}/", tmp.display()), "");
+        // Two docs that show the same command (the same `--out` too) see one run: ftc is
+        // deterministic, and its second run would only write the same files again.
+        let (success, status, printed) = ran.entry(args.clone()).or_insert_with(|| {
+            let output = Command::new(env!("CARGO_BIN_EXE_ftc"))
+                .args(&args)
+                .current_dir(root())
+                .output()
+                .expect("run ftc");
+            let printed = format!(
+                "{}{}",
+                String::from_utf8_lossy(&output.stdout),
+                String::from_utf8_lossy(&output.stderr)
+            )
+            .replace(&format!("{}/", tmp.display()), "");
+            (output.status.success(), output.status.to_string(), printed)
+        });
         let expects_error = c.expected.iter().any(|l| l.starts_with("error:"));
-        if output.status.success() == expects_error {
+        if *success == expects_error {
             failures.push(format!(
                 "{}: `ftc {}` exited with {}: {}",
                 c.origin,
                 c.args.join(" "),
-                output.status,
+                status,
                 printed.lines().last().unwrap_or_default()
             ));
             continue;
