@@ -522,8 +522,13 @@ fn check_and_dry_run_agree_on_every_config() {
     assert!(files.len() > 20, "{files:?}");
     for f in files {
         let dir = fresh_dir("ftc-integrity2", "configs");
-        let c = check(&f);
-        let d = run(&f, &dir, &["--dry-run"]);
+        // The two processes are independent: flown side by side, the serial parts of one
+        // (designs, trims) overlap the other's.
+        let (c, d) = std::thread::scope(|s| {
+            let c = s.spawn(|| check(&f));
+            let d = run(&f, &dir, &["--dry-run"]);
+            (c.join().unwrap(), d)
+        });
         assert_eq!(text(&c), text(&d), "{}", f.display());
         assert!(c.status.success(), "{}: {}", f.display(), text(&c));
         assert!(!dir.exists(), "--dry-run created {}", dir.display());
