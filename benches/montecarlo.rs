@@ -16,7 +16,8 @@
 //! observer flight with the sensor bank of `fdi_observer::isolation` beside the residuals
 //! (the eight sensors of `configs/studies/fdi_sensor_faults_isolated.toml`).
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::measurement::WallTime;
+use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion};
 use montecarlo::campaign::{run_campaign, trial_rng, Cell, Shard};
 use montecarlo::flight::{FdiMode, FlightSpec, SwitchingCampaignSpec, SwitchingFlight};
 use montecarlo::rare_event::{importance_sampling, RareEventSettings};
@@ -63,32 +64,29 @@ fn spec(fault_levels: Vec<f64>, controller_levels: Vec<f64>, trials: u64) -> Swi
     }
 }
 
+/// One 60 s flight of `cell`, the same trial stream for every flight benchmark (ratios
+/// between them compare the loops, not the draws).
+fn bench_flight(
+    group: &mut BenchmarkGroup<'_, WallTime>,
+    name: &str,
+    flight: &SwitchingFlight,
+    cell: &Cell,
+) {
+    group.bench_function(name, |b| {
+        b.iter(|| black_box(flight.trial(cell, &mut trial_rng(5007, 3)).expect("flight")))
+    });
+}
+
 fn campaigns(c: &mut Criterion) {
     let mut group = c.benchmark_group("montecarlo");
     let flight = SwitchingFlight::new(spec(vec![0.9], vec![0.9], 1)).expect("spec");
     let cell = Cell::new(0.9, "elevator_90");
-    group.bench_function("flight60s", |b| {
-        b.iter(|| {
-            black_box(
-                flight
-                    .trial(&cell, &mut trial_rng(5007, 3))
-                    .expect("flight"),
-            )
-        })
-    });
+    bench_flight(&mut group, "flight60s", &flight, &cell);
     let mut allocated = spec(vec![0.9], vec![0.9], 1);
     allocated.allocated = Some(Default::default());
     let allocated = SwitchingFlight::new(allocated).expect("spec");
     let servo = Cell::new(0.9, "lqi_oracle");
-    group.bench_function("flight60s_allocated", |b| {
-        b.iter(|| {
-            black_box(
-                allocated
-                    .trial(&servo, &mut trial_rng(5007, 3))
-                    .expect("flight"),
-            )
-        })
-    });
+    bench_flight(&mut group, "flight60s_allocated", &allocated, &servo);
     let mut with_observer = spec(vec![0.9], vec![0.9], 1);
     with_observer.fdi = FdiMode::Observer;
     with_observer.observer = Some(
@@ -104,15 +102,7 @@ fn campaigns(c: &mut Criterion) {
     );
     let mut with_sensor_bank = with_observer.clone();
     let observed = SwitchingFlight::new(with_observer).expect("spec");
-    group.bench_function("flight60s_observer", |b| {
-        b.iter(|| {
-            black_box(
-                observed
-                    .trial(&cell, &mut trial_rng(5007, 3))
-                    .expect("flight"),
-            )
-        })
-    });
+    bench_flight(&mut group, "flight60s_observer", &observed, &cell);
     // The sensor bank of `configs/studies/fdi_sensor_faults_isolated.toml` beside it.
     if let Some(section) = with_sensor_bank.observer.as_mut() {
         section.sensor_isolation = Some(
@@ -124,15 +114,7 @@ fn campaigns(c: &mut Criterion) {
         );
     }
     let isolated = SwitchingFlight::new(with_sensor_bank).expect("spec");
-    group.bench_function("flight60s_observer_isolated", |b| {
-        b.iter(|| {
-            black_box(
-                isolated
-                    .trial(&cell, &mut trial_rng(5007, 3))
-                    .expect("flight"),
-            )
-        })
-    });
+    bench_flight(&mut group, "flight60s_observer_isolated", &isolated, &cell);
     let small = SwitchingFlight::new(spec(vec![0.0, 0.9], vec![0.9], 10)).expect("spec");
     let plan = small.plan("bench");
     let root = std::env::temp_dir().join(format!("ftc-bench-campaign-{}", std::process::id()));

@@ -587,16 +587,21 @@ mod new_tests {
         .with_name("t")
     }
 
-    #[test]
-    fn with_integrators_appends_the_integral_of_each_chosen_state() {
-        let m = model()
+    /// [`model`] with `E1 = [1; 0]`, `F1 = [0, 2]` (the model file of the test below).
+    fn uncertain_model() -> LinearModel {
+        model()
             .with_uncertainty(NormBoundedData {
                 e1: Some(mat![[1.0], [0.0]]),
                 f1: Some(mat![[0.0, 2.0]]),
                 e2: None,
                 f2: None,
             })
-            .unwrap();
+            .unwrap()
+    }
+
+    #[test]
+    fn with_integrators_appends_the_integral_of_each_chosen_state() {
+        let m = uncertain_model();
         let a = m.with_integrators(&[0]).unwrap();
         // The double integrator with the integral of x: a triple integrator, whose
         // controllability matrix [B, AB, A²B] is the anti-identity (full rank: LQI exists).
@@ -641,14 +646,7 @@ E1 = [[1.0], [0.0]]
 F1 = [[0.0, 2.0]]
 "#;
         let from_file = LinearModel::from_toml_str(text).unwrap();
-        let built = model()
-            .with_uncertainty(NormBoundedData {
-                e1: Some(mat![[1.0], [0.0]]),
-                f1: Some(mat![[0.0, 2.0]]),
-                e2: None,
-                f2: None,
-            })
-            .unwrap();
+        let built = uncertain_model();
         assert_eq!(built, from_file);
     }
 
