@@ -223,23 +223,33 @@ task_states() {
 # Waits (bounded) until no task of job $1 is pending or running.
 wait_job() {
     local job=$1 limit=$2
-    job_done() { [ -z "$(squeue -h -j "$job" 2>/dev/null)" ]; }
+    # Done only on an answer that lists nothing: a squeue that fails (slurmctld busy for a
+    # moment) prints nothing too, and must not count as "no task left".
+    job_done() {
+        local queued
+        queued=$(squeue -h -j "$job" 2>/dev/null) || return 1
+        [ -z "$queued" ]
+    }
     wait_for "$limit" job_done || {
         squeue -j "$job" >&2 || true
         fail "job $job still has tasks queued or running after $limit s"
     }
 }
 # Fails unless the task states of job $1 match the lines $2 (a glob pattern).
+# slurmctld may record a task's end a moment after squeue stops listing it, so the states
+# are read again for up to 10 s before they count as wrong.
 expect_states() {
     local job=$1 want=$2 got
-    got=$(task_states "$job")
     # shellcheck disable=SC2053 # $want is a pattern
-    if [[ $got != $want ]]; then
-        echo "job $job: task, state, exit code:" >&2
-        echo "$got" >&2
-        for f in "$DIR"/logs/slurm-"$job"_*.out; do show_log "$f"; done
-        fail "job $job did not end as expected (wanted: ${want//$'\n'/, })"
-    fi
+    states_match() { got=$(task_states "$job") && [[ $got == $want ]]; }
+    local deadline=$((SECONDS + 10))
+    until states_match; do
+        if [ "$SECONDS" -ge "$deadline" ]; then
+            for f in "$DIR"/logs/slurm-"$job"_*.out; do show_log "$f"; done
+            fail "job $job did not end as expected (wanted: ${want//$'\n'/, }; got: ${got//$'\n'/, })"
+        fi
+        sleep 0.5
+    done
 }
 merge_and_compare() {
     local results=$1 what=$2
