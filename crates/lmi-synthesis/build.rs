@@ -1,7 +1,7 @@
 //! Links the system OpenBLAS, which provides the BLAS/LAPACK symbols of Clarabel's SDP cones.
 //!
 //! Building OpenBLAS from source (`clarabel/sdp-openblas`) needs a download; a distribution
-//! package works offline. `scripts/setup` installs it (Debian: libopenblas-dev).
+//! package works offline. `./run setup` installs it (Debian: libopenblas-dev).
 
 use std::path::Path;
 
@@ -22,7 +22,7 @@ fn main() {
     });
     if !found && std::env::var("OPENBLAS_LIB_DIR").is_err() {
         println!(
-            "cargo:warning=libopenblas not found; run `scripts/setup` (Debian: apt-get install libopenblas-dev), or set OPENBLAS_LIB_DIR"
+            "cargo:warning=libopenblas not found; run `./run setup` (Debian: apt-get install libopenblas-dev), or set OPENBLAS_LIB_DIR"
         );
     }
     println!("cargo:rustc-link-lib=dylib=openblas");
