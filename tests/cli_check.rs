@@ -252,6 +252,25 @@ fn campaign_scenarios_are_checked_by_the_same_path() {
     );
 }
 
+// A search of the recoverable flights only needs flights that say whether they were: the
+// nonlinear plant's.
+#[test]
+fn a_recoverable_only_search_on_the_linear_plant_is_refused_with_its_key() {
+    let text = edit(
+        include_str!("../configs/campaigns/appendix_b_uncertain_rudder.toml"),
+        "[campaign]\n",
+        "[campaign]\nsearch = { budget = 10, recoverable_only = true }\n",
+    );
+    let (file, err) = check_error("recoverable_only.toml", &text);
+    assert_eq!(
+        err,
+        expect(
+            &file,
+            "campaign.search.recoverable_only = true needs plant = \"nonlinear_b747\" (plant = \"linear_uncertain\": its flights say nothing of recoverability)"
+        )
+    );
+}
+
 #[test]
 fn run_refuses_the_same_file_with_the_same_line_before_writing_anything() {
     let text = edit(FIG3_4, "eps = 0.8", "eps = 1.4");

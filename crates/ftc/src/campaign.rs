@@ -274,6 +274,7 @@ pub fn run_checked(
         margin,
         bank: flight.spectra.clone(),
         observer_calibration: flight.calibration.clone(),
+        servo_observer_calibration: flight.servo_calibration.clone(),
         observer_design: flight.observer_design(),
         files,
     })
@@ -411,6 +412,7 @@ pub fn merge(path: &Path, out: &Path, shards: &[PathBuf]) -> Result<CampaignRepo
         margin: None,
         bank: flight.spectra.clone(),
         observer_calibration: flight.calibration.clone(),
+        servo_observer_calibration: flight.servo_calibration.clone(),
         observer_design: flight.observer_design(),
         files,
     })

@@ -795,7 +795,7 @@ pub(crate) fn build_grid(spec: SwitchingCampaignSpec) -> Result<SwitchingFlight,
         .collect::<Result<_, _>>()?;
     // The calibration flies no fault, so the combinations that differ only in their faults
     // (or in the quantile and margin it is read with) share one set of calibration flights.
-    let mut peaks_of: Vec<(String, Vec<Vec<f64>>)> = Vec::new();
+    let mut peaks_of: Vec<(String, crate::flight::CalibrationPeaks)> = Vec::new();
     let mut calibrated = Vec::with_capacity(built.len());
     for ((axes, s), flight) in specs.iter().zip(built) {
         let Some(key) = SwitchingFlight::calibration_key(s) else {

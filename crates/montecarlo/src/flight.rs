@@ -258,6 +258,7 @@ impl FdiMode {
 }
 
 /// The observer of an `fdi = "observer"` campaign, built once and cloned per flight.
+#[derive(Clone)]
 struct Observer {
     sensors: SensorModel,
     residual: ResidualGenerator,
@@ -291,7 +292,12 @@ pub const CALIBRATION_STREAM: u64 = 1 << 63;
 /// What `[campaign.observer] calibrate` set, per monitored channel.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ObserverCalibration {
-    /// Fault-free flights flown (nominal gain, the campaign's initial deviations).
+    /// The controller the fault-free flights flew: none for the bank's nominal gain (the
+    /// thresholds of every bank cell), the servo loop's first variant for the thresholds of
+    /// its cells (`lqi_passive`, ...).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub controller: Option<String>,
+    /// Fault-free flights flown (the campaign's initial deviations).
     pub flights: u64,
     /// The quantile of the peak ratios the thresholds clear.
     pub quantile: f64,
@@ -333,8 +339,12 @@ impl ObserverCalibration {
                     (Some(kx), Some(ku)) => format!(", k_x {kx:.3e}, k_u {ku:.3e}"),
                     _ => String::new(),
                 };
+                let flown_by = match &self.controller {
+                    Some(name) => format!(" for the {name} cells"),
+                    None => String::new(),
+                };
                 format!(
-                    "calibrated {} on {} fault-free flights: q{} peak ratio {:.3} (max {:.3}), thresholds x {:.3} -> levels {:?}{}",
+                    "calibrated {}{flown_by} on {} fault-free flights: q{} peak ratio {:.3} (max {:.3}), thresholds x {:.3} -> levels {:?}{}",
                     c.channel,
                     self.flights,
                     // q99, q99.9: the percentile to the digits it has.
@@ -350,6 +360,52 @@ impl ObserverCalibration {
             })
             .collect()
     }
+}
+
+/// The fault-free flights' peak ratios a calibration scales the thresholds from, per flight
+/// and channel: the bank's nominal gain's, and the servo loop's (none without it).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct CalibrationPeaks {
+    pub bank: Vec<Vec<f64>>,
+    pub servo: Option<Vec<Vec<f64>>>,
+}
+
+/// Multiplies each channel's levels (and adaptive gains) of `o` by `(1 + margin)` times the
+/// `quantile` of its fault-free peak ratios `peaks` (per flight, per channel).
+fn scale_thresholds(
+    o: &mut Observer,
+    cal: &fdi_observer::simulation::spec::CalibrateSpec,
+    peaks: &[Vec<f64>],
+    cells: Option<&str>,
+) -> Result<Vec<ChannelCalibration>, FlightError> {
+    let of_cells = cells.map_or(String::new(), |c| format!(" of the {c} cells"));
+    let inputs: Vec<usize> = o.detector.channel_inputs().collect();
+    let adaptive = o.detector.adaptive().cloned();
+    let mut channels = Vec::with_capacity(inputs.len());
+    for (k, &input) in inputs.iter().enumerate() {
+        let values: Vec<f64> = peaks.iter().map(|p| p[k]).collect();
+        let name = o.input_names[input].clone();
+        let q = fdi_observer::quantile(&values, cal.quantile).unwrap_or(f64::NAN);
+        let max = values.iter().copied().fold(0.0, f64::max);
+        let factor = (1.0 + cal.margin) * q;
+        if !(factor.is_finite() && factor > 0.0) {
+            return Err(FlightError::Calibration(format!(
+                    "channel {name}: the q{} peak ratio of the fault-free flights{of_cells} is {q:e} (max {max:e}); a threshold cannot be set from it",
+                    cal.quantile
+                )));
+        }
+        o.detector.scale_channel(k, factor)?;
+        channels.push(ChannelCalibration {
+            channel: name,
+            peak_ratio_quantile: q,
+            peak_ratio_max: max,
+            factor,
+            levels: o.detector.channel_levels(k).unwrap_or(&[]).to_vec(),
+            state_gain: adaptive.as_ref().map(|a| a.state_gain * factor),
+            input_gain: adaptive.as_ref().map(|a| a.input_gain * factor),
+        });
+    }
+    Ok(channels)
 }
 
 /// Two B0 columns whose 2-column condition number (of the columns scaled to unit length)
@@ -627,6 +683,15 @@ pub struct SwitchingFlight {
     observer: Option<Observer>,
     /// What `[campaign.observer] calibrate` set (none without it).
     pub calibration: Option<ObserverCalibration>,
+    /// The observer the servo loop's cells fly, its thresholds calibrated on fault-free
+    /// flights of the servo loop (none without `calibrate` and `[campaign.allocated]`: then
+    /// they fly `observer`). Why apart: the servo's engagement and integrators move the
+    /// effectors otherwise than the bank's gain, and thresholds set on the bank's flights
+    /// alarmed before the onset in 30 of 50 servo flights of
+    /// `recover_stabilizer_runaway_observed` (1 of 50 of the bank's).
+    servo_observer: Option<Observer>,
+    /// What the servo loop's calibration set.
+    pub servo_calibration: Option<ObserverCalibration>,
     plant: DeviationPlant<ActuatedB747>,
     /// The Appendix B uncertainty model, for [`PlantKind::LinearUncertain`].
     uncertain: Option<NormBoundedModel>,
@@ -908,6 +973,8 @@ impl SwitchingFlight {
             controllers,
             observer,
             calibration: None,
+            servo_observer: None,
+            servo_calibration: None,
             plant,
             uncertain,
             x_trim: point.x.to_vec(),
@@ -971,16 +1038,41 @@ impl SwitchingFlight {
     }
 
     /// The calibration flights' peak ratios, per flight and channel (none without
-    /// `calibrate`).
-    pub(crate) fn calibration_peaks(&self) -> Result<Option<Vec<Vec<f64>>>, FlightError> {
-        use rayon::prelude::*;
+    /// `calibrate`): the bank's nominal gain's flights, and the servo loop's when the
+    /// campaign flies it.
+    pub(crate) fn calibration_peaks(&self) -> Result<Option<CalibrationPeaks>, FlightError> {
         let Some(cal) = self.checked_calibration()? else {
             return Ok(None);
         };
-        let cell = Cell::new(0.0, self.bank[0].name.clone());
+        let bank = self.fault_free_peaks(&self.bank[0].name, cal.flights)?;
+        let servo = match self.servo_calibration_controller() {
+            Some(name) => Some(self.fault_free_peaks(name, cal.flights)?),
+            None => None,
+        };
+        Ok(Some(CalibrationPeaks { bank, servo }))
+    }
+
+    /// The servo variant the servo loop's calibration flies: the first of
+    /// `[campaign.allocated] allocation` (none without the servo loop or an observer).
+    fn servo_calibration_controller(&self) -> Option<&'static str> {
+        self.observer.as_ref()?;
+        self.servo.as_ref()?;
+        let modes = &self.spec.allocated.as_ref()?.allocation;
+        modes.first().map(|m| m.controller_name())
+    }
+
+    /// `flights` fault-free flights of `controller`'s cell on the calibration streams, with
+    /// the thresholds as they are: each flight's peak ratio per channel.
+    fn fault_free_peaks(
+        &self,
+        controller: &str,
+        flights: u64,
+    ) -> Result<Vec<Vec<f64>>, FlightError> {
+        use rayon::prelude::*;
+        let cell = Cell::new(0.0, controller.to_string());
         let seed = self.spec.seed;
         // In order whatever the threads: the calibration is a function of the seed.
-        let peaks: Vec<Vec<f64>> = (0..cal.flights)
+        (0..flights)
             .into_par_iter()
             .map(|i| {
                 let mut rng = trial_rng(seed, CALIBRATION_STREAM + i);
@@ -990,45 +1082,43 @@ impl SwitchingFlight {
             .collect::<Vec<_>>()
             // In order: the error is the first failing flight's, whatever the threads did.
             .into_iter()
-            .collect::<Result<_, _>>()?;
-        Ok(Some(peaks))
+            .collect()
     }
 
-    /// Scales each channel's thresholds from the calibration flights' `peaks`.
-    pub(crate) fn with_calibration(mut self, peaks: &[Vec<f64>]) -> Result<Self, FlightError> {
+    /// Scales each channel's thresholds from the calibration flights' `peaks`: the bank's
+    /// observer from the bank's flights, the servo cells' own copy (of the thresholds as
+    /// they were) from the servo's.
+    pub(crate) fn with_calibration(
+        mut self,
+        peaks: &CalibrationPeaks,
+    ) -> Result<Self, FlightError> {
         let Some(cal) = self.checked_calibration()? else {
             return Ok(self);
         };
-        let Some(o) = self.observer.as_mut() else {
+        let Some(o) = self.observer.as_ref() else {
             return Err(FlightError::Calibration("needs fdi = \"observer\"".into()));
         };
-        let inputs: Vec<usize> = o.detector.channel_inputs().collect();
-        let adaptive = o.detector.adaptive().cloned();
-        let mut channels = Vec::with_capacity(inputs.len());
-        for (k, &input) in inputs.iter().enumerate() {
-            let values: Vec<f64> = peaks.iter().map(|p| p[k]).collect();
-            let name = o.input_names[input].clone();
-            let q = fdi_observer::quantile(&values, cal.quantile).unwrap_or(f64::NAN);
-            let max = values.iter().copied().fold(0.0, f64::max);
-            let factor = (1.0 + cal.margin) * q;
-            if !(factor.is_finite() && factor > 0.0) {
-                return Err(FlightError::Calibration(format!(
-                    "channel {name}: the q{} peak ratio of the fault-free flights is {q:e} (max {max:e}); a threshold cannot be set from it",
-                    cal.quantile
-                )));
-            }
-            o.detector.scale_channel(k, factor)?;
-            channels.push(ChannelCalibration {
-                channel: name,
-                peak_ratio_quantile: q,
-                peak_ratio_max: max,
-                factor,
-                levels: o.detector.channel_levels(k).unwrap_or(&[]).to_vec(),
-                state_gain: adaptive.as_ref().map(|a| a.state_gain * factor),
-                input_gain: adaptive.as_ref().map(|a| a.input_gain * factor),
+        if let (Some(servo_peaks), Some(name)) = (&peaks.servo, self.servo_calibration_controller())
+        {
+            let mut servo = o.clone();
+            let channels = scale_thresholds(&mut servo, &cal, servo_peaks, Some(name))?;
+            self.servo_calibration = Some(ObserverCalibration {
+                controller: Some(name.to_string()),
+                flights: cal.flights,
+                quantile: cal.quantile,
+                margin: cal.margin,
+                first_stream: CALIBRATION_STREAM,
+                channels,
             });
+            self.servo_observer = Some(servo);
         }
+        let o = self
+            .observer
+            .as_mut()
+            .ok_or_else(|| FlightError::Calibration("needs fdi = \"observer\"".into()))?;
+        let channels = scale_thresholds(o, &cal, &peaks.bank, None)?;
         self.calibration = Some(ObserverCalibration {
+            controller: None,
             flights: cal.flights,
             quantile: cal.quantile,
             margin: cal.margin,
@@ -1103,11 +1193,13 @@ impl SwitchingFlight {
         }
         // The calibrated thresholds decide every trial's FDI: part of the experiment (absent
         // without a calibration, so that other campaigns keep their fingerprints).
-        if let (Some(c), Some(map)) = (&self.calibration, experiment.as_object_mut()) {
-            map.insert(
-                "observer_calibration".into(),
-                serde_json::to_value(c).unwrap_or_default(),
-            );
+        for (key, c) in [
+            ("observer_calibration", &self.calibration),
+            ("servo_observer_calibration", &self.servo_calibration),
+        ] {
+            if let (Some(c), Some(map)) = (c, experiment.as_object_mut()) {
+                map.insert(key.into(), serde_json::to_value(c).unwrap_or_default());
+            }
         }
         let mut drawn_ranges = self.drawn_ranges();
         let mut optional_drawn = std::collections::BTreeSet::new();
@@ -1525,7 +1617,12 @@ impl SwitchingFlight {
             }
             _ => None,
         };
-        let mut cl = match &self.observer {
+        // A servo cell flies the observer calibrated on the servo loop's flights.
+        let observer = match (servo, &self.servo_observer) {
+            (Some(_), Some(o)) => Some(o),
+            _ => self.observer.as_ref(),
+        };
+        let mut cl = match observer {
             // The oracle FDI: the failed actuator found at t_F + t_d (the supervisor adds S_d).
             None => ClosedLoop::with_oracle(
                 stepper,

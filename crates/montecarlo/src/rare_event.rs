@@ -689,6 +689,7 @@ pub fn estimate_campaign(
             seed: plan.seed,
             stream: first_stream(plan, i),
             space: space.clone(),
+            recoverable_only: false,
             fresh_streams: Some(first_stream(plan, i)),
         };
         let estimate = importance_sampling(&objective, &settings)?;

@@ -60,6 +60,11 @@ pub struct SearchSpec {
     /// The cell's values of the other grid axes (`[[campaign.axes]]`), by path.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub axes: BTreeMap<String, AxisValue>,
+    /// Search the recoverable flights only (default false): a candidate whose failed
+    /// aircraft has no trim (`recoverable: false`, which no controller could save) is left
+    /// out, and the search starts from the lowest-margin recoverable trials.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub recoverable_only: bool,
 }
 
 fn default_method() -> String {
@@ -170,6 +175,13 @@ pub trait Objective: Sync {
         let _ = outcome;
         None
     }
+    /// Whether the search leaves `outcome` out (a flight no controller could have saved,
+    /// when it searches the recoverable ones only): ranked after every counted candidate,
+    /// never the best, and not among the confirmed failures. The default counts everything.
+    fn excluded(&self, outcome: &Self::Outcome) -> bool {
+        let _ = outcome;
+        false
+    }
 }
 
 /// A candidate whose failure at the nominal end vanished on the longer flight.
@@ -272,6 +284,8 @@ pub struct SearchResult<O> {
     /// ([`Objective::vanished_failure`]), in the order flown; the confirmed failures are
     /// the negative `margins`.
     pub vanished: Vec<VanishedFailure>,
+    /// The flights [`Objective::excluded`] left out, by their place in `margins`.
+    pub excluded: Vec<u64>,
 }
 
 /// A standard normal draw (Box-Muller; one uniform pair per draw keeps the stream simple).
@@ -332,6 +346,7 @@ pub fn cross_entropy<O: Objective>(
     let mut progress = vec![];
     let mut margins = Vec::with_capacity(settings.budget.min(1 << 20) as usize);
     let mut vanished = Vec::new();
+    let mut excluded = Vec::new();
     let mut generation = 0usize;
     while flights < settings.budget {
         let size = (settings.budget - flights).min(settings.population as u64) as usize;
@@ -370,7 +385,10 @@ pub fn cross_entropy<O: Objective>(
         let mut scored = Vec::with_capacity(size);
         for (k, (r, x)) in results.into_iter().zip(candidates).enumerate() {
             let (m, o) = r?;
-            if let Some(length) = objective.vanished_failure(&o) {
+            let left_out = objective.excluded(&o);
+            if left_out {
+                excluded.push(margins.len() as u64);
+            } else if let Some(length) = objective.vanished_failure(&o) {
                 vanished.push(VanishedFailure {
                     flight: margins.len() as u64,
                     margin: m,
@@ -378,12 +396,13 @@ pub fn cross_entropy<O: Objective>(
                 });
             }
             margins.push(m);
-            scored.push((m, k, x, Some(o)));
+            scored.push((left_out, m, k, x, Some(o)));
         }
-        scored.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        if best.as_ref().is_none_or(|(m, _, _)| scored[0].0 < *m) {
+        // The counted candidates first, each group by margin (ties by candidate number).
+        scored.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)).then(a.2.cmp(&b.2)));
+        if !scored[0].0 && best.as_ref().is_none_or(|(m, _, _)| scored[0].1 < *m) {
             let first = &mut scored[0];
-            best = first.3.take().map(|o| (first.0, first.2.clone(), o));
+            best = first.4.take().map(|o| (first.1, first.3.clone(), o));
         }
         // Elitist update: the next generation is centred on the best flight so far, which
         // breaks the symmetry of a failure region with two mirror images (a bank to either
@@ -395,7 +414,7 @@ pub fn cross_entropy<O: Objective>(
             for j in 0..n {
                 let rms = (top
                     .iter()
-                    .map(|c| (c.2[j] - centre[j]).powi(2))
+                    .map(|c| (c.3[j] - centre[j]).powi(2))
                     .sum::<f64>()
                     / top.len() as f64)
                     .sqrt();
@@ -409,7 +428,11 @@ pub fn cross_entropy<O: Objective>(
     let (best_margin, best_x, best_outcome) = best.ok_or(SearchError::Invalid {
         what: "budget",
         value: settings.budget.to_string(),
-        reason: "no flight was flown",
+        reason: if excluded.is_empty() {
+            "no flight was flown"
+        } else {
+            "every flight flown was left out (none recoverable)"
+        },
     })?;
     Ok(SearchResult {
         best_x,
@@ -420,6 +443,7 @@ pub fn cross_entropy<O: Objective>(
         progress,
         margins,
         vanished,
+        excluded,
     })
 }
 
@@ -496,6 +520,8 @@ pub struct FlightObjective<'a> {
     /// `fresh_streams + k`, so the draws outside `space` (improper switching, the linear
     /// plant's Δ) follow the campaign's distribution; `None`: on `stream`, like `evaluate`.
     pub fresh_streams: Option<u64>,
+    /// `search.recoverable_only`: leave out the flights whose failed aircraft has no trim.
+    pub recoverable_only: bool,
 }
 
 impl FlightObjective<'_> {
@@ -546,14 +572,19 @@ impl Objective for FlightObjective<'_> {
             && out.verdict.indicator == Indicator::StableSafe)
             .then_some(d.length)
     }
+    fn excluded(&self, out: &TrialOutcome) -> bool {
+        self.recoverable_only && out.recovery.as_ref().is_some_and(|r| !r.recoverable)
+    }
 }
 
 /// The records of `cell` in a campaign's `trials.jsonl` with the `k` lowest margins, lowest
-/// first (ties by trial index).
+/// first (ties by trial index); with `recoverable_only`, of the records not marked
+/// `recoverable: false`.
 pub fn lowest_margin_records(
     trials: &std::path::Path,
     cell: usize,
     k: usize,
+    recoverable_only: bool,
 ) -> Result<Vec<TrialRecord>, CampaignSearchError> {
     use std::io::BufRead;
     let io = |source| CampaignSearchError::Io {
@@ -574,7 +605,7 @@ pub fn lowest_margin_records(
                 line: n as u64 + 1,
                 reason: e.to_string(),
             })?;
-        if r.cell != cell {
+        if r.cell != cell || (recoverable_only && r.recoverable == Some(false)) {
             continue;
         }
         kept.push(r);
@@ -804,7 +835,7 @@ pub fn search_campaign(
             .ok_or(CampaignSearchError::NoSample)?,
     };
     let elite = ((settings.population as f64 * settings.elite).ceil() as usize).max(1);
-    let best = lowest_margin_records(trials, cell_index, elite)?;
+    let best = lowest_margin_records(trials, cell_index, elite, spec.recoverable_only)?;
     let first = best.first().ok_or(CampaignSearchError::NoSample)?;
     let space = search_space(plan);
     let seeds: Vec<Vec<f64>> = best
@@ -823,6 +854,7 @@ pub fn search_campaign(
         stream: first.index,
         space,
         fresh_streams: None,
+        recoverable_only: spec.recoverable_only,
     };
     let result = cross_entropy(&objective, &seeds, &settings)?;
     let replay = Replay {
@@ -961,6 +993,44 @@ mod tests {
         let again = pool.install(|| cross_entropy(&Bowl, &seeds, &settings).unwrap());
         assert_eq!(again.best_x, r.best_x);
         assert_eq!(again.best_margin.to_bits(), r.best_margin.to_bits());
+    }
+
+    /// The bowl with its minimum region left out (as an unrecoverable flight would be):
+    /// every candidate within 0.3 of `C` in the first coordinate is excluded.
+    struct BowlWithoutItsCentre;
+    impl Objective for BowlWithoutItsCentre {
+        type Outcome = f64;
+        fn bounds(&self) -> Vec<[f64; 2]> {
+            Bowl.bounds()
+        }
+        fn evaluate(&self, x: &[f64]) -> Result<(f64, f64), String> {
+            Bowl.evaluate(x).map(|(m, ())| (m, x[0]))
+        }
+        fn excluded(&self, x0: &f64) -> bool {
+            (x0 - C[0]).abs() < 0.3
+        }
+    }
+
+    // The best is the lowest counted candidate: on the boundary of the excluded band, above
+    // the bowl's minimum; every excluded candidate is listed and none is the best.
+    #[test]
+    fn the_search_leaves_out_what_the_objective_excludes() {
+        let settings = CemSettings::new(1200, 3);
+        let seeds = vec![vec![-0.5, 0.5, -0.5, 0.5]];
+        let r = cross_entropy(&BowlWithoutItsCentre, &seeds, &settings).unwrap();
+        assert!((r.best_x[0] - C[0]).abs() >= 0.3, "{:?}", r.best_x);
+        // On the band's edge the bowl is at least 9 * 0.3^2 - 0.1 = 0.71 (the first
+        // coordinate's row of L is scaled by 3): the search gets close to that floor.
+        assert!(r.best_margin >= 0.71 - 1e-12, "{}", r.best_margin);
+        assert!(r.best_margin < 0.75, "{}", r.best_margin);
+        // It flew into the band, and found lower margins there that it did not count.
+        assert!(r
+            .excluded
+            .iter()
+            .any(|&i| r.margins[i as usize] < r.best_margin));
+        // The plain bowl finds the excluded minimum: the exclusion is what moved the best.
+        let plain = cross_entropy(&Bowl, &seeds, &settings).unwrap();
+        assert!(plain.best_margin < 0.0 && plain.excluded.is_empty());
     }
 
     /// A judged toy flight with a closed-form worst case: the bank grows as

@@ -133,6 +133,17 @@ impl CampaignStudy {
         let plan = || flight.plan(name);
         if let Some(search) = &self.campaign.search {
             search.check().map_err(|e| in_campaign(&e))?;
+            if search.recoverable_only
+                && self.campaign.plant != crate::flight::PlantKind::NonlinearB747
+            {
+                return Err(invalid(
+                    "campaign.search.recoverable_only".into(),
+                    format!(
+                        "campaign.search.recoverable_only = true needs plant = \"nonlinear_b747\" (plant = {}: its flights say nothing of recoverability)",
+                        serde_json::to_string(&self.campaign.plant).unwrap_or_default()
+                    ),
+                ));
+            }
             search.cell(&plan()).map_err(|e| in_campaign(&e))?;
             if !self.report.run_campaign {
                 return Err(invalid("campaign.search".into(),
@@ -234,6 +245,9 @@ pub struct CampaignReport {
     /// `[campaign.observer] calibrate`: the thresholds set from fault-free flights.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub observer_calibration: Option<crate::flight::ObserverCalibration>,
+    /// The servo loop's cells' thresholds, set from fault-free flights of the servo loop.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub servo_observer_calibration: Option<crate::flight::ObserverCalibration>,
     /// `[campaign.observer] sensor_isolation`: the residual bank's design figures.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub observer_design: Option<fdi_observer::IsolationReport>,
@@ -279,8 +293,11 @@ pub struct SearchReport {
     pub worst: WorstCase,
     /// After each generation: [flights so far, lowest margin so far].
     pub progress: Vec<[f64; 2]>,
-    /// Candidates whose settled verdict fails (negative margin).
+    /// Candidates whose settled verdict fails (negative margin), the ones left out aside.
     pub confirmed_failures: u64,
+    /// `recoverable_only`: candidates left out because their failed aircraft has no trim.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub left_out_unrecoverable: u64,
     /// Candidates that fail at the nominal end (the thesis's reading) but not once their
     /// verdict settled, with the flight length that took.
     pub vanished_failures: Vec<crate::search::VanishedFailure>,
@@ -332,7 +349,14 @@ impl SearchReport {
                 .iter()
                 .map(|&(n, m)| [n as f64, m])
                 .collect(),
-            confirmed_failures: found.result.margins.iter().filter(|m| **m < 0.0).count() as u64,
+            confirmed_failures: found
+                .result
+                .margins
+                .iter()
+                .enumerate()
+                .filter(|(i, m)| **m < 0.0 && !found.result.excluded.contains(&(*i as u64)))
+                .count() as u64,
+            left_out_unrecoverable: found.result.excluded.len() as u64,
             vanished_failures: found.result.vanished.clone(),
             seconds,
         }
@@ -568,7 +592,7 @@ impl SearchReport {
     /// The search's key numbers in one line.
     pub fn line(&self) -> String {
         format!(
-            "worst-case search ({}, {} flights) on fault {:.0} %, {}: margin {:e} ({}, indicator {}), Monte Carlo's worst {:e}; {} confirmed failures, {} failures at the nominal end that vanished on the longer flight{}; replay: {}",
+            "worst-case search ({}, {} flights) on fault {:.0} %, {}: margin {:e} ({}, indicator {}), Monte Carlo's worst {:e}; {} confirmed failures, {} failures at the nominal end that vanished on the longer flight{}{}; replay: {}",
             self.method,
             self.flights,
             self.fault * 100.0,
@@ -588,9 +612,21 @@ impl SearchReport {
                 Some(l) => format!(" (settled within {l:.0} s)"),
                 None => String::new(),
             },
+            if self.left_out_unrecoverable > 0 {
+                format!(
+                    ", {} unrecoverable flights left out",
+                    self.left_out_unrecoverable
+                )
+            } else {
+                String::new()
+            },
             self.worst.scenario
         )
     }
+}
+
+fn is_zero(n: &u64) -> bool {
+    *n == 0
 }
 
 /// `  (switching_delay = 2)` after a row of a cell with other grid axes, else nothing.
@@ -723,7 +759,10 @@ impl CampaignReport {
         if let Some(levels) = self.summary.as_ref().and_then(|sum| sum.fdi.as_ref()) {
             s.push_str(&fdi_kind_table(levels));
         }
-        if let Some(c) = &self.observer_calibration {
+        for c in [&self.observer_calibration, &self.servo_observer_calibration]
+            .into_iter()
+            .flatten()
+        {
             for l in c.lines() {
                 s.push_str(&l);
                 s.push('\n');
@@ -794,7 +833,10 @@ impl CampaignReport {
         if let Some(levels) = self.summary.as_ref().and_then(|sum| sum.fdi.as_ref()) {
             v.extend(fdi_kind_lines(levels));
         }
-        if let Some(c) = &self.observer_calibration {
+        for c in [&self.observer_calibration, &self.servo_observer_calibration]
+            .into_iter()
+            .flatten()
+        {
             v.extend(c.lines());
         }
         if let Some(d) = &self.observer_design {

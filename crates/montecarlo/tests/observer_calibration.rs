@@ -204,3 +204,68 @@ fn the_actuator_hold_is_part_of_the_plan_and_a_bad_one_is_refused_with_its_key()
         "{e}"
     );
 }
+
+/// The servo loop's cells fly thresholds of their own, calibrated on fault-free flights of
+/// the servo loop (its engagement and integrators move the effectors otherwise than the
+/// bank's gain): the bank's calibration is the campaign's without the servo, the servo's is
+/// flown by `lqi_passive` and sets other factors, and with quantile 1 none of its own flights
+/// alarms when flown again as a servo cell.
+#[test]
+fn the_servo_cells_fly_thresholds_calibrated_on_the_servo_loop() {
+    use montecarlo::allocated::{AllocatedSpec, AllocationMode};
+    let calibrate = serde_json::json!({
+        "calibrate": { "flights": 4, "quantile": 1.0, "margin": 0.05 }
+    });
+    let plain = SwitchingFlight::new(spec(observer(calibrate.clone()))).unwrap();
+    let mut s = spec(observer(calibrate));
+    s.allocated = Some(AllocatedSpec {
+        allocation: vec![AllocationMode::Passive, AllocationMode::Estimated],
+        ..AllocatedSpec::default()
+    });
+    let flight = SwitchingFlight::new(s).unwrap();
+    assert_eq!(flight.calibration, plain.calibration);
+    assert!(plain.servo_calibration.is_none());
+    let bank = flight.calibration.clone().unwrap();
+    let servo = flight
+        .servo_calibration
+        .clone()
+        .expect("the servo's calibration");
+    assert_eq!(bank.controller, None);
+    assert_eq!(servo.controller.as_deref(), Some("lqi_passive"));
+    assert_eq!(servo.channels.len(), bank.channels.len());
+    for (b, v) in bank.channels.iter().zip(&servo.channels) {
+        assert_eq!(b.channel, v.channel);
+        assert!(
+            v.factor > 0.0 && v.factor != b.factor,
+            "{}: {} {}",
+            v.channel,
+            v.factor,
+            b.factor
+        );
+        assert!((v.factor - 1.05 * v.peak_ratio_max).abs() <= 1e-15 * v.factor);
+    }
+    for name in ["lqi_passive", "lqi_estimated"] {
+        for i in 0..4 {
+            let out = flight
+                .fly(
+                    &Cell::new(0.0, name),
+                    &mut trial_rng(11, CALIBRATION_STREAM + i),
+                    &mut |_| {},
+                )
+                .unwrap();
+            let fdi = out.fdi.unwrap();
+            assert!(
+                !fdi.false_alarm && fdi.detect_time.is_none(),
+                "{name}, flight {i}"
+            );
+        }
+    }
+    // The servo's thresholds decide its cells' trials: part of the plan.
+    let plan = flight.plan("t");
+    assert!(plan.experiment.get("servo_observer_calibration").is_some());
+    assert!(plain
+        .plan("t")
+        .experiment
+        .get("servo_observer_calibration")
+        .is_none());
+}

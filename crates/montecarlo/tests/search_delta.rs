@@ -78,6 +78,7 @@ fn every_delta_of_the_appendix_b_set_is_a_searched_draw_and_pins_the_flight() {
         seed: plan.seed,
         stream: 1,
         space: space.clone(),
+        recoverable_only: false,
         fresh_streams: None,
     };
     let seed = space.iter().map(|(k, _)| a.drawn[k]).collect::<Vec<_>>();
