@@ -144,6 +144,7 @@ fn campaigns(c: &mut Criterion) {
         stream: 0,
         space: search_space(&plan),
         fresh_streams: None,
+        recoverable_only: false,
     };
     group.bench_function("search_40", |b| {
         let settings = CemSettings {

@@ -577,6 +577,9 @@ grid = 3
 
 const STABILIZER_RUNAWAY: &str = include_str!("../configs/studies/stabilizer_runaway.toml");
 
+// The studies the docs name, by name (a renamed file fails here). The observer studies,
+// whose check flies their calibration, are left to integrity's
+// `check_and_dry_run_agree_on_every_config`, which checks every file under configs/.
 #[test]
 fn every_study_checks_ok() {
     for name in [
@@ -592,10 +595,6 @@ fn every_study_checks_ok() {
         "roll_rate_bias_isolated",
         "pitch_attitude_drift_isolated",
         "fault_free_isolated",
-        "fdi_fault_free",
-        "fdi_offset_faults",
-        "fdi_sensor_faults",
-        "fdi_threshold_sweep",
         "recover_vertical_tail_loss",
         "recover_engine_separation",
     ] {
