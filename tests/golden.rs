@@ -1,4 +1,6 @@
-//! Every scenario under `configs/` keeps its numbers: the `summary.json` of each (and the
+//! Every scenario under `configs/thesis`, `configs/scenarios` and `configs/campaigns` keeps
+//! its numbers (the studies of `configs/studies/` are checked by integrity and their docs):
+//! the `summary.json` of each (and the
 //! `--json` document of the one-shot commands) is compared with a snapshot under
 //! `tests/data/golden/`, number by number.
 //!
