@@ -70,7 +70,7 @@ fn every_thesis_scenario_checks_ok_with_its_name_and_studies() {
         if ["fig5_7", "fig5_8"].contains(&file) {
             assert_eq!(
                 text.lines().nth(1),
-                Some("work: 121 cells, 6050 flights (6050 Monte Carlo, 0 search, 0 rare-event at most) x 48001 steps (12001 nominal, flown on until the verdict settles) = 2.904e8 steps at most; 6050 recoverability trims at most (one per distinct fault set)")
+                Some("work: 121 cells, 6050 flights (6050 Monte Carlo, 0 search, 0 rare-event at most, 0 calibration) x 48001 steps (12001 nominal, flown on until the verdict settles) = 2.904e8 steps at most; 6050 recoverability trims at most (one per distinct fault set)")
             );
         } else if kind.starts_with("campaign") {
             assert!(
@@ -676,5 +676,52 @@ fn bad_fault_templates_name_the_key_path_and_the_numbers() {
             &file,
             "campaign: campaign.faults[0].start_time: 95 s is not within the flight, [0, 90) s"
         )
+    );
+}
+
+/// The work line counts the calibration's fault-free flights: one set for the bank and one
+/// for the servo cells when the servo loop flies with the observer, and one set for every
+/// grid combination that differs only in how the peaks are read (the margin axis of the
+/// threshold sweep: 24 combinations, one set). Three flights a set keep the check cheap.
+#[test]
+fn the_work_line_counts_the_calibration_flights() {
+    let work = |name: &str, from: &str, to: &str| {
+        let path = root().join(format!("configs/studies/{name}.toml"));
+        let text = std::fs::read_to_string(path).unwrap();
+        let file = write_file(
+            "ftc-check-work",
+            &format!("{name}.toml"),
+            &edit(&text, from, to),
+        );
+        let out = ftc(&["check", file.to_str().unwrap()]);
+        assert!(out.status.success(), "{name}: {}", stderr_line(&out));
+        String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .nth(1)
+            .unwrap_or_default()
+            .to_string()
+    };
+    let servo = work(
+        "recover_stabilizer_runaway_observed",
+        "calibrate = { flights = 200,",
+        "calibrate = { flights = 3,",
+    );
+    assert!(
+        servo.starts_with("work: 4 cells, 406 flights (200 Monte Carlo, 200 search, 0 rare-event at most, 6 calibration) x 36001 steps"),
+        "{servo}"
+    );
+    // The calibration flights ask for no recoverability trim.
+    assert!(
+        servo.ends_with("; 400 recoverability trims at most (one per distinct fault set)"),
+        "{servo}"
+    );
+    let sweep = work(
+        "fdi_threshold_sweep",
+        "calibrate = { flights = 1000,",
+        "calibrate = { flights = 3,",
+    );
+    assert!(
+        sweep.starts_with("work: 24 cells, 1203 flights (1200 Monte Carlo, 0 search, 0 rare-event at most, 3 calibration)"),
+        "{sweep}"
     );
 }

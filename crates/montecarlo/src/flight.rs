@@ -602,7 +602,9 @@ pub enum FlightError {
         reason: String,
     },
     /// An axis value the spec does not parse once set at its path.
-    #[error("campaign.{key}: {path} = {value}: {source}")]
+    // The parse's message without its `in \`key\`` line: the path names the key, and an
+    // error is one line.
+    #[error("campaign.{key}: {path} = {value}: {}", .source.message().trim().replace('\n', " "))]
     AxisValue {
         /// `axes[i]`.
         key: String,
@@ -2274,13 +2276,18 @@ pub struct WorkEstimate {
     /// Flights `[campaign] rare_event` may fly at most (its budget per cell, for every cell
     /// unless it names one).
     pub rare_event_flights: u64,
+    /// Fault-free flights of `[campaign.observer] calibrate`: its `flights` for each distinct
+    /// set of calibration flights (grid combinations that differ only in their faults or in
+    /// how the peaks are read share one), twice when the servo loop flies beside the bank
+    /// (its cells calibrate on their own flights).
+    pub calibration_flights: u64,
     /// Integration steps of one flight of the nominal duration (`duration / dt`).
     pub steps_per_flight: u64,
     /// Steps of one flight flown on to its longest (`judge.extension.max_factor` times
     /// the duration): what a flight whose verdict does not settle early costs.
     pub max_steps_per_flight: u64,
-    /// Steps of all the flights together at their longest (Monte Carlo, search and
-    /// rare-event): the most the campaign can cost.
+    /// Steps of all the flights together at their longest (Monte Carlo, search,
+    /// rare-event and calibration): the most the campaign can cost.
     pub steps: u64,
     /// Recoverability trims at most ([`crate::recovery`]): one per distinct fault set flown,
     /// so never more than the flights (0 for the linear plant, which has none). Each is a
@@ -2292,12 +2299,13 @@ impl WorkEstimate {
     /// One line: the flights of each kind, the steps of a flight and of them all.
     pub fn line(&self) -> String {
         format!(
-            "work: {} cells, {} flights ({} Monte Carlo, {} search, {} rare-event at most) x {} steps ({} nominal, flown on until the verdict settles) = {:.3e} steps at most; {} recoverability trims at most (one per distinct fault set)",
+            "work: {} cells, {} flights ({} Monte Carlo, {} search, {} rare-event at most, {} calibration) x {} steps ({} nominal, flown on until the verdict settles) = {:.3e} steps at most; {} recoverability trims at most (one per distinct fault set)",
             self.cells,
-            self.flights + self.search_flights + self.rare_event_flights,
+            self.flights + self.search_flights + self.rare_event_flights + self.calibration_flights,
             self.flights,
             self.search_flights,
             self.rare_event_flights,
+            self.calibration_flights,
             self.max_steps_per_flight,
             self.steps_per_flight,
             self.steps as f64,
@@ -2342,9 +2350,11 @@ pub fn estimate_work(spec: &SwitchingCampaignSpec) -> Result<WorkEstimate, Fligh
                 (Some(_), Some(_)) => r.budget,
                 _ => r.budget.saturating_mul(cells as u64),
             });
+    let calibration_flights = calibration_flights(spec)?;
     let all = flights
         .saturating_add(search_flights)
-        .saturating_add(rare_event_flights);
+        .saturating_add(rare_event_flights)
+        .saturating_add(calibration_flights);
     // `[campaign.observer.active] compare`: every Monte Carlo flight is flown twice.
     let compared = spec
         .observer
@@ -2358,7 +2368,7 @@ pub fn estimate_work(spec: &SwitchingCampaignSpec) -> Result<WorkEstimate, Fligh
         return Err(FlightError::TooMuchWork {
             what: "the campaign",
             estimate: format!(
-                "{all} flights ({flights} Monte Carlo, {search_flights} search, {rare_event_flights} rare-event at most) x {max_steps_per_flight} steps at their longest = {steps:.3e} steps",
+                "{all} flights ({flights} Monte Carlo, {search_flights} search, {rare_event_flights} rare-event at most, {calibration_flights} calibration) x {max_steps_per_flight} steps at their longest = {steps:.3e} steps",
                 steps = steps as f64
             ),
             limit: format!("{MAX_CAMPAIGN_STEPS:.0e} steps"),
@@ -2369,14 +2379,41 @@ pub fn estimate_work(spec: &SwitchingCampaignSpec) -> Result<WorkEstimate, Fligh
         flights,
         search_flights,
         rare_event_flights,
+        calibration_flights,
         steps_per_flight,
         max_steps_per_flight,
         steps,
         recovery_trims: match spec.plant {
-            PlantKind::NonlinearB747 => all,
+            // The calibration flights fly no fault: they ask for no recoverability trim.
+            PlantKind::NonlinearB747 => all - calibration_flights,
             PlantKind::LinearUncertain => 0,
         },
     })
+}
+
+/// The fault-free flights `[campaign.observer] calibrate` flies before the campaign, counted
+/// as [`SwitchingFlight::calibration_peaks`] flies them: one set per distinct
+/// [`SwitchingFlight::calibration_key`] over the grid's combinations, a second set for the
+/// servo cells when the servo loop flies with the observer.
+fn calibration_flights(spec: &SwitchingCampaignSpec) -> Result<u64, FlightError> {
+    let mut keys = std::collections::BTreeSet::new();
+    let mut total: u64 = 0;
+    for (_, s) in crate::axes::resolved_specs(spec)? {
+        let Some(cal) = s.observer.as_ref().and_then(|o| o.calibrate.as_ref()) else {
+            continue;
+        };
+        let Some(key) = SwitchingFlight::calibration_key(&s) else {
+            continue;
+        };
+        if keys.insert(key) {
+            let servo = s.fdi == FdiMode::Observer
+                && s.allocated
+                    .as_ref()
+                    .is_some_and(|a| !a.allocation.is_empty());
+            total = total.saturating_add(cal.flights.saturating_mul(if servo { 2 } else { 1 }));
+        }
+    }
+    Ok(total)
 }
 
 /// Normal load factor in g from the thesis states and their derivatives: the flight-path
