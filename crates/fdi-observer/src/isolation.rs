@@ -34,6 +34,13 @@
 //! departs from that reconstruction by half the smallest fault a residual sees, and
 //! otherwise the member whose reading departs most from its reconstruction.
 //!
+//! With [`StructureRule::Steady`] a quiet residual that sees a sensor only while the fault
+//! changes counts against it only when it stayed near zero (a drift shows there at a share of
+//! the threshold); with a [`FrozenTest`] a reading that has not moved for the test's window,
+//! alone among the monitored ones, is named when an actuator verdict asks
+//! ([`SensorIsolator::name_frozen`]) or an episode is decided. After a position sensor names
+//! an effector the bank stands down ([`SensorIsolator::stand_down`]).
+//!
 //! ## Reconstruction
 //! For each monitored sensor `i` a one-state observer integrates state `i`'s own model row
 //! from the other measurements: `x̂_i' = A_i x̃ + B_i u` with `x̃` the measured state whose
@@ -65,6 +72,43 @@ pub struct SensorIsolationDesign {
     /// Standard deviation of each output's white measurement noise (empty: none), for the
     /// design figures.
     pub noise_std: Vec<f64>,
+    /// Which quiet residuals count against a candidate sensor ([`StructureRule`]).
+    pub structure: StructureRule,
+    /// The frozen-reading test (none: not flown).
+    pub frozen: Option<FrozenTest>,
+}
+
+/// Which residuals that stayed quiet count against naming a sensor (the "missed" count of
+/// the decision).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StructureRule {
+    /// Every residual that sees the sensor at some frequency (the weak structure).
+    #[default]
+    Weak,
+    /// Residuals that see the sensor at steady state, and those that see it only while it
+    /// changes whose ratio stayed below [`CHANGE_SEEN`] through the episode: a slow fault
+    /// (a drift) shows in the second kind at a fraction of the threshold, or not at all.
+    Steady,
+}
+
+/// With [`StructureRule::Steady`]: a residual that sees a sensor only while the fault
+/// changes counts against that sensor when its ratio `‖r̄‖ / T` stayed below this through
+/// the episode. A drift `λ t` shows there as the constant `λ` times the residual's gain
+/// (the θ drift of docs/fdi.md: 0.58 of the threshold), the steady part of another sensor's
+/// fault not at all.
+pub const CHANGE_SEEN: f64 = 0.25;
+
+/// The frozen-reading test: a monitored reading that has moved by at most `tolerance` over
+/// the last `window` s is named frozen when an alarm asks the bank (an episode of its own
+/// residuals, or an actuator verdict of Theorem 1's residuals).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FrozenTest {
+    /// How long, s, the reading must have stayed within `tolerance` (> 0).
+    pub window: f64,
+    /// The largest change, in the output's unit, that still counts as no change (>= 0; a
+    /// noisy sensor needs a few noise standard deviations).
+    pub tolerance: f64,
 }
 
 /// A sensor named faulty by the bank.
@@ -354,7 +398,13 @@ struct Monitored {
     raised: bool,
     /// The smallest `‖r̄‖ / T` since the episode began.
     episode_ratio: f64,
+    /// The largest `‖r̄‖ / T` since the episode began.
+    episode_peak: f64,
     ever_raised: bool,
+    /// The reading the frozen-reading test compares with, and since when it has stayed
+    /// within the tolerance of it, s.
+    flat_value: f64,
+    flat_since: f64,
     /// The reconstruction `x̂_i` of the state this output measures (`C = I` only).
     estimate: f64,
 }
@@ -365,6 +415,12 @@ pub struct SensorIsolator {
     monitored: Vec<Monitored>,
     /// Per monitored sensor, the structure column over the monitored residuals.
     columns: Vec<Vec<bool>>,
+    /// Per monitored sensor, which monitored residuals see it at steady state.
+    steady_columns: Vec<Vec<bool>>,
+    structure: StructureRule,
+    frozen: Option<FrozenTest>,
+    /// A position sensor named an effector: the bank names no sensor for the rest of the run.
+    stood_down: bool,
     /// Per monitored sensor, the scale of its reconstruction discrepancy: the largest
     /// `‖R‖∞ / T` of a sensor residual that sees it.
     discrepancy_scale: Vec<f64>,
@@ -495,6 +551,24 @@ impl SensorIsolator {
                 return Err(bad(&format!("sensor_isolation.{name}"), v, "out of range"));
             }
         }
+        if let Some(f) = design.frozen {
+            for (name, v, ok) in [
+                ("frozen_window", f.window, f.window > 0.0),
+                ("frozen_tolerance", f.tolerance, f.tolerance >= 0.0),
+            ] {
+                if !(v.is_finite() && ok) {
+                    return Err(bad(
+                        &format!("sensor_isolation.{name}"),
+                        v,
+                        if name == "frozen_window" {
+                            "must be > 0 s"
+                        } else {
+                            "must be >= 0"
+                        },
+                    ));
+                }
+            }
+        }
         if !design.noise_std.is_empty() && design.noise_std.len() != n {
             return Err(FdiError::Dimension {
                 what: "noise standard deviations",
@@ -605,7 +679,10 @@ impl SensorIsolator {
                 above_since: None,
                 raised: false,
                 episode_ratio: f64::INFINITY,
+                episode_peak: 0.0,
                 ever_raised: false,
+                flat_value: f64::NAN,
+                flat_since: 0.0,
                 estimate: 0.0,
             });
             maps.push(nd);
@@ -617,6 +694,20 @@ impl SensorIsolator {
             .map(|&s| {
                 (0..design.sensors.len())
                     .map(|k| residuals[first_sensor_residual + k].structure[m + s] == 1)
+                    .collect()
+            })
+            .collect();
+        let steady_columns = design
+            .sensors
+            .iter()
+            .map(|&s| {
+                (0..design.sensors.len())
+                    .map(|k| {
+                        // Relative to the residual's gain for the sensor: a row the
+                        // residual reads only through rounding (1e-19 of it) is not seen.
+                        let r = &residuals[first_sensor_residual + k];
+                        r.dc_gain[m + s] > 1e-9 * r.sensitivity[m + s]
+                    })
                     .collect()
             })
             .collect();
@@ -683,6 +774,10 @@ impl SensorIsolator {
                 .collect(),
             monitored,
             columns,
+            steady_columns,
+            structure: design.structure,
+            frozen: design.frozen,
+            stood_down: false,
             a: a_d,
             b: b_d,
             recon_step,
@@ -724,7 +819,7 @@ impl SensorIsolator {
     /// the loop holds actuator verdicts meanwhile, since a sensor fault also moves Theorem
     /// 1's residuals.
     pub fn alarm(&self) -> bool {
-        self.episode_start.is_some() && self.verdict.is_none()
+        self.episode_start.is_some() && self.verdict.is_none() && !self.stood_down
     }
 
     /// Back to the state before the first sample.
@@ -734,11 +829,15 @@ impl SensorIsolator {
             m.above_since = None;
             m.raised = false;
             m.episode_ratio = f64::INFINITY;
+            m.episode_peak = 0.0;
             m.ever_raised = false;
+            m.flat_value = f64::NAN;
+            m.flat_since = 0.0;
             m.estimate = 0.0;
         }
         self.episode_start = None;
         self.verdict = None;
+        self.stood_down = false;
     }
 
     /// Starts the reconstructions at the first measurement (`C = I`).
@@ -780,11 +879,21 @@ impl SensorIsolator {
     /// One sample: `e = y - C x̂` of Theorem 1's observer at time `t`; returns the verdict
     /// when this sample decides one.
     pub fn update(&mut self, t: f64, e: &[f64], y: &[f64]) -> Option<SensorVerdict> {
-        if self.verdict.is_some() {
+        if self.verdict.is_some() || self.stood_down {
             return None;
         }
         let a = self.a_filter;
         let tol = crate::supervisor::TIME_TOLERANCE;
+        if let Some(f) = self.frozen {
+            for m in &mut self.monitored {
+                let v = y[m.output];
+                // NaN never compares: the first reading starts the comparison.
+                if !((v - m.flat_value).abs() <= f.tolerance) {
+                    m.flat_value = v;
+                    m.flat_since = t;
+                }
+            }
+        }
         for m in &mut self.monitored {
             m.map.mul_vec(e, &mut m.scratch);
             let mut norm2 = 0.0;
@@ -806,6 +915,7 @@ impl SensorIsolator {
             }
             if self.episode_start.is_some() {
                 m.episode_ratio = m.episode_ratio.min(ratio);
+                m.episode_peak = m.episode_peak.max(ratio);
                 m.ever_raised |= m.raised;
             }
         }
@@ -816,6 +926,7 @@ impl SensorIsolator {
                 for m in &mut self.monitored {
                     m.ever_raised = m.raised;
                     m.episode_ratio = f64::INFINITY;
+                    m.episode_peak = 0.0;
                 }
                 None
             }
@@ -834,7 +945,59 @@ impl SensorIsolator {
         }
     }
 
+    /// With the frozen-reading test: the monitored output whose reading has stayed within
+    /// the tolerance for the test's window at `t`, when exactly one has (several flat
+    /// readings name none: the aircraft is at rest, or the tolerance is too wide).
+    pub fn frozen_reading(&self, t: f64) -> Option<usize> {
+        let f = self.frozen?;
+        let tol = crate::supervisor::TIME_TOLERANCE;
+        let mut flat = self
+            .monitored
+            .iter()
+            .filter(|m| m.flat_value.is_finite() && t - m.flat_since >= f.window - tol);
+        let first = flat.next()?;
+        flat.next().is_none().then_some(first.output)
+    }
+
+    /// An actuator verdict asks the bank (the loop calls this while one waits, or as it
+    /// comes): with the frozen-reading test, a frozen reading ([`Self::frozen_reading`]) is
+    /// named at `t`, and the loop then excludes it as any other verdict. `None` when the
+    /// bank has named a sensor already, has stood down, or no reading is frozen.
+    pub fn name_frozen(&mut self, t: f64) -> Option<SensorVerdict> {
+        if self.verdict.is_some() || self.stood_down {
+            return None;
+        }
+        let output = self.frozen_reading(t)?;
+        let verdict = SensorVerdict {
+            output,
+            detect_time: self.episode_start.unwrap_or(t),
+            time: t,
+        };
+        self.verdict = Some(verdict);
+        Some(verdict)
+    }
+
+    /// A position sensor named an effector: the bank names no sensor for the rest of the
+    /// run (a large deflection leaves the kinematic residuals' linear model, which they
+    /// would read as a sensor; one fault at a time is what the decision assumes).
+    pub fn stand_down(&mut self) {
+        self.stood_down = true;
+    }
+
+    /// Whether the bank has stood down ([`Self::stand_down`]).
+    pub fn stood_down(&self) -> bool {
+        self.stood_down
+    }
+
     fn decide(&self, start: f64, t: f64, y: &[f64]) -> Option<SensorVerdict> {
+        // A frozen reading explains whatever the residuals show.
+        if let Some(output) = self.frozen_reading(t) {
+            return Some(SensorVerdict {
+                output,
+                detect_time: start,
+                time: t,
+            });
+        }
         let raised: Vec<bool> = self.monitored.iter().map(|m| m.ever_raised).collect();
         let candidates: Vec<usize> = (0..self.monitored.len())
             .filter(|&k| {
@@ -853,7 +1016,21 @@ impl SensorIsolator {
                 .iter()
                 .zip(&self.columns[k])
                 .enumerate()
-                .filter(|&(j, (&r, &sees))| j != k && sees && !r)
+                .filter(|&(j, (&r, &sees))| {
+                    j != k
+                        && sees
+                        && !r
+                        && match self.structure {
+                            StructureRule::Weak => true,
+                            // Seen only while the fault changes: a slow fault shows there
+                            // below the threshold, so only a residual that stayed near zero
+                            // counts against it.
+                            StructureRule::Steady => {
+                                self.steady_columns[k][j]
+                                    || self.monitored[j].episode_peak < CHANGE_SEEN
+                            }
+                        }
+                })
                 .count()
         };
         let quietest = candidates.iter().copied().min_by(|&i, &j| {

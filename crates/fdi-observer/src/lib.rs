@@ -98,7 +98,8 @@ pub use detection::{
 };
 pub use faults::FaultSequence;
 pub use isolation::{
-    IsolationReport, ResidualFigures, SensorIsolationDesign, SensorIsolator, SensorVerdict,
+    FrozenTest, IsolationReport, ResidualFigures, SensorIsolationDesign, SensorIsolator,
+    SensorVerdict, StructureRule,
 };
 pub use oracle::{Declaration, OracleFdi};
 pub use residual::{InputInverse, ResidualDesign, ResidualGenerator, ResidualReport};

@@ -860,8 +860,10 @@ impl<'a> ClosedLoop<'a> {
     /// their residuals names one effector and goes to the supervisor; Theorem 1's verdicts
     /// that come while a position residual is raised (or has isolated) are held back
     /// (`SimulationOutcome::held_verdicts`), since the position sensors tell the effectors
-    /// apart where Theorem 1 gives only a group. Each effector's position must be a plant
-    /// state.
+    /// apart where Theorem 1 gives only a group. With the sensor-isolation bank, a position
+    /// verdict also drops the actuator verdicts waiting in the hold and the bank names no
+    /// sensor after it ([`SensorIsolator::stand_down`]). Each effector's position must be a
+    /// plant state.
     pub fn with_surface_sensors(mut self, monitor: SurfaceMonitor) -> Result<Self, FdiError> {
         if !matches!(self.fdi, Fdi::Observer { .. }) {
             return Err(FdiError::InvalidParameter {
@@ -940,7 +942,9 @@ impl<'a> ClosedLoop<'a> {
     /// fault moves Theorem 1's residuals, often before the kinematic residuals reach their
     /// threshold; the wait gives the bank that time, at the price of a later switch for an
     /// actuator fault. A verdict that goes on carries the time it reached the supervisor
-    /// (`time`; `detect_time` is the crossing's). Refused: a negative or non-finite `hold`,
+    /// (`time`; `detect_time` is the crossing's). While one comes or waits, the bank's
+    /// frozen-reading test is asked ([`SensorIsolator::name_frozen`]): a frozen reading it
+    /// names drops them. Refused: a negative or non-finite `hold`,
     /// and a positive one without [`ClosedLoop::with_sensor_isolation`] before it.
     pub fn with_actuator_hold(mut self, hold: f64) -> Result<Self, FdiError> {
         if !(hold.is_finite() && hold >= 0.0) {
@@ -1126,6 +1130,8 @@ impl<'a> ClosedLoop<'a> {
         let mut ready: Vec<IsolationVerdict> = Vec::new();
         for step in 0..=steps {
             let t = step as f64 * dt;
+            // The bank named a frozen reading at this sample on an actuator verdict's asking.
+            let mut frozen_named = false;
             // Deviation state and its bounds.
             for i in 0..n {
                 x[i] = x_abs[i] - x_trim[i];
@@ -1181,6 +1187,22 @@ impl<'a> ClosedLoop<'a> {
                     residual.measured_state(&y, &mut x_meas);
                     detector.observe_signals(&x_meas, &u_prev);
                     detector.update(t, &r, &u_prev, &mut events);
+                    // An actuator verdict that comes or waits asks the bank's frozen-reading
+                    // test: a reading that stopped moving explains it.
+                    if let Some(iso) = self.isolator.as_mut() {
+                        if !events.verdicts.is_empty() || !waiting.is_empty() {
+                            if let Some(v) = iso.name_frozen(t) {
+                                y[v.output] = iso.estimate(v.output).unwrap_or(y[v.output]);
+                                residual.reset();
+                                residual.start(&y, &mut r);
+                                detector.reset();
+                                out.sensor_verdicts.push(v);
+                                y_used_prev.copy_from_slice(&y);
+                                residual.measured_state(&y, &mut x_meas);
+                                frozen_named = true;
+                            }
+                        }
+                    }
                     if let Some(mon) = self.surface.as_mut() {
                         position_events.detections.clear();
                         position_events.verdicts.clear();
@@ -1218,7 +1240,10 @@ impl<'a> ClosedLoop<'a> {
             let surface_alarm = self.surface.as_ref().is_some_and(|s| s.alarm());
             ready.clear();
             for v in &events.verdicts {
-                if surface_alarm || self.isolator.as_ref().is_some_and(|iso| iso.alarm()) {
+                if surface_alarm
+                    || frozen_named
+                    || self.isolator.as_ref().is_some_and(|iso| iso.alarm())
+                {
                     out.held_verdicts.push(*v);
                     continue;
                 }
@@ -1232,6 +1257,13 @@ impl<'a> ClosedLoop<'a> {
             for v in &position_events.verdicts {
                 out.position_verdicts.push(*v);
                 ready.push(*v);
+                // The effector explains what the other residuals show: the Theorem 1
+                // verdicts still waiting are dropped, and the sensor bank names no sensor
+                // from now on (a large deflection leaves its residuals' linear model).
+                out.held_verdicts.extend(waiting.drain(..).map(|(w, _)| w));
+                if let Some(iso) = self.isolator.as_mut() {
+                    iso.stand_down();
+                }
             }
             if !waiting.is_empty() {
                 // A sensor named while they waited explains them: they are dropped.

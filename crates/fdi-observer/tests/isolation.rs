@@ -39,6 +39,17 @@ fn names(m: &LinearModel) -> (Vec<String>, Vec<String>) {
 /// The bank of the reference: sensors p q r alpha phi theta psi h, every input decoupled,
 /// α = 10, τ = 0.5 s, the documented noise; Theorem 1 on aileron and rudder.
 fn bank(m: &LinearModel, r: &Value, threshold: f64) -> SensorIsolator {
+    bank_deciding(m, r, threshold, StructureRule::Weak, None)
+}
+
+/// [`bank`] with the decision's structure rule and frozen-reading test given.
+fn bank_deciding(
+    m: &LinearModel,
+    r: &Value,
+    threshold: f64,
+    structure: StructureRule,
+    frozen: Option<FrozenTest>,
+) -> SensorIsolator {
     let alpha = r["alpha"].as_f64().unwrap();
     let c = faer::Mat::<f64>::identity(10, 10);
     let design = ResidualDesign {
@@ -73,6 +84,8 @@ fn bank(m: &LinearModel, r: &Value, threshold: f64) -> SensorIsolator {
             filter_time_constant: r["tau"].as_f64().unwrap(),
             decision_time: 0.5,
             noise_std: numbers(&r["sigma"]),
+            structure,
+            frozen,
         },
         &rows,
         &inputs,
@@ -284,6 +297,105 @@ fn loop_with(
     }
 }
 
+/// The loop of [`loop_with`] with the bank at threshold 3e-3 (the campaigns') deciding by
+/// `structure` and `frozen`, and the actuator hold; flown once.
+fn fly_deciding(
+    sensor_faults: Vec<SensorFault>,
+    structure: StructureRule,
+    frozen: Option<FrozenTest>,
+    hold: f64,
+) -> SimulationOutcome {
+    let (m, r) = (model(), reference());
+    let mut cl = loop_with(sensor_faults, vec![], None)
+        .with_sensor_isolation(bank_deciding(&m, &r, 3e-3, structure, frozen))
+        .unwrap()
+        .with_actuator_hold(hold)
+        .unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    cl.run(&mut rng, &mut ()).unwrap()
+}
+
+#[test]
+fn a_slow_theta_drift_is_named_theta_by_the_steady_structure() {
+    // 0.1 deg/s on theta from 5 s: in theta's own equation it is the constant rate, 0.58 of
+    // the threshold; in the altitude equation it grows. The weak structure counts the two
+    // residuals that read theta's equation (not_alpha, not_h) as misses and names h; the
+    // steady one sees them at 0.58 of the threshold (a changing fault's share) and names
+    // theta, whose own residual stayed quiet.
+    let drift = vec![SensorFault {
+        output: 7,
+        start_time: 5.0,
+        kind: SensorFaultKind::Drift {
+            rate: 0.0017453292519943295,
+        },
+    }];
+    for (rule, named) in [(StructureRule::Weak, 9), (StructureRule::Steady, 7)] {
+        let out = fly_deciding(drift.clone(), rule, None, 0.0);
+        let v = out.sensor_verdicts.first().expect("a sensor verdict");
+        assert_eq!(v.output, named, "{rule:?}: {v:?}");
+        assert!(v.time > 5.0 && v.time < 9.0, "{rule:?}: {v:?}");
+    }
+}
+
+#[test]
+fn a_frozen_yaw_rate_is_named_by_its_missing_variation_and_switches_no_gain() {
+    // r frozen at 5 s: the controller flies on the frozen reading, Theorem 1's rudder
+    // residual (its r equation sees the missing yaw acceleration) gives a verdict at 6.99 s,
+    // and the kinematic residuals, which see r only through |r - r(5 s)|, stay quiet. The
+    // steady structure alone lets the verdict through after the 1.75 s hold (the rudder's
+    // gain at 8.74 s); with the frozen-reading test the verdict asks the bank, whose r
+    // reading has not moved for more than 0.5 s, so r is named as the verdict comes and the
+    // verdict is held.
+    let frozen = vec![SensorFault {
+        output: 2,
+        start_time: 5.0,
+        kind: SensorFaultKind::Freezing,
+    }];
+    let without = fly_deciding(frozen.clone(), StructureRule::Steady, None, 1.75);
+    assert!(
+        without.sensor_verdicts.is_empty(),
+        "{:?}",
+        without.sensor_verdicts
+    );
+    assert_eq!(without.switches.len(), 1, "{:?}", without.switches);
+    assert_eq!(without.switches[0].to, 2);
+    let test = FrozenTest {
+        window: 0.5,
+        tolerance: 0.0,
+    };
+    let with = fly_deciding(frozen, StructureRule::Steady, Some(test), 1.75);
+    let v = with.sensor_verdicts.first().expect("r named");
+    assert_eq!(v.output, 2, "{v:?}");
+    assert!(v.time > 5.5 && v.time < 7.5, "{v:?}");
+    assert!(with.switches.is_empty(), "{:?}", with.switches);
+    assert!(with.verdicts.is_empty(), "{:?}", with.verdicts);
+    assert!(
+        with.held_verdicts.iter().any(|h| h.input == 2),
+        "{:?}",
+        with.held_verdicts
+    );
+}
+
+#[test]
+fn several_still_readings_name_none_and_the_structure_decides() {
+    // A tolerance of 1 (rad/s, rad, m/s, m) makes every reading of this flight count as
+    // still: no single reading stands out, so the frozen-reading test names none and the
+    // residuals decide; a q bias of 0.005 rad/s is named q (output 1), not the first still
+    // reading (p, output 0).
+    let test = FrozenTest {
+        window: 0.5,
+        tolerance: 1.0,
+    };
+    let bias = vec![SensorFault {
+        output: 1,
+        start_time: 5.0,
+        kind: SensorFaultKind::Bias { value: 0.005 },
+    }];
+    let out = fly_deciding(bias, StructureRule::Steady, Some(test), 0.0);
+    let v = out.sensor_verdicts.first().expect("q named");
+    assert_eq!(v.output, 1, "{v:?}");
+}
+
 #[test]
 fn a_biased_sensor_is_excluded_and_an_actuator_fault_is_not_taken_for_one() {
     // On the linear model the sensor residuals are exactly blind to the actuators: a clean
@@ -349,6 +461,31 @@ fn bad_sensor_isolation_keys_are_named() {
     assert!(e.contains("named twice"), "{e}");
     let e = err(r#"{"sensors": ["p"], "threshold": 1e-3, "sensor_thresholds": {"q": 1e-3}}"#);
     assert!(e.contains("sensor_thresholds.q"), "{e}");
+    for (si, key, value) in [
+        (
+            r#"{"sensors": ["p"], "threshold": 1e-3, "structure": "strong"}"#,
+            "fdi.sensor_isolation.structure",
+            "strong",
+        ),
+        (
+            r#"{"sensors": ["p"], "threshold": 1e-3, "frozen_tolerance": 0.01}"#,
+            "fdi.sensor_isolation.frozen_tolerance",
+            "frozen_window",
+        ),
+        (
+            r#"{"sensors": ["p"], "threshold": 1e-3, "frozen_window": 0.0}"#,
+            "fdi.sensor_isolation.frozen_window",
+            "0",
+        ),
+        (
+            r#"{"sensors": ["p"], "threshold": 1e-3, "frozen_window": 0.5, "frozen_tolerance": -1.0}"#,
+            "fdi.sensor_isolation.frozen_tolerance",
+            "-1",
+        ),
+    ] {
+        let e = err(si);
+        assert!(e.contains(key) && e.contains(value), "{e}");
+    }
     let hold = |si: &str| simulation::actuator_hold_from(&section(si));
     for bad in ["-0.5", "-1e-9"] {
         let e = hold(&format!(

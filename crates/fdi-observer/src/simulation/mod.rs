@@ -1300,7 +1300,32 @@ pub fn sensor_isolation_from(
             .map(|(i, a)| input_index(model, a, &format!("{key}.decouple[{i}]")))
             .collect::<Result<Vec<_>, _>>()?,
     };
+    let structure = match si.structure.as_deref() {
+        None | Some("weak") => crate::isolation::StructureRule::Weak,
+        Some("steady") => crate::isolation::StructureRule::Steady,
+        Some(other) => {
+            return Err(invalid(format!(
+                "{key}.structure: `{other}` is not a rule; use \"weak\" or \"steady\""
+            )))
+        }
+    };
+    let frozen = match (si.frozen_window, si.frozen_tolerance) {
+        (None, None) => None,
+        (None, Some(tol)) => {
+            return Err(invalid(format!(
+                "{key}.frozen_tolerance = {tol}: needs {key}.frozen_window (the test it widens)"
+            )))
+        }
+        (Some(window), tol) => {
+            positive(&format!("{key}.frozen_window"), window, true, " s")?;
+            let tolerance = tol.unwrap_or(0.0);
+            positive(&format!("{key}.frozen_tolerance"), tolerance, false, "")?;
+            Some(crate::isolation::FrozenTest { window, tolerance })
+        }
+    };
     Ok(Some(crate::isolation::SensorIsolationDesign {
+        structure,
+        frozen,
         sensors,
         decoupled_inputs,
         thresholds,

@@ -241,6 +241,20 @@ pub struct SensorIsolationSpec {
     /// it; dropped if the bank names a sensor meanwhile (default 0: no wait).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub hold: Option<f64>,
+    /// Which quiet residuals count against naming a sensor: `"weak"` (default: every
+    /// residual that sees it at some frequency) or `"steady"` (those that see it at steady
+    /// state, and those that see it only while it changes when they stayed near zero).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub structure: Option<String>,
+    /// The frozen-reading test: a monitored reading that has not moved (by more than
+    /// `frozen_tolerance`) for this long, s, is named when an alarm asks the bank (default:
+    /// no test).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frozen_window: Option<f64>,
+    /// The largest change, in the sensor's unit, the frozen-reading test counts as none
+    /// (default 0: the campaigns' sensors are noise-free; needs `frozen_window`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frozen_tolerance: Option<f64>,
 }
 
 /// `[campaign.observer] calibrate = { flights, quantile, margin }`: fly `flights`
