@@ -887,8 +887,9 @@ impl SensorIsolator {
         if let Some(f) = self.frozen {
             for m in &mut self.monitored {
                 let v = y[m.output];
-                // NaN never compares: the first reading starts the comparison.
-                if !((v - m.flat_value).abs() <= f.tolerance) {
+                // The first reading (NaN before it) starts the comparison; a NaN reading is
+                // never still.
+                if v.is_nan() || m.flat_value.is_nan() || (v - m.flat_value).abs() > f.tolerance {
                     m.flat_value = v;
                     m.flat_since = t;
                 }
