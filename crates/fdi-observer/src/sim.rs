@@ -602,8 +602,9 @@ pub struct SimulationOutcome {
     /// With sensor isolation: actuator verdicts held back from the supervisor because a
     /// sensor residual was raised when they came, or, with
     /// [`ClosedLoop::with_actuator_hold`], because the bank named a sensor while they waited
-    /// (a sensor fault moves Theorem 1's residuals too). A verdict still waiting when the run
-    /// ends is in neither this list nor `verdicts`.
+    /// (a sensor fault moves Theorem 1's residuals too), or because a position sensor named an
+    /// effector while they waited. A verdict still waiting when the run ends is in neither
+    /// this list nor `verdicts`.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub held_verdicts: Vec<IsolationVerdict>,
     /// With effector position sensors ([`ClosedLoop::with_surface_sensors`]): the verdicts
