@@ -31,7 +31,8 @@
 //!   same time which effector failed, not where it sits; its stuck position is the
 //!   [`crate::offset`] observer's estimate, every sample.
 //! - Bumpless transfer: at an isolation the demand starts at what the last command gives by
-//!   the new model and returns to the regulator's with `transfer_time`.
+//!   the new model and returns to the regulator's with `transfer_time`; in the estimated
+//!   variant every later move of the estimated position is transferred the same way.
 //! - Re-weighting at an isolation: when the linear loop with the effectors' lags is not
 //!   stable for the new model, each virtual control that now costs more of the effectors'
 //!   travel than healthy is weighted down in `W_v` (the roll demand without the aileron).
@@ -145,14 +146,20 @@ fn default_virtual_weights() -> [f64; 4] {
 fn default_transfer_time() -> f64 {
     3.0
 }
-/// Why the stabilizer's is 0.3: with 1 the unsaturated allocator gives the elevator most of
-/// the pitch demand, so a jammed elevator (not yet isolated) takes most of the pitch loop's
-/// gain with it: a 16 deg jam isolated 3 s late pitches the aircraft to 2.27 g (0.04 g
-/// after the isolation), with 0.3 to 1.66 g (0.54 g) (`jam_sweep`, `EW=1,1,1,1,1,1,1,1`).
-/// Not lower: the passive loop still has to fly with the stabilizer lost, and its linear
-/// loop is unstable at 0.1 (+0.037 1/s) and stable at 0.2 and 0.3 (`ServoDesign::sweep`).
+/// Why the stabilizer's is 0.5: the weight decides how the unsaturated allocator shares the
+/// pitch demand between the two pitch surfaces before an isolation, and whichever takes
+/// most of it takes the pitch loop's gain with it when it fails. With 1 the elevator takes
+/// most, and `elevator_jam_allocated`'s oracle saves 44 of 55 recoverable jams (`jam_sweep`
+/// with `EW=1,1,1,1,1,1,1,1` flies single jams). With 0.3 the stabilizer takes most: a runaway of it
+/// near the trim limit (-8.6 to -9.1 deg) leaves the elevator at under 2 deg for the first
+/// 0.2 s, the load factor dips below 0 g about 0.9 s after onset, before or just after the
+/// oracle's isolation, and `recover_stabilizer_runaway_allocated`'s oracle saves 37 of 41
+/// (`trace_stabilizer_runaway` in `tests/allocated.rs`). At 0.5 both hold: 55 of 55 and 39
+/// of 41 (at 0.7 the jam's oracle is back to 52 of 55). Not lower than 0.2: the passive
+/// loop still has to fly with the stabilizer lost, and its linear loop is unstable at 0.1
+/// (+0.037 1/s) and stable at 0.2, 0.3 and 0.5 (`ServoDesign::sweep`).
 fn default_effector_weights() -> [f64; N_INPUTS] {
-    [1.0, 1.0, 1.0, 0.3, 1.0, 1.0, 1.0, 1.0]
+    [1.0, 1.0, 1.0, 0.5, 1.0, 1.0, 1.0, 1.0]
 }
 /// Why 10 s: from the drawn initial deviation of Figures 5.7/5.8 (h +9.8 m, V -1.8 m/s) the
 /// regulator's answer to the altitude and speed errors at once pitched the nose down to
@@ -957,6 +964,17 @@ impl AllocatedLaw {
             est.step(self.dt, &self.a_rows, &self.x_last, &bu, &bj);
             let p = self.allocator.problem();
             let position = est.offset().clamp(p.u_min()[j], p.u_max()[j]);
+            if self.bump_decay > 0.0 {
+                // The estimate moving is the model changing, as at the isolation: the
+                // demand takes the moment the estimate moved to the right-hand side, so the
+                // free effectors do not jump with it, and the regulator's demand returns
+                // with `transfer_time` (the oracle's transfer, spread over the estimate's
+                // convergence).
+                let moved = position - self.stuck[j].unwrap_or(position);
+                for (b, row) in self.bump.iter_mut().zip(&self.bn) {
+                    *b += row[j] * moved;
+                }
+            }
             self.stuck[j] = Some(position);
             self.allocator
                 .set_state(j, EffectorState::Stuck { position })

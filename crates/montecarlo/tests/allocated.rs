@@ -313,11 +313,13 @@ fn the_oracle_holds_a_stuck_rudder() {
 
 /// The estimated variant is told only which effector failed: the observer's offset
 /// estimate takes the place of the oracle's true position. A rudder stuck at 10 deg is held
-/// as the oracle holds it (bank within 3 deg, heading rate below 1e-4 deg/s), and an
-/// elevator jammed at 16 deg (nose up) isolated 3 s late stays inside the safe set's load
-/// factors (0..2.5 g) with a margin: 0.22..1.66 g (the oracle 0.54..1.66 g: the estimate
-/// starts at the last command and takes about 1.5 s to reach the jam); with the weights of
-/// the first design the servo loop left the safe set (`jam_sweep`).
+/// (bank within 3.6 deg, heading rate below 1e-4 deg/s), and an elevator jammed at 16 deg
+/// (nose up) isolated 3 s late stays inside the safe set's load factors (0..2.5 g) with a
+/// margin: 0.45..1.81 g. The estimate starts at the last command and takes about 1.5 s to
+/// reach the jam; each of its moves is transferred as the isolation is, so the demand does
+/// not step with it (before that, and with the stabilizer's allocator weight at 0.3, the same
+/// flight was 0.22..1.66 g); with the weights of the first design the servo loop left the
+/// safe set (`jam_sweep`).
 #[test]
 fn the_estimated_offset_holds_a_stuck_rudder_and_a_jammed_elevator() {
     let f = SwitchingFlight::new(spec(
@@ -330,7 +332,8 @@ fn the_estimated_offset_holds_a_stuck_rudder_and_a_jammed_elevator() {
     .unwrap();
     let est = fly(&f, "lqi_estimated", 10.0);
     assert_eq!(est.indicator, Indicator::StableSafe);
-    assert!(est.max_bank_after < 3.0, "{} deg", est.max_bank_after);
+    println!("rudder at 10 deg: max bank {} deg", est.max_bank_after);
+    assert!(est.max_bank_after < 3.6, "{} deg", est.max_bank_after);
     assert!(est.heading_rate < 1e-4, "{} deg/s", est.heading_rate);
     let mut s = spec(
         "elevator",
@@ -349,6 +352,10 @@ fn the_estimated_offset_holds_a_stuck_rudder_and_a_jammed_elevator() {
         )
         .unwrap();
     let e = out.verdict.extremes.unwrap();
+    println!(
+        "16 deg jam: {} .. {} g",
+        e.min_load_factor, e.max_load_factor
+    );
     assert_eq!(
         out.verdict.indicator,
         Indicator::StableSafe,
@@ -356,7 +363,7 @@ fn the_estimated_offset_holds_a_stuck_rudder_and_a_jammed_elevator() {
         out.verdict
     );
     assert!(
-        e.min_load_factor > 0.15 && e.max_load_factor < 1.7,
+        e.min_load_factor > 0.35 && e.max_load_factor < 1.9,
         "{} .. {} g",
         e.min_load_factor,
         e.max_load_factor
@@ -608,4 +615,136 @@ fn the_reference_prefilter_softens_the_start() {
     assert!(extremes[0].1 < 0.0, "{extremes:?}");
     assert_eq!(extremes[1].0, Indicator::StableSafe, "{extremes:?}");
     assert!(extremes[1].1 > 0.6 && extremes[1].2 < 1.1, "{extremes:?}");
+}
+
+/// Prints one trial of `recover_stabilizer_runaway_allocated` (`TRIAL`, its record's
+/// `index`; `CTRL` the cell's controller; `PINS=detection_delay=0.3,..` replaces draws;
+/// `TT` the transfer time; `EW` the effector weights; `T0`, `T1`, `EVERY` the samples
+/// printed) and its verdict:
+/// `TRIAL=151 CTRL=lqi_oracle T0=6.8 T1=9 cargo test --release -p montecarlo --test
+/// allocated -- --ignored trace_stabilizer_runaway --nocapture`.
+#[test]
+#[ignore]
+fn trace_stabilizer_runaway() {
+    let path = format!(
+        "{}/../../configs/studies/recover_stabilizer_runaway_allocated.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut doc: toml::Table = toml::from_str(&text).unwrap();
+    let campaign = doc.remove("campaign").unwrap();
+    let mut spec: SwitchingCampaignSpec = campaign.try_into().unwrap();
+    spec.search = None;
+    if let Ok(w) = std::env::var("TT") {
+        spec.allocated.as_mut().unwrap().transfer_time = w.parse().unwrap();
+    }
+    if let Ok(w) = std::env::var("EW") {
+        let v: Vec<f64> = w.split(',').map(|x| x.parse().unwrap()).collect();
+        spec.allocated
+            .as_mut()
+            .unwrap()
+            .effector_weights
+            .copy_from_slice(&v);
+    }
+    let trial: u64 = std::env::var("TRIAL").unwrap().parse().unwrap();
+    let ctrl = std::env::var("CTRL").unwrap();
+    let mut pins = std::collections::BTreeMap::new();
+    if let Ok(p) = std::env::var("PINS") {
+        for kv in p.split(',') {
+            let (k, v) = kv.split_once('=').unwrap();
+            pins.insert(k.to_string(), v.parse::<f64>().unwrap());
+        }
+    }
+    let f = SwitchingFlight::new(spec.clone()).unwrap();
+    let t0: f64 = std::env::var("T0").map_or(0.0, |s| s.parse().unwrap());
+    let t1: f64 = std::env::var("T1").map_or(1e9, |s| s.parse().unwrap());
+    let every: usize = std::env::var("EVERY").map_or(10, |s| s.parse().unwrap());
+    let mut k = 0usize;
+    let out = f
+        .fly_pinned(&Cell::new(1.0, &ctrl), &mut trial_rng(spec.seed, trial), &pins, &mut |s| {
+            k += 1;
+            if s.t >= t0 && s.t <= t1 && k.is_multiple_of(every) {
+                let u = s.u_applied;
+                println!(
+                    "t {:6.2} nz {:5.2} q {:6.2} th {:6.2} al {:5.2} V {:6.2} h {:7.1} | el {:6.2} st {:6.2} | e {:5.2} {:5.2} {:5.2} {:5.2} MN",
+                    s.t, s.load_factor, s.x[1] / DEG, s.x[7] / DEG, s.x[4] / DEG,
+                    s.x[3] - f.x_trim[3], s.x[9] - f.x_trim[9], u[0] / DEG, u[3] / DEG,
+                    u[4] * 1e-6, u[5] * 1e-6, u[6] * 1e-6, u[7] * 1e-6
+                );
+            }
+        })
+        .unwrap();
+    println!("{:?}", out.verdict.indicator);
+    println!("{:?}", out.verdict.extremes);
+    println!("{:?} {:?}", out.verdict.first_unsafe, out.verdict.margin);
+}
+
+/// The `[campaign]` of `recover_stabilizer_runaway_allocated.toml`, without its search, with
+/// the stabilizer's allocator weight `stabilizer_weight`.
+fn stabilizer_runaway(stabilizer_weight: f64) -> SwitchingFlight {
+    let path = format!(
+        "{}/../../configs/studies/recover_stabilizer_runaway_allocated.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut doc: toml::Table = toml::from_str(&text).unwrap();
+    let mut spec: SwitchingCampaignSpec = doc.remove("campaign").unwrap().try_into().unwrap();
+    spec.search = None;
+    spec.allocated.as_mut().unwrap().effector_weights[3] = stabilizer_weight;
+    SwitchingFlight::new(spec).unwrap()
+}
+
+/// Two flights `recover_stabilizer_runaway_allocated` lost, flown on their records' streams
+/// (the record's `index`), each recoverable (a trim exists) and each lost by the servo loop's
+/// design, not by the physics:
+///
+/// - trial 224, `lqi_estimated`: the stabilizer runs to +2.73 deg (nose up) at 17.80 s and is
+///   declared 1.93 s later. Until then the allocator drove the stabilizer's command to its
+///   -12 deg stop, so the estimate starts there, 14.7 deg from the truth, and converges in
+///   about 1.5 s; when each move of the estimate went straight to the elevator, the elevator
+///   swung nose down to -12.7 deg and the load factor to -0.22 g. With every move transferred
+///   as the isolation is (the bumpless transfer), the flight is stable and safe, also at the
+///   stabilizer weight 0.3 the study lost it with.
+/// - trial 168, `lqi_oracle`: a runaway to -8.71 deg (nose down, 0.4 deg inside the trim
+///   limit) declared 1.18 s after onset. With the stabilizer's allocator weight at 0.3 the
+///   unsaturated allocator gave the failed stabilizer most of the pitch demand: the elevator
+///   was under 2 deg for the first 0.2 s and the load factor left the safe set 1.0 s after
+///   onset, before the declaration (-0.04 g). At the default 0.5 the elevator takes its
+///   share at once and the flight is saved.
+#[test]
+fn the_servo_saves_the_stabilizer_runaways_it_lost() {
+    let fly = |f: &SwitchingFlight, controller: &str, trial: u64| {
+        let out = f
+            .fly(
+                &Cell::new(1.0, controller),
+                &mut trial_rng(f.spec.seed, trial),
+                &mut |_| {},
+            )
+            .unwrap();
+        let e = out.verdict.extremes.unwrap();
+        println!(
+            "{controller} trial {trial}: {:?}, {:.3} .. {:.3} g, drawn {:?}",
+            out.verdict.indicator, e.min_load_factor, e.max_load_factor, out.drawn
+        );
+        (out.verdict.indicator, e.min_load_factor, out.drawn)
+    };
+    let old = stabilizer_runaway(0.3);
+    let (indicator, nz, drawn) = fly(&old, "lqi_estimated", 224);
+    assert!(
+        (drawn["faults[0].position"] / DEG - 2.733).abs() < 1e-3,
+        "{drawn:?}"
+    );
+    assert_eq!(indicator, Indicator::StableSafe);
+    assert!(nz > 0.2, "{nz} g");
+    let (indicator, nz, drawn) = fly(&old, "lqi_oracle", 168);
+    assert!(
+        (drawn["faults[0].position"] / DEG + 8.708).abs() < 1e-3,
+        "{drawn:?}"
+    );
+    assert_eq!(indicator, Indicator::StableUnsafe);
+    assert!(nz < 0.0, "{nz} g");
+    let new = stabilizer_runaway(0.5);
+    let (indicator, nz, _) = fly(&new, "lqi_oracle", 168);
+    assert_eq!(indicator, Indicator::StableSafe);
+    assert!(nz > 0.0, "{nz} g");
 }
