@@ -177,6 +177,7 @@ fn fly(f: &SwitchingFlight, controller: &str, after: f64) -> Flown {
 fn the_servo_design_is_verified() {
     let f = SwitchingFlight::new(spec("rudder", 60.0, serde_json::json!([]))).unwrap();
     let d = f.servo.as_ref().unwrap();
+    println!("largest real part {}", d.checked_max_real_part);
     assert!(d.care_residual < 1e-12, "{}", d.care_residual);
     assert!(
         d.checked_max_real_part < -0.01,
