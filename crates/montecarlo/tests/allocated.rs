@@ -507,7 +507,7 @@ fn jam_sweep() {
 /// oracle and estimated flight of `recover_stuck_aileron_allocated` diverged in bank. At the
 /// isolation the allocator re-weights the rows that now cost more than healthy (roll to
 /// 0.0091, yaw to 0.094; pitch and speed stay 1): the lagged loop's slowest mode is then
-/// -0.074 1/s, and both variants hold the bank within 10 deg after the fault (7.9 and 7.3).
+/// -0.074 1/s, and both variants hold the bank within 10 deg after the fault (7.9 and 8.0).
 #[test]
 fn a_stuck_aileron_is_held_by_reweighting_the_roll_demand() {
     let f = SwitchingFlight::new(spec(
