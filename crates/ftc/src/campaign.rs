@@ -276,6 +276,7 @@ pub fn run_checked(
         observer_calibration: flight.calibration.clone(),
         servo_observer_calibration: flight.servo_calibration.clone(),
         observer_design: flight.observer_design(),
+        damaged_servo: flight.damaged_servo_reports(),
         files,
     })
 }
@@ -414,6 +415,7 @@ pub fn merge(path: &Path, out: &Path, shards: &[PathBuf]) -> Result<CampaignRepo
         observer_calibration: flight.calibration.clone(),
         servo_observer_calibration: flight.servo_calibration.clone(),
         observer_design: flight.observer_design(),
+        damaged_servo: flight.damaged_servo_reports(),
         files,
     })
 }

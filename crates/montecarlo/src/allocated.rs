@@ -114,6 +114,47 @@ pub struct AllocatedSpec {
     /// The offset observer of the `estimated` variant.
     #[serde(default)]
     pub estimator: crate::offset::EstimatorSpec,
+    /// `[campaign.allocated.damaged]`: the design on the damaged aircraft's own model that
+    /// the oracle and estimated variants switch to when `[campaign.damage]` strikes
+    /// ([`DamagedServo`]).
+    #[serde(default, skip_serializing_if = "DamagedSpec::is_default")]
+    pub damaged: DamagedSpec,
+}
+
+/// `[campaign.allocated.damaged]`: the servo design on the damaged aircraft, each key
+/// replacing the intact design's for it (absent: the intact design's value).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DamagedSpec {
+    /// `false`: the oracle and estimated variants keep the intact design after the damage
+    /// (default `true` with `[campaign.damage]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub redesign: Option<bool>,
+    /// The LQR weights on the ten states (default the campaign's `q_diag`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub q_diag: Option<Vec<f64>>,
+    /// As `integral_weights` of the intact design.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub integral_weights: Option<[f64; 3]>,
+    /// As `virtual_weights` of the intact design.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub virtual_weights: Option<[f64; 4]>,
+    /// As `effector_weights` of the intact design.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub effector_weights: Option<[f64; N_INPUTS]>,
+}
+
+impl DamagedSpec {
+    /// Nothing given: every key the intact design's (and not serialized, so that the plans
+    /// of campaigns without the table keep their fingerprints).
+    pub fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// Whether the oracle and estimated variants switch at the damage.
+    pub fn redesign(&self) -> bool {
+        self.redesign.unwrap_or(true)
+    }
 }
 
 fn default_modes() -> Vec<AllocationMode> {
@@ -178,6 +219,7 @@ impl Default for AllocatedSpec {
             transfer_time: default_transfer_time(),
             reference_time: default_reference_time(),
             estimator: Default::default(),
+            damaged: DamagedSpec::default(),
         }
     }
 }
@@ -219,8 +261,9 @@ pub struct ServoDesign {
     gamma: f64,
     transfer_time: f64,
     reference_time: f64,
-    /// The offset observers, one per effector (empty unless `estimated` flies).
-    pub observers: Vec<crate::offset::OffsetObserver>,
+    /// The offset observers, one per effector (empty unless `estimated` flies; `None` for
+    /// an effector the design's model has held or lost).
+    pub observers: Vec<Option<crate::offset::OffsetObserver>>,
     lag: Vec<f64>,
 }
 
@@ -359,6 +402,49 @@ fn max_real_part(m: &Mat<f64>) -> Result<f64, FlightError> {
     Ok(ev.iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max))
 }
 
+/// The linear loop with the effectors' first-order lags, states `[x; z; u]`: `ẋ = A x + B E
+/// u` (`E` the columns' `effectiveness`, zero for a held or lost effector: what it pushes is
+/// constant), `ż = C x` (the integrals of [`INTEGRATED`]) and `τ u̇ = S P_n K [x; z] - u`,
+/// for `a` (10 x 10), `b` (10 x 8), the allocator's unsaturated map `pn` (scaled units,
+/// 8 x 4) and the regulator `k` (4 x 13).
+fn lagged_loop(
+    a: impl Fn(usize, usize) -> f64,
+    b: impl Fn(usize, usize) -> f64,
+    effectiveness: &[f64],
+    scale: &[f64],
+    pn: &Mat<f64>,
+    k: impl Fn(usize, usize) -> f64,
+    lag: &[f64],
+) -> Mat<f64> {
+    const N: usize = NA + N_INPUTS;
+    // G = S P_n K: the command of each effector per augmented state.
+    let g = |j: usize, c: usize| -> f64 {
+        scale[j] * (0..NV).map(|i| pn[(j, i)] * k(i, c)).sum::<f64>()
+    };
+    Mat::from_fn(N, N, |r, c| {
+        if r < N_STATES {
+            if c < N_STATES {
+                a(r, c)
+            } else if c >= NA {
+                b(r, c - NA) * effectiveness[c - NA]
+            } else {
+                0.0
+            }
+        } else if r < NA {
+            if c == INTEGRATED[r - N_STATES] {
+                1.0
+            } else {
+                0.0
+            }
+        } else {
+            let j = r - NA;
+            let tau = lag[j].max(1e-6);
+            let own = if c == r { -1.0 / tau } else { 0.0 };
+            own + if c < NA { g(j, c) / tau } else { 0.0 }
+        }
+    })
+}
+
 impl ServoDesign {
     /// The servo's state feedback on the effectors, `u = P K [x; z]` (8 x 13, input units):
     /// the unsaturated allocator's map times the regulator, a gain of the design model
@@ -378,6 +464,20 @@ impl ServoDesign {
         spec: &AllocatedSpec,
         limits: &EffectorLimits,
         dt: f64,
+    ) -> Result<Self, FlightError> {
+        Self::design(model, q_diag, spec, limits, dt, &[1.0; N_INPUTS])
+    }
+
+    /// [`ServoDesign::new`] for the loop with each effector's column scaled by
+    /// `effectiveness` (0 for one held or lost): the plant sees `B E P_E`, with `P_E` the
+    /// allocator's map for that model.
+    fn design(
+        model: &LinearModel,
+        q_diag: &[f64],
+        spec: &AllocatedSpec,
+        limits: &EffectorLimits,
+        dt: f64,
+        effectiveness: &[f64; N_INPUTS],
     ) -> Result<Self, FlightError> {
         for (i, &w) in spec.integral_weights.iter().enumerate() {
             if !(w.is_finite() && w >= 0.0) {
@@ -467,12 +567,13 @@ impl ServoDesign {
         let p = allocator_map(
             &bv,
             &scale,
-            &[1.0; N_INPUTS],
+            effectiveness,
             &spec.effector_weights,
             &[1.0; NV],
             spec.gamma,
         );
-        let b_eff: Mat<f64> = &b * &p;
+        let b_fault = Mat::from_fn(N_STATES, N_INPUTS, |i, j| b[(i, j)] * effectiveness[j]);
+        let b_eff: Mat<f64> = &b_fault * &p;
         let (aa, ba) = augmented(&a, &b_eff);
         let q = Mat::from_fn(NA, NA, |i, j| {
             if i != j {
@@ -527,9 +628,15 @@ impl ServoDesign {
             .and_then(|p| p.with_rate_limits(&neg, &rate, dt))
             .map_err(|e| FlightError::Model(format!("the allocator: {e}")))?;
         let observers = if spec.allocation.contains(&AllocationMode::Estimated) {
+            // An effector the design's model already has held or lost (the damaged
+            // aircraft's rudder) pushes nothing the observer could see: it has none.
             (0..N_INPUTS)
                 .map(|j| {
+                    if effectiveness[j] == 0.0 {
+                        return Ok(None);
+                    }
                     crate::offset::OffsetObserver::design(&a, &b, j, scale[j], &spec.estimator, dt)
+                        .map(Some)
                 })
                 .collect::<Result<Vec<_>, _>>()?
         } else {
@@ -681,7 +788,396 @@ impl ServoDesign {
                 0.0
             },
             engaged: false,
+            x_offset: [0.0; N_STATES],
+            u_offset: [0.0; N_INPUTS],
+            transfer_pending: false,
         }
+    }
+}
+
+/// The servo design on the damaged aircraft's own model, which the oracle and estimated
+/// variants switch to when the damage is declared ([`DamageSwitch`]): the aircraft of
+/// `[campaign.damage]` with the campaign's faults at their final values, trimmed by the
+/// recoverability trim ([`b747_dynamics::recover::recoverability`]), linearized there
+/// ([`b747_dynamics::trim::linearize`]), and the LQI and allocator designed on that model as
+/// the intact ones are on theirs ([`ServoDesign`]), with the faulty effectors' columns as
+/// the faults leave them. Verified as the intact design (the CARE, its closed loop by a
+/// dense eigenvalue solve) and, besides, with the effectors' first-order lags: a design
+/// whose lagged loop is not stable is refused.
+#[derive(Debug, Clone)]
+pub struct DamagedServo {
+    /// The design on the damaged model (its allocator about the damaged trim).
+    pub design: ServoDesign,
+    /// The damaged trim's states less the flight's (healthy) trim's.
+    pub x_offset: [f64; N_STATES],
+    /// The damaged trim's inputs less the healthy trim's.
+    pub u_offset: [f64; N_INPUTS],
+    /// The effectors whose isolation declares the damage: those the faults strike.
+    pub inputs: Vec<usize>,
+    /// What the campaign's report says of the design.
+    pub report: DamagedServoReport,
+}
+
+/// The design on the damaged aircraft, as the campaign's report gives it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DamagedServoReport {
+    /// The damaged aircraft's trim: the ten thesis states.
+    pub trim_x: [f64; N_STATES],
+    /// Its eight inputs (surfaces rad, engines in thrust units).
+    pub trim_u: [f64; N_INPUTS],
+    /// The open loop's unstable modes at that trim (the recoverability's PBH test, on the
+    /// rigid-body states): `[re, im]`, 1/s and rad/s.
+    pub open_loop_unstable: Vec<[f64; 2]>,
+    /// The linearization's truncation-error estimate.
+    pub linearization_error: f64,
+    /// The CARE's closed-loop poles' largest real part, 1/s.
+    pub max_real_part: f64,
+    /// The same by a dense eigenvalue solve of `A_a + B_a K`.
+    pub checked_max_real_part: f64,
+    /// The CARE's relative residual.
+    pub care_residual: f64,
+    /// The largest real part of the loop with the effectors' lags (surfaces 0.05 s, engines
+    /// 1.5 s), 1/s: the loop the aircraft flies.
+    pub lagged_max_real_part: f64,
+    /// The eigenvalues of that lagged loop, upper half plane, by real part from the largest.
+    pub lagged_eigenvalues: Vec<crate::spectrum::Eigenvalue>,
+    /// The intact design's regulator and allocator (told the faults) on the damaged model
+    /// with the same lags: what flew before the switch.
+    pub intact_lagged_max_real_part: f64,
+    /// The weights the design used: `q_diag`, `integral_weights`, `virtual_weights`,
+    /// `effector_weights`.
+    pub q_diag: Vec<f64>,
+    /// See `q_diag`.
+    pub integral_weights: [f64; 3],
+    /// See `q_diag`.
+    pub virtual_weights: [f64; 4],
+    /// See `q_diag`.
+    pub effector_weights: [f64; N_INPUTS],
+}
+
+impl DamagedServoReport {
+    /// The report's lines: the design's spectrum beside the intact design's on the same
+    /// model.
+    pub fn lines(&self) -> Vec<String> {
+        let open: Vec<String> = self
+            .open_loop_unstable
+            .iter()
+            .map(|[re, im]| format!("{re:+.4} ± {im:.4}i"))
+            .collect();
+        let slowest = self.lagged_eigenvalues.first().copied();
+        vec![
+            format!(
+                "servo on the damaged aircraft: open loop at its trim unstable {} 1/s; LQI max Re λ = {:.4} 1/s (dense check {:.4}, CARE residual {:.1e}); with the effectors' lags {:.4} 1/s ({:.4} ± {:.4}i)",
+                if open.is_empty() { "nowhere".to_string() } else { open.join(", ") },
+                self.max_real_part,
+                self.checked_max_real_part,
+                self.care_residual,
+                self.lagged_max_real_part,
+                slowest.map_or(f64::NAN, |e| e.re),
+                slowest.map_or(f64::NAN, |e| e.im),
+            ),
+            format!(
+                "servo on the damaged aircraft: the intact design's loop on the damaged model with the lags max Re λ = {:+.4} 1/s",
+                self.intact_lagged_max_real_part
+            ),
+        ]
+    }
+}
+
+fn damaged_invalid(what: String, value: f64, reason: &'static str) -> FlightError {
+    invalid(format!("allocated.damaged.{what}"), value, reason)
+}
+
+impl DamagedServo {
+    /// Designs the servo on `damaged` (the aircraft of `[campaign.damage]`) with `faults` at
+    /// their final values, at `speed` (m/s), `altitude` (m), flight-path angle `gamma`
+    /// (rad); `x_trim`, `u_trim` the flight's healthy trim, `q_diag` the campaign's, `spec`
+    /// with its `damaged` table, `intact` the intact design (for the report's comparison).
+    /// Refused, with the numbers, when the damaged aircraft has no trim or one its
+    /// effectors cannot stabilize, when the CARE fails, and when the loop with the
+    /// effectors' lags is not stable.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        damaged: &b747_dynamics::Aircraft,
+        faults: &[(usize, ActuatorFaultKind)],
+        (speed, altitude, gamma): (f64, f64, f64),
+        x_trim: &[f64],
+        u_trim: &[f64],
+        q_diag: &[f64],
+        spec: &AllocatedSpec,
+        intact: &ServoDesign,
+        dt: f64,
+    ) -> Result<Self, FlightError> {
+        let d = &spec.damaged;
+        if let Some(q) = &d.q_diag {
+            if q.len() != N_STATES {
+                return Err(damaged_invalid(
+                    "q_diag".into(),
+                    q.len() as f64,
+                    "needs 10 values, one per state",
+                ));
+            }
+            if let Some((i, &w)) = q
+                .iter()
+                .enumerate()
+                .find(|(_, w)| !(w.is_finite() && **w >= 0.0))
+            {
+                return Err(damaged_invalid(
+                    format!("q_diag[{i}]"),
+                    w,
+                    "an LQR weight must be finite and >= 0",
+                ));
+            }
+        }
+        for (i, &w) in d.integral_weights.iter().flatten().enumerate() {
+            if !(w.is_finite() && w >= 0.0) {
+                return Err(damaged_invalid(
+                    format!("integral_weights[{i}]"),
+                    w,
+                    "an LQR weight must be finite and >= 0",
+                ));
+            }
+        }
+        for (i, &w) in d.virtual_weights.iter().flatten().enumerate() {
+            if !(w.is_finite() && w > 0.0) {
+                return Err(damaged_invalid(
+                    format!("virtual_weights[{i}]"),
+                    w,
+                    "an LQR input weight must be finite and > 0",
+                ));
+            }
+        }
+        for (i, &w) in d.effector_weights.iter().flatten().enumerate() {
+            if !(w.is_finite() && w > 0.0) {
+                return Err(damaged_invalid(
+                    format!("effector_weights[{i}]"),
+                    w,
+                    "an allocator weight must be finite and > 0",
+                ));
+            }
+        }
+        let mut own = spec.clone();
+        if let Some(w) = d.integral_weights {
+            own.integral_weights = w;
+        }
+        if let Some(w) = d.virtual_weights {
+            own.virtual_weights = w;
+        }
+        if let Some(w) = d.effector_weights {
+            own.effector_weights = w;
+        }
+        let q: Vec<f64> = d.q_diag.clone().unwrap_or_else(|| q_diag.to_vec());
+        let refuse = |m: String| FlightError::DamagedDesign(m);
+        let rec = b747_dynamics::recover::recoverability(damaged, speed, altitude, gamma, faults)?;
+        let trim = match (&rec.trim, rec.recoverable) {
+            (Some(t), true) => t.clone(),
+            _ => {
+                return Err(refuse(format!(
+                    "the damaged aircraft with the campaign's faults at V = {speed} m/s, h = {altitude} m: {}",
+                    rec.message.as_deref().unwrap_or("not recoverable")
+                )))
+            }
+        };
+        let point = b747_dynamics::TrimPoint {
+            x: trim.x,
+            u: trim.u,
+            residual: trim.residual,
+            iterations: trim.iterations,
+        };
+        let lin = b747_dynamics::trim::linearize(damaged, &point);
+        let model = lin
+            .to_linear_model(
+                "damaged".into(),
+                "the damaged aircraft at its recovery trim".into(),
+            )
+            .map_err(|e| FlightError::Model(e.to_string()))?;
+        let limits = EffectorLimits::b747(damaged, &trim.u, altitude);
+        let mut eff = [1.0; N_INPUTS];
+        for (i, kind) in faults {
+            if let Some(e) = eff.get_mut(*i) {
+                *e = match kind {
+                    ActuatorFaultKind::LossOfEffectiveness { eps } => 1.0 - eps,
+                    ActuatorFaultKind::Stuck
+                    | ActuatorFaultKind::StuckAt { .. }
+                    | ActuatorFaultKind::HardOver { .. }
+                    | ActuatorFaultKind::Floating
+                    | ActuatorFaultKind::EngineFailure { .. } => 0.0,
+                    _ => 1.0,
+                };
+            }
+        }
+        let design = ServoDesign::design(&model, &q, &own, &limits, dt, &eff).map_err(|e| {
+            refuse(format!(
+                "the LQI on the damaged aircraft's model at its trim: {e}"
+            ))
+        })?;
+        let lagged_of =
+            |k: &Mat<f64>, p: &Mat<f64>, scale: &[f64]| -> Result<Vec<faer::c64>, FlightError> {
+                let pn = Mat::from_fn(N_INPUTS, NV, |j, i| p[(j, i)] / scale[j]);
+                let m = lagged_loop(
+                    |r, c| model.a[(r, c)],
+                    |r, j| model.b[(r, j)],
+                    &eff,
+                    scale,
+                    &pn,
+                    |i, c| k[(i, c)],
+                    &limits.lag,
+                );
+                m.eigenvalues().map_err(|_| {
+                    FlightError::Model("the eigenvalues of the lagged servo loop".into())
+                })
+            };
+        let ev = lagged_of(&design.k, &design.p, &design.scale)?;
+        let lagged = ev.iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max);
+        let mut lagged_eigenvalues: Vec<crate::spectrum::Eigenvalue> = ev
+            .iter()
+            .filter(|z| z.im >= 0.0)
+            .map(|z| crate::spectrum::Eigenvalue { re: z.re, im: z.im })
+            .collect();
+        lagged_eigenvalues.sort_by(|a, b| b.re.total_cmp(&a.re));
+        if lagged.is_nan() || lagged >= 0.0 {
+            let w = lagged_eigenvalues.first().copied();
+            return Err(refuse(format!(
+                "the LQI on the damaged aircraft's model is stable without the effectors' lags (max Re λ = {:.4} 1/s) and not with them (surfaces {} s, engines {} s): max Re λ = {:+.4} 1/s ({:+.4} ± {:.4}i); virtual_weights {:?} set what the regulator asks of the effectors",
+                design.checked_max_real_part,
+                limits.lag[0],
+                limits.lag[input::ENGINE1],
+                lagged,
+                w.map_or(f64::NAN, |e| e.re),
+                w.map_or(f64::NAN, |e| e.im),
+                own.virtual_weights
+            )));
+        }
+        let bv = Mat::from_fn(NV, N_INPUTS, |i, j| intact.b[(VIRTUAL_ROWS[i], j)]);
+        let intact_p = allocator_map(
+            &bv,
+            &intact.scale,
+            &eff,
+            intact.problem.w_u(),
+            &[1.0; NV],
+            intact.gamma,
+        );
+        let intact_lagged = lagged_of(&intact.k, &intact_p, &intact.scale)?
+            .iter()
+            .map(|z| z.re)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let mut inputs: Vec<usize> = faults.iter().map(|(i, _)| *i).collect();
+        inputs.sort_unstable();
+        inputs.dedup();
+        let report = DamagedServoReport {
+            trim_x: trim.x,
+            trim_u: trim.u,
+            open_loop_unstable: rec
+                .stability
+                .as_ref()
+                .map(|s| s.unstable_modes.iter().map(|m| [m.re, m.im]).collect())
+                .unwrap_or_default(),
+            linearization_error: lin.max_relative_error_estimate,
+            max_real_part: design.max_real_part,
+            checked_max_real_part: design.checked_max_real_part,
+            care_residual: design.care_residual,
+            lagged_max_real_part: lagged,
+            lagged_eigenvalues,
+            intact_lagged_max_real_part: intact_lagged,
+            q_diag: q,
+            integral_weights: own.integral_weights,
+            virtual_weights: own.virtual_weights,
+            effector_weights: own.effector_weights,
+        };
+        Ok(Self {
+            design,
+            x_offset: std::array::from_fn(|i| trim.x[i] - x_trim.get(i).copied().unwrap_or(0.0)),
+            u_offset: std::array::from_fn(|j| trim.u[j] - u_trim.get(j).copied().unwrap_or(0.0)),
+            inputs,
+            report,
+        })
+    }
+
+    /// The law of one flight on this design, about the damaged trim.
+    pub fn law(&self, mode: AllocationMode, dt: f64) -> AllocatedLaw {
+        let mut l = self.design.law(mode, dt);
+        l.x_offset = self.x_offset;
+        l.u_offset = self.u_offset;
+        l
+    }
+}
+
+/// The intact design's law until the damage is declared, the damaged design's from then on
+/// ([`ControlLaw`]): the switch is the first isolation, at or after the damage's onset, of
+/// an effector the damage's faults strike; the damaged law takes over with a bumpless
+/// transfer ([`AllocatedLaw::take_over`]) and then hears that isolation as its own.
+pub struct DamageSwitch {
+    intact: AllocatedLaw,
+    damaged: AllocatedLaw,
+    onset: f64,
+    inputs: Vec<usize>,
+    switched_at: Option<f64>,
+}
+
+impl DamageSwitch {
+    /// `intact` until an isolation of one of `inputs` at or after `onset` (s), `damaged`
+    /// from then on.
+    pub fn new(
+        intact: AllocatedLaw,
+        damaged: AllocatedLaw,
+        onset: f64,
+        inputs: Vec<usize>,
+    ) -> Self {
+        Self {
+            intact,
+            damaged,
+            onset,
+            inputs,
+            switched_at: None,
+        }
+    }
+
+    /// When the damaged design took over (none yet).
+    pub fn switched_at(&self) -> Option<f64> {
+        self.switched_at
+    }
+
+    /// The law flying now.
+    pub fn active(&self) -> &AllocatedLaw {
+        if self.switched_at.is_some() {
+            &self.damaged
+        } else {
+            &self.intact
+        }
+    }
+
+    fn active_mut(&mut self) -> &mut AllocatedLaw {
+        if self.switched_at.is_some() {
+            &mut self.damaged
+        } else {
+            &mut self.intact
+        }
+    }
+}
+
+impl ControlLaw for DamageSwitch {
+    fn reset(&mut self) {
+        self.intact.reset();
+        self.damaged.reset();
+        self.switched_at = None;
+    }
+
+    fn isolated(
+        &mut self,
+        t: f64,
+        input: usize,
+        fault: Option<&ActuatorFaultKind>,
+        applied: &[f64],
+    ) {
+        if self.switched_at.is_none() && t >= self.onset && self.inputs.contains(&input) {
+            self.damaged.take_over(&self.intact);
+            self.switched_at = Some(t);
+        }
+        self.active_mut().isolated(t, input, fault, applied);
+    }
+
+    fn command(&mut self, t: f64, x: &[f64], u_prev: &[f64], u: &mut [f64]) -> Result<(), String> {
+        self.active_mut().command(t, x, u_prev, u)
     }
 }
 
@@ -736,7 +1232,7 @@ pub struct AllocatedLaw {
     reference_decay: f64,
     /// Whether the first sample since the reset has set `reference`.
     engaged: bool,
-    observers: Vec<crate::offset::OffsetObserver>,
+    observers: Vec<Option<crate::offset::OffsetObserver>>,
     /// `A` (10 rows) and `B`'s columns (8 of 10), physical units, for the observer.
     a_rows: Vec<[f64; N_STATES]>,
     b_cols: Vec<[f64; N_STATES]>,
@@ -755,6 +1251,14 @@ pub struct AllocatedLaw {
     /// the estimate of a 6 deg rudder hard-over around a limit cycle (0.07..0.41
     /// half-travels against the true 0.25) with the differential thrust.
     u_lagged: [f64; N_INPUTS],
+    /// The design's trim less the flight's (zero for the intact design; the damaged trim's
+    /// states and inputs less the healthy ones for a [`DamagedServo`]): the law regulates
+    /// `x - x_offset` and commands `x_offset`'s inputs `u_offset` plus its own.
+    x_offset: [f64; N_STATES],
+    u_offset: [f64; N_INPUTS],
+    /// Taken over from another design ([`AllocatedLaw::take_over`]): the next sample sets
+    /// the bumpless transfer's offset from this regulator's own demand.
+    transfer_pending: bool,
 }
 
 /// An unattained virtual control above this (rad/s² or m/s², times its `W_v`) is a
@@ -881,34 +1385,88 @@ impl AllocatedLaw {
     /// (stuck and lost ones zero: what they push is constant): `[x; z; u]` with
     /// `τ u̇ = S P_n K [x; z] - u`. NaN when the eigenvalue solve fails.
     fn lagged_max_real_part(&self, pn: &Mat<f64>) -> f64 {
-        const N: usize = NA + N_INPUTS;
-        // G = S P_n K: the command of each effector per augmented state.
-        let g = |j: usize, c: usize| -> f64 {
-            self.scale[j] * (0..NV).map(|i| pn[(j, i)] * self.k[i][c]).sum::<f64>()
-        };
-        let m = Mat::from_fn(N, N, |r, c| {
-            if r < N_STATES {
-                if c < N_STATES {
-                    self.a_rows[r][c]
-                } else if c >= NA {
-                    self.b_cols[c - NA][r] * self.effectiveness[c - NA]
-                } else {
-                    0.0
-                }
-            } else if r < NA {
-                if c == INTEGRATED[r - N_STATES] {
-                    1.0
-                } else {
-                    0.0
-                }
-            } else {
-                let j = r - NA;
-                let tau = self.lag[j].max(1e-6);
-                let own = if c == r { -1.0 / tau } else { 0.0 };
-                own + if c < NA { g(j, c) / tau } else { 0.0 }
-            }
-        });
+        let m = lagged_loop(
+            |r, c| self.a_rows[r][c],
+            |r, j| self.b_cols[j][r],
+            &self.effectiveness,
+            &self.scale,
+            pn,
+            |i, c| self.k[i][c],
+            &self.lag,
+        );
         max_real_part(&m).unwrap_or(f64::NAN)
+    }
+
+    /// Virtual control `i` that the last command gives by the model as it is now.
+    fn given(&self, i: usize) -> f64 {
+        (0..N_INPUTS)
+            .map(|j| match self.stuck[j] {
+                Some(pos) => self.bn[i][j] * pos,
+                None => self.bn[i][j] * self.effectiveness[j] * self.u_n[j],
+            })
+            .sum()
+    }
+
+    /// Takes over the flight from `from` (another design's law of the same flight, at the
+    /// same sample): the integrals, the reference and the effector model (each state as
+    /// `from` has it, a stuck position moved to this design's trim), the last command, and a
+    /// running offset estimate restarted from where it stands; the next sample's demand
+    /// starts at what the last command gives by this design's model and returns to this
+    /// regulator's with `transfer_time`, as at an isolation.
+    pub fn take_over(&mut self, from: &AllocatedLaw) {
+        let du: [f64; N_INPUTS] = std::array::from_fn(|j| self.u_offset[j] - from.u_offset[j]);
+        let dx: [f64; N_STATES] = std::array::from_fn(|i| self.x_offset[i] - from.x_offset[i]);
+        let scale = self.scale.clone();
+        let moved = move |j: usize, n: f64| (n * from.scale[j] - du[j]) / scale[j];
+        self.z = from.z;
+        for ((r, &f), &i) in self
+            .reference
+            .iter_mut()
+            .zip(&from.reference)
+            .zip(&INTEGRATED)
+        {
+            *r = f - dx[i];
+        }
+        self.engaged = from.engaged;
+        self.frozen_samples = from.frozen_samples;
+        self.solves = from.solves;
+        for j in 0..N_INPUTS {
+            self.u_n[j] = moved(j, from.u_n[j]);
+            self.u_prev_n[j] = moved(j, from.u_prev_n[j]);
+            self.u_lagged[j] = from.u_lagged[j] - du[j];
+        }
+        for i in 0..N_STATES {
+            self.x_last[i] = from.x_last[i] - dx[i];
+        }
+        self.allocator.reset();
+        let states = from.allocator.problem().states().to_vec();
+        for (j, state) in states.into_iter().enumerate() {
+            let p = self.allocator.problem();
+            let state = match state {
+                EffectorState::Stuck { position } => EffectorState::Stuck {
+                    position: moved(j, position).clamp(p.u_min()[j], p.u_max()[j]),
+                },
+                s => s,
+            };
+            if let Err(e) = self.allocator.set_state(j, state) {
+                self.error = Some(format!(
+                    "the damaged design's allocator refused effector {j}'s state: {e}"
+                ));
+            }
+        }
+        self.model_changed();
+        self.estimate = None;
+        self.pending = from
+            .estimate
+            .as_ref()
+            .map(|e| (e.input, e.offset()))
+            .or(from.pending)
+            .map(|(j, n)| (j, moved(j, n)));
+        self.bump = [0.0; NV];
+        self.transfer_pending = self.bump_decay > 0.0;
+        if self.error.is_none() {
+            self.error.clone_from(&from.error);
+        }
     }
 
     /// The allocator's `W_v` diagonal now (1 unless an isolation re-weighted it).
@@ -930,7 +1488,7 @@ impl AllocatedLaw {
             *l += s * (u - *l);
         }
         if let Some((j, guess)) = self.pending.take() {
-            if let Some(o) = self.observers.get(j) {
+            if let Some(Some(o)) = self.observers.get(j) {
                 self.estimate = Some(o.start(x, guess));
             }
         } else if let Some(est) = self.estimate.as_mut() {
@@ -997,6 +1555,8 @@ impl ControlLaw for AllocatedLaw {
         self.estimate = None;
         self.pending = None;
         self.u_lagged = [0.0; N_INPUTS];
+        self.v = [0.0; NV];
+        self.transfer_pending = false;
         self.allocator.reset();
         let changed = self.effectiveness != [1.0; N_INPUTS] || self.w_v != [1.0; NV];
         for j in 0..N_INPUTS {
@@ -1045,7 +1605,7 @@ impl ControlLaw for AllocatedLaw {
             | Some(ActuatorFaultKind::HardOver { .. })
             | Some(ActuatorFaultKind::Floating)
             | Some(ActuatorFaultKind::EngineFailure { .. }) => match applied.get(input) {
-                Some(&u) => held(u),
+                Some(&u) => held(u - self.u_offset[input]),
                 None => return,
             },
             _ => return,
@@ -1061,17 +1621,13 @@ impl ControlLaw for AllocatedLaw {
         match self.allocator.set_state(input, state) {
             Ok(()) => {
                 self.model_changed();
-                if self.bump_decay > 0.0 {
+                // Just taken over: the next sample sets the transfer from the new
+                // regulator's demand, by the model as it is then.
+                if self.bump_decay > 0.0 && !self.transfer_pending {
                     // What the last command gives by the new model: the demand starts
                     // there, so the moment the model learns of the fault is not a step.
                     for i in 0..NV {
-                        let given: f64 = (0..N_INPUTS)
-                            .map(|j| match self.stuck[j] {
-                                Some(pos) => self.bn[i][j] * pos,
-                                None => self.bn[i][j] * self.effectiveness[j] * self.u_n[j],
-                            })
-                            .sum();
-                        self.bump[i] += given - self.v[i];
+                        self.bump[i] += self.given(i) - self.v[i];
                     }
                 }
             }
@@ -1094,6 +1650,16 @@ impl ControlLaw for AllocatedLaw {
                 u.len()
             ));
         }
+        // The design's own operating point: deviations from its trim.
+        let mut xs = [0.0; N_STATES];
+        for ((d, x), o) in xs.iter_mut().zip(x).zip(&self.x_offset) {
+            *d = x - o;
+        }
+        let mut up = [0.0; N_INPUTS];
+        for ((d, u), o) in up.iter_mut().zip(u_prev).zip(&self.u_offset) {
+            *d = u - o;
+        }
+        let (x, u_prev) = (&xs[..], &up[..]);
         if self.mode == AllocationMode::Estimated {
             self.track_offset(x, u_prev)?;
         }
@@ -1112,6 +1678,15 @@ impl ControlLaw for AllocatedLaw {
             self.xa[i] -= r;
         }
         self.xa[N_STATES..].copy_from_slice(&self.z);
+        if self.transfer_pending {
+            // Bumpless from another design: the demand starts at what the last command
+            // gives by this design's model.
+            self.transfer_pending = false;
+            for i in 0..NV {
+                let raw: f64 = self.k[i].iter().zip(&self.xa).map(|(k, x)| k * x).sum();
+                self.bump[i] = self.given(i) - raw;
+            }
+        }
         for ((vi, row), b) in self.v.iter_mut().zip(&self.k).zip(&mut self.bump) {
             *vi = row.iter().zip(&self.xa).map(|(k, x)| k * x).sum::<f64>() + *b;
             *b *= self.bump_decay;
@@ -1151,8 +1726,13 @@ impl ControlLaw for AllocatedLaw {
                 .zip(&self.w_v)
                 .any(|(e, w)| w * e.abs() > UNATTAINED_TOLERANCE)
         };
-        for ((u, n), s) in u.iter_mut().zip(&self.u_n).zip(&self.scale) {
-            *u = n * s;
+        for (((u, n), s), o) in u
+            .iter_mut()
+            .zip(&self.u_n)
+            .zip(&self.scale)
+            .zip(&self.u_offset)
+        {
+            *u = n * s + o;
         }
         if saturated {
             self.frozen_samples += 1;

@@ -486,6 +486,10 @@ pub enum FlightError {
     /// `[campaign.damage]` cannot be applied (the key and the number).
     #[error("{0}")]
     Damage(String),
+    /// The servo design on the damaged aircraft (`[campaign.allocated]` with
+    /// `[campaign.damage]`) was refused: why, with the numbers.
+    #[error("campaign.allocated.damaged: {0}")]
+    DamagedDesign(String),
     /// `actuator` names no input of the design model.
     #[error("`{0}` is not an input of the Appendix B model (elevator, aileron, rudder, stabilizer, engine1..4)")]
     UnknownActuator(String),
@@ -713,6 +717,10 @@ pub struct SwitchingFlight {
     damaged: Option<Aircraft>,
     /// The LQI on the allocated loop, with `[campaign.allocated]`.
     pub servo: Option<crate::allocated::ServoDesign>,
+    /// The servo design on the damaged aircraft per fault level, with `[campaign.damage]`
+    /// and a variant that hears of isolations (the same design for levels with the same
+    /// faults).
+    pub damaged_servo: Vec<(f64, std::sync::Arc<crate::allocated::DamagedServo>)>,
     /// `[campaign.sensors] surface_positions`: the effector position sensors of every flight.
     surface: Option<fdi_observer::SurfaceMonitor>,
 }
@@ -737,6 +745,17 @@ pub struct FlightSample<'a> {
 }
 
 impl SwitchingFlight {
+    /// The servo designs on the damaged aircraft, each once (empty without one).
+    pub fn damaged_servo_reports(&self) -> Vec<crate::allocated::DamagedServoReport> {
+        let mut out: Vec<&std::sync::Arc<crate::allocated::DamagedServo>> = Vec::new();
+        for (_, d) in &self.damaged_servo {
+            if !out.iter().any(|o| std::sync::Arc::ptr_eq(o, d)) {
+                out.push(d);
+            }
+        }
+        out.into_iter().map(|d| d.report.clone()).collect()
+    }
+
     /// `[campaign.observer] sensor_isolation`: the residual bank's design figures
     /// (structure matrix, J1, J2, smallest detectable faults), Theorem 1's channels
     /// included; none without the key.
@@ -946,6 +965,52 @@ impl SwitchingFlight {
                 )?)
             }
         };
+        // The design on the damaged aircraft, for the variants that hear of isolations.
+        let damaged_servo = match (&spec.allocated, &servo, &damaged) {
+            (Some(a), Some(intact), Some(ac))
+                if a.damaged.redesign()
+                    && a.allocation
+                        .iter()
+                        .any(|m| *m != crate::allocated::AllocationMode::Passive) =>
+            {
+                let mut designs: Vec<(f64, std::sync::Arc<crate::allocated::DamagedServo>)> =
+                    Vec::new();
+                let mut by_set: Vec<(String, std::sync::Arc<crate::allocated::DamagedServo>)> =
+                    Vec::new();
+                for (level, set) in damage_fault_sets(&spec, &faults, &input_names, actuator_index)?
+                {
+                    if set.is_empty() {
+                        continue;
+                    }
+                    let key = format!("{set:?}");
+                    let d = match by_set.iter().find(|(k, _)| *k == key) {
+                        Some((_, d)) => d.clone(),
+                        None => {
+                            let d = std::sync::Arc::new(crate::allocated::DamagedServo::new(
+                                ac,
+                                &set,
+                                (
+                                    spec.flight.speed,
+                                    spec.flight.altitude,
+                                    spec.flight.gamma_deg * DEG,
+                                ),
+                                &point.x,
+                                &point.u,
+                                &spec.q_diag,
+                                a,
+                                intact,
+                                spec.flight.dt,
+                            )?);
+                            by_set.push((key, d.clone()));
+                            d
+                        }
+                    };
+                    designs.push((level, d));
+                }
+                designs
+            }
+            _ => Vec::new(),
+        };
         let spectra = match &uncertain {
             None => bank_spectra_at_trim(&plant, &bank)?,
             Some(m) => {
@@ -985,6 +1050,7 @@ impl SwitchingFlight {
             recovery,
             damaged,
             servo,
+            damaged_servo,
             surface,
         };
         crate::axes::cells(&flight)?;
@@ -1190,6 +1256,22 @@ impl SwitchingFlight {
         // campaigns keep their fingerprints).
         if let (Some(servo), Some(map)) = (&self.servo, experiment.as_object_mut()) {
             map.insert("servo".into(), serde_json::json!({ "k": rows(&servo.k) }));
+        }
+        // So does the design on the damaged aircraft (absent without one).
+        if let (false, Some(map)) = (self.damaged_servo.is_empty(), experiment.as_object_mut()) {
+            let designs: Vec<serde_json::Value> = self
+                .damaged_servo
+                .iter()
+                .map(|(level, d)| {
+                    serde_json::json!({
+                        "level": level,
+                        "k": rows(&d.design.k),
+                        "x_offset": d.x_offset,
+                        "u_offset": d.u_offset,
+                    })
+                })
+                .collect();
+            map.insert("damaged_servo".into(), serde_json::Value::Array(designs));
         }
         // The calibrated thresholds decide every trial's FDI: part of the experiment (absent
         // without a calibration, so that other campaigns keep their fingerprints).
@@ -1496,6 +1578,7 @@ impl SwitchingFlight {
         // fault), drawn after every other draw of the flight so that campaigns without damage
         // keep their streams.
         let damaged_plant;
+        let mut damage_onset = None;
         let plant: &DeviationPlant<ActuatedB747> = match (&self.damaged, &spec.damage) {
             (Some(ac), Some(d)) => {
                 let mut t = match d.start_time {
@@ -1513,6 +1596,7 @@ impl SwitchingFlight {
                     t = v;
                 }
                 drawn.insert("damage.start_time".to_string(), t);
+                damage_onset = Some(t);
                 damaged_plant = DeviationPlant {
                     plant: self.plant.plant.clone().with_damage(t, ac.clone()),
                     x_trim: self.plant.x_trim.clone(),
@@ -1690,13 +1774,41 @@ impl SwitchingFlight {
                 .and_then(|o| o.active.as_ref())
                 .is_some_and(|(_, compare)| *compare);
         let mut rng_unprobed = compare.then(|| rng.clone());
+        // The variants that hear of isolations switch to the design on the damaged aircraft
+        // when the damage is declared.
+        let damaged_servo = match (servo, damage_onset) {
+            (Some((_, mode)), Some(t)) if mode != crate::allocated::AllocationMode::Passive => self
+                .damaged_servo
+                .iter()
+                .find(|(level, _)| *level == cell.fault)
+                .map(|(_, d)| (d, t)),
+            _ => None,
+        };
         if let (Some((_, mode)), Some(design)) = (servo, &self.servo) {
-            cl = cl.with_law(Box::new(design.law(mode, spec.flight.dt)));
+            let law = design.law(mode, spec.flight.dt);
+            cl = match damaged_servo {
+                Some((d, onset)) => cl.with_law(Box::new(crate::allocated::DamageSwitch::new(
+                    law,
+                    d.law(mode, spec.flight.dt),
+                    onset,
+                    d.inputs.clone(),
+                ))),
+                None => cl.with_law(Box::new(law)),
+            };
         }
         // The trend window is set by the slowest mode of the gain that flies last, at trim,
-        // healthy or with its design fault (the servo's: of its design loop).
+        // healthy or with its design fault (the servo's: of its design loop, and of the
+        // damaged design's loop with the effectors' lags when it may take over).
         let slowest = match (servo, &self.servo) {
-            (Some(_), Some(design)) => Some(design.checked_max_real_part),
+            (Some(_), Some(design)) => Some(damaged_servo.map_or(
+                design.checked_max_real_part,
+                |(d, _)| {
+                    design
+                        .checked_max_real_part
+                        .max(d.report.checked_max_real_part)
+                        .max(d.report.lagged_max_real_part)
+                },
+            )),
             _ => self.spectra.get(switched_to).map(|g| {
                 g.designed_fault_max_real_part
                     .map_or(g.max_real_part, |f| f.max(g.max_real_part))
@@ -1792,6 +1904,66 @@ impl SwitchingFlight {
             peaks,
         ))
     }
+}
+
+/// The faults a flight of each fault level ends with, for the design on the damaged
+/// aircraft: the templates' faults at their final values ([`crate::recovery::faults_at_end`]),
+/// or the shorthand's loss of `actuator`. A template parameter drawn per flight would give
+/// every flight another damaged model: refused, naming it.
+fn damage_fault_sets(
+    spec: &SwitchingCampaignSpec,
+    templates: &[FaultTemplate],
+    input_names: &[String],
+    actuator: usize,
+) -> Result<Vec<(f64, Vec<(usize, ActuatorFaultKind)>)>, FlightError> {
+    let one = [1.0];
+    let levels = if spec.fault_levels.is_empty() {
+        &one[..]
+    } else {
+        &spec.fault_levels[..]
+    };
+    if !spec.has_templates() {
+        return Ok(levels
+            .iter()
+            .map(|&l| {
+                let set = if l > 0.0 {
+                    vec![(actuator, ActuatorFaultKind::LossOfEffectiveness { eps: l })]
+                } else {
+                    Vec::new()
+                };
+                (l, set)
+            })
+            .collect());
+    }
+    for (i, t) in templates.iter().enumerate() {
+        if let Some((k, _)) = t
+            .parameters
+            .iter()
+            .find(|(_, p)| matches!(p, crate::templates::Param::Drawn(_)))
+        {
+            return Err(FlightError::DamagedDesign(format!(
+                "faults[{i}].{k} is drawn per flight: the design on the damaged aircraft needs the faults that come with the damage fixed (give a number, or redesign = false under [campaign.allocated.damaged])"
+            )));
+        }
+    }
+    let mut out = Vec::with_capacity(levels.len());
+    for &level in levels {
+        // Every parameter is a number: the stream draws only onsets, which do not matter.
+        let mut rng = trial_rng(0, 0);
+        let d = crate::templates::draw(
+            templates,
+            &[],
+            spec.level_parameter.as_deref(),
+            level,
+            input_names,
+            spec.flight.fault_time,
+            &mut rng,
+            &BTreeMap::new(),
+        )
+        .map_err(|(path, source)| FlightError::Template { path, source })?;
+        out.push((level, crate::recovery::faults_at_end(&d.faults)));
+    }
+    Ok(out)
 }
 
 /// One declaration per failed input of `faults`, at its first onset plus `delay`.

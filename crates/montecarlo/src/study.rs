@@ -251,6 +251,10 @@ pub struct CampaignReport {
     /// `[campaign.observer] sensor_isolation`: the residual bank's design figures.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub observer_design: Option<fdi_observer::IsolationReport>,
+    /// The servo designs on the damaged aircraft the oracle and estimated variants switch
+    /// to ([`crate::allocated::DamagedServo`]).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub damaged_servo: Vec<crate::allocated::DamagedServoReport>,
     /// The files written, relative to the output directory.
     pub files: Vec<String>,
 }
@@ -795,6 +799,10 @@ impl CampaignReport {
             s.push_str(&g.line());
             s.push('\n');
         }
+        for l in self.damaged_servo.iter().flat_map(|d| d.lines()) {
+            s.push_str(&l);
+            s.push('\n');
+        }
         for f in &self.flights {
             s.push_str(&format!(
                 "flight {}: fault {:.0} %, controller {}, indicator {}\n",
@@ -830,6 +838,7 @@ impl CampaignReport {
         if let Some(line) = crate::spectrum::bank_line(&self.bank) {
             v.push(line);
         }
+        v.extend(self.damaged_servo.iter().flat_map(|d| d.lines()));
         if let Some(levels) = self.summary.as_ref().and_then(|sum| sum.fdi.as_ref()) {
             v.extend(fdi_kind_lines(levels));
         }

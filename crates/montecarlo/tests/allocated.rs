@@ -609,3 +609,223 @@ fn the_reference_prefilter_softens_the_start() {
     assert_eq!(extremes[1].0, Indicator::StableSafe, "{extremes:?}");
     assert!(extremes[1].1 > 0.6 && extremes[1].2 < 1.1, "{extremes:?}");
 }
+
+/// The fin and rudder lost at 10 s (damage preset `vertical_tail_loss`, the rudder's loss
+/// beside it), the servo loop with its three variants; `redesign = false` keeps the intact
+/// design after the damage.
+fn tail_loss(duration: f64, redesign: bool) -> SwitchingFlight {
+    let mut s = spec(
+        "rudder",
+        duration,
+        serde_json::json!([
+            {"input": "rudder", "kind": "loss_of_effectiveness", "eps": 1.0, "start_time": 10.0},
+        ]),
+    );
+    s.damage = Some(
+        serde_json::from_value(serde_json::json!({ "preset": "vertical_tail_loss" }))
+            .expect("the damage parses"),
+    );
+    if !redesign {
+        s.allocated.as_mut().unwrap().damaged.redesign = Some(false);
+    }
+    SwitchingFlight::new(s).expect("the tail-loss flight builds")
+}
+
+/// The committed reference of the design on the damaged aircraft
+/// (`tests/data/damaged_servo.json`): the damaged model, the design's `K` and `P`, the
+/// intact design's, and the eigenvalues numpy gives for both lagged loops
+/// (`tests/data/make_damaged_servo_reference.py`, which assembles the loops itself).
+fn reference() -> serde_json::Value {
+    serde_json::from_str(include_str!("data/damaged_servo.json")).expect("the reference parses")
+}
+
+fn matrix(v: &serde_json::Value) -> Vec<Vec<f64>> {
+    serde_json::from_value(v.clone()).expect("a matrix of rows")
+}
+
+fn rows(m: &faer::Mat<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows())
+        .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
+        .collect()
+}
+
+fn assert_close(what: &str, got: &[Vec<f64>], want: &[Vec<f64>], rel: f64) {
+    let scale = want
+        .iter()
+        .flatten()
+        .fold(0.0f64, |a, b| a.max(b.abs()))
+        .max(f64::MIN_POSITIVE);
+    assert_eq!(got.len(), want.len(), "{what}: rows");
+    for (i, (g, w)) in got.iter().zip(want).enumerate() {
+        assert_eq!(g.len(), w.len(), "{what}: row {i}");
+        for (j, (a, b)) in g.iter().zip(w).enumerate() {
+            assert!(
+                (a - b).abs() <= rel * b.abs() + 1e-9 * scale,
+                "{what}[{i}][{j}] = {a} against {b}"
+            );
+        }
+    }
+}
+
+/// Without the fin the lateral motion diverges open loop (the recoverability's PBH test
+/// finds the Dutch roll at +0.1055 ± 0.26i 1/s, reached by the ailerons and differential
+/// thrust). The design on the damaged aircraft's own model at its trim is verified: the
+/// CARE's loop by a dense eigenvalue solve, and the loop with the effectors' lags (engines
+/// 1.5 s) stable, where the intact design's regulator and allocator on the same damaged
+/// model with the same lags are not. The matrices are the committed reference's to 1e-6,
+/// and both lagged loops' slowest modes are numpy's (`np.linalg.eigvals` of the loop the
+/// script assembles from them) to 1e-6 1/s.
+#[test]
+fn the_design_on_the_damaged_aircraft_holds_the_lagged_loop_the_intact_one_loses() {
+    let f = tail_loss(30.0, true);
+    assert_eq!(f.damaged_servo.len(), 1, "one fault level, one design");
+    let d = &f.damaged_servo[0].1;
+    let r = &d.report;
+    assert_eq!(
+        d.inputs,
+        vec![2],
+        "the rudder's isolation declares the damage"
+    );
+    assert_eq!(r.open_loop_unstable.len(), 1, "{:?}", r.open_loop_unstable);
+    let [re, im] = r.open_loop_unstable[0];
+    assert!(
+        (re - 0.1055).abs() < 5e-4 && (im - 0.26).abs() < 0.01,
+        "{re} {im}"
+    );
+    assert!(r.care_residual < 1e-10, "{}", r.care_residual);
+    assert!(
+        (r.checked_max_real_part - r.max_real_part).abs() < 1e-8,
+        "{r:?}"
+    );
+    assert!(
+        r.checked_max_real_part < 0.0 && r.lagged_max_real_part < 0.0,
+        "{r:?}"
+    );
+    assert!(r.intact_lagged_max_real_part > 0.0, "{r:?}");
+
+    let want = reference();
+    let intact = f.servo.as_ref().unwrap();
+    let model = b747_dynamics::trim::linearize(
+        &b747_dynamics::damage::apply(
+            &b747_dynamics::Aircraft::b747(),
+            &b747_dynamics::damage::vertical_tail_loss(&b747_dynamics::Aircraft::b747()),
+        )
+        .unwrap(),
+        &b747_dynamics::TrimPoint {
+            x: r.trim_x,
+            u: r.trim_u,
+            residual: 0.0,
+            iterations: 0,
+        },
+    );
+    assert_close("A", &rows(&model.a), &matrix(&want["a"]), 1e-6);
+    assert_close("B", &rows(&model.b), &matrix(&want["b"]), 1e-6);
+    assert_close("K", &rows(&d.design.k), &matrix(&want["k"]), 1e-6);
+    assert_close("P", &rows(&d.design.p), &matrix(&want["p"]), 1e-6);
+    assert_close(
+        "K intact",
+        &rows(&intact.k),
+        &matrix(&want["k_intact"]),
+        1e-6,
+    );
+    let numpy = |key: &str| want[key].as_f64().expect("a number");
+    assert!(
+        (r.lagged_max_real_part - numpy("lagged_max_real_part")).abs() < 1e-6,
+        "{} against numpy's {}",
+        r.lagged_max_real_part,
+        numpy("lagged_max_real_part")
+    );
+    assert!(
+        (r.intact_lagged_max_real_part - numpy("intact_lagged_max_real_part")).abs() < 1e-6,
+        "{} against numpy's {}",
+        r.intact_lagged_max_real_part,
+        numpy("intact_lagged_max_real_part")
+    );
+}
+
+/// Writes `tests/data/damaged_servo.json`'s matrices (the script adds numpy's eigenvalues):
+/// `cargo test --release -p montecarlo --test allocated -- --ignored dump_damaged_servo`.
+#[test]
+#[ignore]
+fn dump_damaged_servo() {
+    let f = tail_loss(30.0, true);
+    let d = &f.damaged_servo[0].1;
+    let r = &d.report;
+    let intact = f.servo.as_ref().unwrap();
+    let ac = b747_dynamics::damage::apply(
+        &b747_dynamics::Aircraft::b747(),
+        &b747_dynamics::damage::vertical_tail_loss(&b747_dynamics::Aircraft::b747()),
+    )
+    .unwrap();
+    let model = b747_dynamics::trim::linearize(
+        &ac,
+        &b747_dynamics::TrimPoint {
+            x: r.trim_x,
+            u: r.trim_u,
+            residual: 0.0,
+            iterations: 0,
+        },
+    );
+    let out = serde_json::json!({
+        "a": rows(&model.a),
+        "b": rows(&model.b),
+        "k": rows(&d.design.k),
+        "p": rows(&d.design.p),
+        "scale": d.design.scale,
+        "k_intact": rows(&intact.k),
+        "b_intact": rows(&ftc_core::model::LinearModel::from_toml_str(
+            b747_dynamics::calibration::APPENDIX_B_PHYSICAL_ENGINES_TOML,
+        ).unwrap().b),
+        "scale_intact": intact.scale,
+        "w_u": intact.problem.w_u(),
+        "gamma": intact.problem.gamma(),
+        "effectiveness": [1.0, 1.0, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0],
+        "lag": [0.05, 0.05, 0.05, 0.05, 1.5, 1.5, 1.5, 1.5],
+        "rust_lagged_max_real_part": r.lagged_max_real_part,
+        "rust_intact_lagged_max_real_part": r.intact_lagged_max_real_part,
+    });
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/damaged_servo.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&out).unwrap()).unwrap();
+    println!("wrote {}", path.display());
+}
+
+/// The loss of the vertical tail at 10 s, declared 0.2-1 s later, on one flight of 60 s:
+/// the oracle variant on the damaged aircraft's design holds it (bank within 10 deg,
+/// sideslip within 2 deg after the fault, stable and safe), where with the intact design
+/// the same flight diverges in bank and sideslip.
+#[test]
+fn the_oracle_holds_the_loss_of_the_vertical_tail_on_the_damaged_design() {
+    let peaks = |f: &SwitchingFlight| {
+        let (mut phi, mut beta) = (0.0f64, 0.0f64);
+        let out = f
+            .fly(
+                &Cell::new(1.0, "lqi_oracle"),
+                &mut trial_rng(7, 0),
+                &mut |s| {
+                    if s.t >= 10.0 && s.t <= 60.0 {
+                        phi = phi.max((s.x[6] - f.x_trim[6]).abs() / DEG);
+                        beta = beta.max((s.x[5] - f.x_trim[5]).abs() / DEG);
+                    }
+                },
+            )
+            .unwrap();
+        (out.verdict.indicator, phi, beta)
+    };
+    let (held, phi, beta) = peaks(&tail_loss(60.0, true));
+    assert_eq!(
+        held,
+        Indicator::StableSafe,
+        "bank {phi} deg, sideslip {beta} deg"
+    );
+    assert!(
+        phi < 10.0 && beta < 2.0,
+        "bank {phi} deg, sideslip {beta} deg"
+    );
+    let (lost, phi_i, beta_i) = peaks(&tail_loss(60.0, false));
+    assert_ne!(lost, Indicator::StableSafe);
+    assert!(
+        phi_i > 3.0 * phi && beta_i > 3.0 * beta,
+        "intact design: bank {phi_i} deg, sideslip {beta_i} deg; damaged: {phi}, {beta}"
+    );
+}
