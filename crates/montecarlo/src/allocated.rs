@@ -628,11 +628,20 @@ impl ServoDesign {
             .and_then(|p| p.with_rate_limits(&neg, &rate, dt))
             .map_err(|e| FlightError::Model(format!("the allocator: {e}")))?;
         let observers = if spec.allocation.contains(&AllocationMode::Estimated) {
-            // An effector the design's model already has held or lost (the damaged
-            // aircraft's rudder) pushes nothing the observer could see: it has none.
+            // An effector whose column the design's model does not have (the damaged
+            // aircraft's rudder, its derivatives gone) pushes nothing an observer could
+            // see: it has none. A held one (an engine out) keeps its observer: the
+            // estimated variant's position of it is the observer's.
+            let norm = |j: usize| {
+                (0..N_STATES)
+                    .map(|i| (b[(i, j)] * scale[j]).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+            };
+            let largest = (0..N_INPUTS).map(norm).fold(0.0, f64::max);
             (0..N_INPUTS)
                 .map(|j| {
-                    if effectiveness[j] == 0.0 {
+                    if norm(j) <= 1e-9 * largest {
                         return Ok(None);
                     }
                     crate::offset::OffsetObserver::design(&a, &b, j, scale[j], &spec.estimator, dt)

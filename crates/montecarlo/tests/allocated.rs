@@ -611,9 +611,21 @@ fn the_reference_prefilter_softens_the_start() {
 }
 
 /// The fin and rudder lost at 10 s (damage preset `vertical_tail_loss`, the rudder's loss
-/// beside it), the servo loop with its three variants; `redesign = false` keeps the intact
+/// beside it), the servo loop with its three variants, the damaged design's yaw weight
+/// `recover_vertical_tail_loss_allocated`'s (100); `redesign = false` keeps the intact
 /// design after the damage.
 fn tail_loss(duration: f64, redesign: bool) -> SwitchingFlight {
+    tail_loss_spec(duration, redesign, Some([1.0, 0.1, 100.0, 1.0]))
+        .map(SwitchingFlight::new)
+        .unwrap()
+        .expect("the tail-loss flight builds")
+}
+
+fn tail_loss_spec(
+    duration: f64,
+    redesign: bool,
+    virtual_weights: Option<[f64; 4]>,
+) -> Option<SwitchingCampaignSpec> {
     let mut s = spec(
         "rudder",
         duration,
@@ -625,10 +637,48 @@ fn tail_loss(duration: f64, redesign: bool) -> SwitchingFlight {
         serde_json::from_value(serde_json::json!({ "preset": "vertical_tail_loss" }))
             .expect("the damage parses"),
     );
+    let a = s.allocated.as_mut()?;
     if !redesign {
-        s.allocated.as_mut().unwrap().damaged.redesign = Some(false);
+        a.damaged.redesign = Some(false);
     }
-    SwitchingFlight::new(s).expect("the tail-loss flight builds")
+    a.damaged.virtual_weights = virtual_weights;
+    Some(s)
+}
+
+/// With the intact design's weights the design on the damaged aircraft is stable without
+/// the effectors' lags and not with them: refused, with the numbers.
+#[test]
+fn a_damaged_design_unstable_with_the_lags_is_refused() {
+    let e = SwitchingFlight::new(tail_loss_spec(30.0, true, None).unwrap())
+        .err()
+        .expect("refused");
+    let text = e.to_string();
+    assert!(
+        text.starts_with("campaign.allocated.damaged: the LQI on the damaged aircraft's model is stable without the effectors' lags (max Re λ = -0.0535 1/s) and not with them (surfaces 0.05 s, engines 1.5 s): max Re λ = +0.0216 1/s"),
+        "{text}"
+    );
+    let bad = tail_loss_spec(30.0, true, Some([1.0, 0.1, 0.0, 1.0])).unwrap();
+    assert_eq!(
+        SwitchingFlight::new(bad)
+            .err()
+            .expect("refused")
+            .to_string(),
+        "allocated.damaged.virtual_weights[2] = 0: an LQR input weight must be finite and > 0"
+    );
+    // A fault drawn per flight would give every flight another damaged model.
+    let mut drawn = tail_loss_spec(30.0, true, Some([1.0, 0.1, 100.0, 1.0])).unwrap();
+    drawn.faults = serde_json::from_value(serde_json::json!([
+        {"input": "rudder", "kind": "loss_of_effectiveness", "eps": {"uniform": [0.5, 1.0]}},
+    ]))
+    .unwrap();
+    let text = SwitchingFlight::new(drawn)
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        text.starts_with("campaign.allocated.damaged: faults[0].eps is drawn per flight"),
+        "{text}"
+    );
 }
 
 /// The committed reference of the design on the damaged aircraft
@@ -790,42 +840,45 @@ fn dump_damaged_servo() {
     println!("wrote {}", path.display());
 }
 
-/// The loss of the vertical tail at 10 s, declared 0.2-1 s later, on one flight of 60 s:
-/// the oracle variant on the damaged aircraft's design holds it (bank within 10 deg,
-/// sideslip within 2 deg after the fault, stable and safe), where with the intact design
-/// the same flight diverges in bank and sideslip.
+/// The loss of the vertical tail at 10 s, declared 0.2-1 s later, one flight of 90 s flown
+/// by the oracle variant with and without the switch to the damaged aircraft's design. On
+/// that design it is stable and safe, the bank within 3 deg after the fault and the
+/// sideslip over 40-90 s within 0.01 deg and decaying (its peak over 80-90 s below that over
+/// 40-50 s); on the intact design (`redesign = false`) the same flight is unstable (the
+/// judge flies it on to 360 s), its sideslip oscillation over 40-90 s above 0.05 deg and
+/// growing (its linear loop on the damaged model, with the lags, at +0.0016 1/s).
 #[test]
 fn the_oracle_holds_the_loss_of_the_vertical_tail_on_the_damaged_design() {
-    let peaks = |f: &SwitchingFlight| {
-        let (mut phi, mut beta) = (0.0f64, 0.0f64);
+    let fly_it = |f: &SwitchingFlight| {
+        // Peak |bank| after the fault, and peak |sideslip| per 10 s window.
+        let mut bank = 0.0f64;
+        let mut beta = [0.0f64; 9];
         let out = f
             .fly(
                 &Cell::new(1.0, "lqi_oracle"),
                 &mut trial_rng(7, 0),
                 &mut |s| {
-                    if s.t >= 10.0 && s.t <= 60.0 {
-                        phi = phi.max((s.x[6] - f.x_trim[6]).abs() / DEG);
-                        beta = beta.max((s.x[5] - f.x_trim[5]).abs() / DEG);
+                    if s.t >= 10.0 {
+                        bank = bank.max((s.x[6] - f.x_trim[6]).abs() / DEG);
+                    }
+                    if let Some(b) = beta.get_mut((s.t / 10.0) as usize) {
+                        *b = b.max((s.x[5] - f.x_trim[5]).abs() / DEG);
                     }
                 },
             )
             .unwrap();
-        (out.verdict.indicator, phi, beta)
+        (out.verdict, bank, beta)
     };
-    let (held, phi, beta) = peaks(&tail_loss(60.0, true));
-    assert_eq!(
-        held,
-        Indicator::StableSafe,
-        "bank {phi} deg, sideslip {beta} deg"
-    );
+    let (held, bank, beta) = fly_it(&tail_loss(90.0, true));
+    assert_eq!(held.indicator, Indicator::StableSafe, "{held:?}");
+    assert!(bank < 3.0, "bank {bank} deg");
+    let late = beta[4..].iter().fold(0.0f64, |a, &b| a.max(b));
+    assert!(late < 0.01 && beta[8] < beta[4], "sideslip {beta:?} deg");
+    let (lost, _, beta_i) = fly_it(&tail_loss(90.0, false));
+    assert_eq!(lost.indicator, Indicator::Unstable, "{lost:?}");
+    let low = beta_i[4..].iter().fold(f64::INFINITY, |a, &b| a.min(b));
     assert!(
-        phi < 10.0 && beta < 2.0,
-        "bank {phi} deg, sideslip {beta} deg"
-    );
-    let (lost, phi_i, beta_i) = peaks(&tail_loss(60.0, false));
-    assert_ne!(lost, Indicator::StableSafe);
-    assert!(
-        phi_i > 3.0 * phi && beta_i > 3.0 * beta,
-        "intact design: bank {phi_i} deg, sideslip {beta_i} deg; damaged: {phi}, {beta}"
+        low > 0.05 && beta_i[8] > beta_i[4],
+        "sideslip {beta_i:?} deg"
     );
 }
