@@ -37,6 +37,10 @@
 //!   travel than healthy is weighted down in `W_v` (the roll demand without the aileron).
 //! - Engagement prefilter: the reference for `ψ, h, V` starts where the aircraft is at the
 //!   first sample and returns to trim with `reference_time`.
+//! - Airframe damage (`[campaign.damage]`): the oracle and estimated variants switch, at the
+//!   damage's declaration, to the same design made on the damaged aircraft's own
+//!   linearization at its trim ([`DamagedServo`], [`DamageSwitch`]). Why: the intact model's
+//!   gain does not hold an aircraft whose lateral motion diverges without its fin.
 
 use crate::flight::FlightError;
 use b747_dynamics::{input, state, N_INPUTS, N_STATES};
