@@ -1443,14 +1443,10 @@ impl AllocatedLaw {
         self.engaged = from.engaged;
         self.frozen_samples = from.frozen_samples;
         self.solves = from.solves;
-        for j in 0..N_INPUTS {
-            self.u_n[j] = moved(j, from.u_n[j]);
-            self.u_prev_n[j] = moved(j, from.u_prev_n[j]);
-            self.u_lagged[j] = from.u_lagged[j] - du[j];
-        }
-        for i in 0..N_STATES {
-            self.x_last[i] = from.x_last[i] - dx[i];
-        }
+        self.u_n = std::array::from_fn(|j| moved(j, from.u_n[j]));
+        self.u_prev_n = std::array::from_fn(|j| moved(j, from.u_prev_n[j]));
+        self.u_lagged = std::array::from_fn(|j| from.u_lagged[j] - du[j]);
+        self.x_last = std::array::from_fn(|i| from.x_last[i] - dx[i]);
         self.allocator.reset();
         let states = from.allocator.problem().states().to_vec();
         for (j, state) in states.into_iter().enumerate() {

@@ -1906,6 +1906,9 @@ impl SwitchingFlight {
     }
 }
 
+/// The final condition of each failed input: `(input, fault)`.
+type FaultSet = Vec<(usize, ActuatorFaultKind)>;
+
 /// The faults a flight of each fault level ends with, for the design on the damaged
 /// aircraft: the templates' faults at their final values ([`crate::recovery::faults_at_end`]),
 /// or the shorthand's loss of `actuator`. A template parameter drawn per flight would give
@@ -1915,7 +1918,7 @@ fn damage_fault_sets(
     templates: &[FaultTemplate],
     input_names: &[String],
     actuator: usize,
-) -> Result<Vec<(f64, Vec<(usize, ActuatorFaultKind)>)>, FlightError> {
+) -> Result<Vec<(f64, FaultSet)>, FlightError> {
     let one = [1.0];
     let levels = if spec.fault_levels.is_empty() {
         &one[..]
