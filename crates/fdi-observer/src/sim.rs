@@ -619,6 +619,25 @@ pub struct SimulationOutcome {
 /// Where the loop's detections and isolation verdicts come from. One per loop, so the size
 /// of the observer variant does not matter.
 #[allow(clippy::large_enum_variant)]
+/// A sensor the bank names is excluded from now on: the gains fly on its reconstruction, and
+/// Theorem 1's observer and detector restart from it (what they had pending came from the
+/// faulty reading).
+fn exclude_sensor(
+    v: SensorVerdict,
+    iso: &SensorIsolator,
+    y: &mut [f64],
+    residual: &mut ResidualGenerator,
+    r: &mut [f64],
+    detector: &mut FaultDetector,
+    out: &mut SimulationOutcome,
+) {
+    y[v.output] = iso.estimate(v.output).unwrap_or(y[v.output]);
+    residual.reset();
+    residual.start(y, r);
+    detector.reset();
+    out.sensor_verdicts.push(v);
+}
+
 enum Fdi {
     /// Sensors, Theorem 1 residuals and the threshold logic.
     Observer {
@@ -1172,14 +1191,7 @@ impl<'a> ClosedLoop<'a> {
                     }
                     if let Some(iso) = self.isolator.as_mut() {
                         if let Some(v) = iso.update(t, residual.output_error(), &y) {
-                            // Excluded from now on: the gains fly on the reconstruction, and
-                            // Theorem 1's observer and detector restart from it (what they
-                            // had pending came from the faulty reading).
-                            y[v.output] = iso.estimate(v.output).unwrap_or(y[v.output]);
-                            residual.reset();
-                            residual.start(&y, &mut r);
-                            detector.reset();
-                            out.sensor_verdicts.push(v);
+                            exclude_sensor(v, iso, &mut y, residual, &mut r, detector, &mut out);
                         }
                         y_used_prev.copy_from_slice(&y);
                     }
@@ -1193,11 +1205,9 @@ impl<'a> ClosedLoop<'a> {
                     if let Some(iso) = self.isolator.as_mut() {
                         if !events.verdicts.is_empty() || !waiting.is_empty() {
                             if let Some(v) = iso.name_frozen(t) {
-                                y[v.output] = iso.estimate(v.output).unwrap_or(y[v.output]);
-                                residual.reset();
-                                residual.start(&y, &mut r);
-                                detector.reset();
-                                out.sensor_verdicts.push(v);
+                                exclude_sensor(
+                                    v, iso, &mut y, residual, &mut r, detector, &mut out,
+                                );
                                 y_used_prev.copy_from_slice(&y);
                                 residual.measured_state(&y, &mut x_meas);
                                 frozen_named = true;

@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{thesis_spec, Flights};
+use common::{study, thesis_spec, Flights};
 use montecarlo::campaign::{trial_rng, Cell};
 use montecarlo::flight::{SwitchingCampaignSpec, SwitchingFlight};
 use montecarlo::judge::{DecidingTest, Indicator};
@@ -627,15 +627,7 @@ fn the_reference_prefilter_softens_the_start() {
 #[test]
 #[ignore]
 fn trace_stabilizer_runaway() {
-    let path = format!(
-        "{}/../../configs/studies/recover_stabilizer_runaway_allocated.toml",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let text = std::fs::read_to_string(&path).unwrap();
-    let mut doc: toml::Table = toml::from_str(&text).unwrap();
-    let campaign = doc.remove("campaign").unwrap();
-    let mut spec: SwitchingCampaignSpec = campaign.try_into().unwrap();
-    spec.search = None;
+    let mut spec = study("recover_stabilizer_runaway_allocated");
     if let Ok(w) = std::env::var("TT") {
         spec.allocated.as_mut().unwrap().transfer_time = w.parse().unwrap();
     }
@@ -683,14 +675,7 @@ fn trace_stabilizer_runaway() {
 /// The `[campaign]` of `recover_stabilizer_runaway_allocated.toml`, without its search, with
 /// the stabilizer's allocator weight `stabilizer_weight`.
 fn stabilizer_runaway(stabilizer_weight: f64) -> SwitchingFlight {
-    let path = format!(
-        "{}/../../configs/studies/recover_stabilizer_runaway_allocated.toml",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let text = std::fs::read_to_string(&path).unwrap();
-    let mut doc: toml::Table = toml::from_str(&text).unwrap();
-    let mut spec: SwitchingCampaignSpec = doc.remove("campaign").unwrap().try_into().unwrap();
-    spec.search = None;
+    let mut spec = study("recover_stabilizer_runaway_allocated");
     spec.allocated.as_mut().unwrap().effector_weights[3] = stabilizer_weight;
     SwitchingFlight::new(spec).unwrap()
 }

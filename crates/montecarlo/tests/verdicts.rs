@@ -2,25 +2,12 @@
 //! end until the judge settles it (`judge::Extension`), and the same verdict when the flight
 //! is given three times its duration (docs/montecarlo.md, "Judging").
 
+mod common;
+use common::study;
 use montecarlo::campaign::{trial_rng, Cell};
 use montecarlo::flight::{SwitchingCampaignSpec, SwitchingFlight};
 use montecarlo::judge::{DecidingTest, Indicator, TrialVerdict};
 use std::collections::BTreeMap;
-
-/// The `[campaign]` of a study under `configs/studies/`, without its search.
-fn study(name: &str) -> SwitchingCampaignSpec {
-    let path = format!(
-        "{}/../../configs/studies/{name}.toml",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let text = std::fs::read_to_string(&path).unwrap();
-    let mut doc: toml::Table = toml::from_str(&text).unwrap();
-    let campaign = doc.remove("campaign").unwrap();
-    let mut spec: SwitchingCampaignSpec = campaign.try_into().unwrap();
-    spec.search = None;
-    spec.rare_event = None;
-    spec
-}
 
 /// Flies trial `trial` of `cell`, with `pins`, and at three times the duration.
 fn fly_both(

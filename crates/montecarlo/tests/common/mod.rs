@@ -10,6 +10,22 @@
 
 use montecarlo::flight::SwitchingCampaignSpec;
 
+/// The `[campaign]` of a study under `configs/studies/`, without its search and rare-event
+/// estimate (the tests fly its Monte Carlo cells).
+pub fn study(name: &str) -> SwitchingCampaignSpec {
+    let path = format!(
+        "{}/../../configs/studies/{name}.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut doc: toml::Table = toml::from_str(&text).unwrap();
+    let campaign = doc.remove("campaign").unwrap();
+    let mut spec: SwitchingCampaignSpec = campaign.try_into().unwrap();
+    spec.search = None;
+    spec.rare_event = None;
+    spec
+}
+
 /// Figure 5.7's half-widths of the initial deviations from trim (p q r in rad/s, V in m/s,
 /// alpha beta phi theta psi in rad, h in m).
 pub const FIG5_7_BOX: [f64; 10] = [0.01, 0.01, 0.01, 2.0, 0.01, 0.01, 0.05, 0.01, 0.0, 10.0];
