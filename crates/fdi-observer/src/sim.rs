@@ -616,9 +616,6 @@ pub struct SimulationOutcome {
     pub probes: Vec<Probe>,
 }
 
-/// Where the loop's detections and isolation verdicts come from. One per loop, so the size
-/// of the observer variant does not matter.
-#[allow(clippy::large_enum_variant)]
 /// A sensor the bank names is excluded from now on: the gains fly on its reconstruction, and
 /// Theorem 1's observer and detector restart from it (what they had pending came from the
 /// faulty reading).
@@ -638,6 +635,9 @@ fn exclude_sensor(
     out.sensor_verdicts.push(v);
 }
 
+/// Where the loop's detections and isolation verdicts come from. One per loop, so the size
+/// of the observer variant does not matter.
+#[allow(clippy::large_enum_variant)]
 enum Fdi {
     /// Sensors, Theorem 1 residuals and the threshold logic.
     Observer {
