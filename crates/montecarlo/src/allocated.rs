@@ -887,11 +887,12 @@ impl DamagedServoReport {
         let slowest = self.lagged_eigenvalues.first().copied();
         vec![
             format!(
-                "servo on the damaged aircraft: open loop at its trim unstable {} 1/s; LQI max Re λ = {:.4} 1/s (dense check {:.4}, CARE residual {:.1e}); with the effectors' lags {:.4} 1/s ({:.4} ± {:.4}i)",
+                "servo on the damaged aircraft: open loop at its trim unstable {} 1/s; LQI max Re λ = {:.4} 1/s (dense check {:.4}); with the effectors' lags {:.4} 1/s ({:.4} ± {:.4}i)",
                 if open.is_empty() { "nowhere".to_string() } else { open.join(", ") },
                 self.max_real_part,
+                // The CARE residual is in the JSON only: at rounding level it differs
+                // between arithmetic paths, and the text line is compared across them.
                 self.checked_max_real_part,
-                self.care_residual,
                 self.lagged_max_real_part,
                 slowest.map_or(f64::NAN, |e| e.re),
                 slowest.map_or(f64::NAN, |e| e.im),
