@@ -1,6 +1,6 @@
 //! End-to-end tests of the `ftc` binary: JSON keys, exit codes, and one-line errors.
 
-mod common;
+use crate::common;
 
 use common::{ftc, json, root, stderr_line, write_file};
 

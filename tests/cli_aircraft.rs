@@ -1,6 +1,6 @@
 //! End-to-end tests of `ftc trim`, `ftc linearize` and `ftc envelope` (the nonlinear B747).
 
-mod common;
+use crate::common;
 
 use common::{ftc, json};
 

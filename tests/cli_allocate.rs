@@ -3,7 +3,7 @@
 //! the file's `B`), stays within the bounds, and `ftc check` refuses what `ftc allocate`
 //! refuses with the same line.
 
-mod common;
+use crate::common;
 use common::{ftc, json, stderr_line, write_file};
 
 const MOMENTS: &str = "configs/allocation/b747_moments.toml";

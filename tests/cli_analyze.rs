@@ -3,7 +3,7 @@
 //! `benches/peers/make_robust_reference.py`), and the worst Δ really puts an eigenvalue of
 //! `A + E diag(worst_delta) F` on the imaginary axis.
 
-mod common;
+use crate::common;
 use common::{ftc, json, stderr_line, write_file};
 use std::path::Path;
 

@@ -2,7 +2,7 @@
 //! bytes with one thread, two threads, and three shards run as separate processes and joined
 //! by `ftc merge`; a killed run resumes without losing or redoing a finished trial.
 
-mod common;
+use crate::common;
 
 use common::{fresh_dir, ftc, ftc_with_env};
 use serde_json::Value;

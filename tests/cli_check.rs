@@ -2,7 +2,7 @@
 //! acts on (syntax with line and column, key paths, ranges, names) have exactly this text.
 //! `ftc run` gives the same line, before it computes or writes anything.
 
-mod common;
+use crate::common;
 use common::{ftc, json, root, stderr_line, write_file};
 use std::path::Path;
 

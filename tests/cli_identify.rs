@@ -1,6 +1,6 @@
 //! End-to-end tests of `ftc identify`: Example 2 of the thesis, options, and one-line errors.
 
-mod common;
+use crate::common;
 
 use common::{ftc, json, stderr_line, write_file};
 

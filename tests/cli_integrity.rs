@@ -3,7 +3,7 @@
 //! `--out`, exhaust the machine, panic or mislead. Each reproduces the problem and asserts
 //! the clear refusal, the correct result or the clean verdict that replaces it.
 
-mod common;
+use crate::common;
 use common::{fresh_dir, ftc, run, stderr_line, write_file};
 use std::io::Read;
 use std::process::{Command, Stdio};

@@ -1,7 +1,7 @@
 //! End-to-end tests of `ftc design --method polytopic|reliable|guaranteed-cost`: JSON keys,
 //! exit codes, one-line errors.
 
-mod common;
+use crate::common;
 
 use common::{fresh_dir, ftc, json, root, stderr_line, write_file};
 

@@ -1,6 +1,6 @@
 //! End-to-end tests of `ftc recover FILE` and of `[recoverability]` in `ftc check`.
 
-mod common;
+use crate::common;
 
 use common::{ftc, json, stderr_line, write_file};
 

@@ -2,7 +2,7 @@
 //! directory, and `index.md` and `index.html` show each one's thesis reference, what the
 //! thesis reports beside this run's key numbers, and its plots.
 
-mod common;
+use crate::common;
 use common::{fresh_dir, ftc};
 
 #[test]

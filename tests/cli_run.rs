@@ -1,7 +1,7 @@
 //! End-to-end tests of `ftc run FILE --out DIR`: the thesis scenarios write the documented
 //! files and keys, and a bad scenario fails with one line naming the key.
 
-mod common;
+use crate::common;
 
 use common::{fresh_dir, ftc, root};
 

@@ -14,7 +14,7 @@
 //! robust margin, Theorem 6) run in `doc_commands_that_take_minutes`, an ignored test that
 //! `./run test` runs in release.
 
-mod common;
+use crate::common;
 
 use common::root;
 use std::path::{Path, PathBuf};
@@ -176,7 +176,9 @@ fn line_matches(expected: &str, actual: &str) -> bool {
 }
 
 /// Runs every command of `commands`; returns the failures, each with where the doc has it.
-fn run_all(commands: &[DocCommand], tmp: &Path) -> Vec<String> {
+/// With `cache`, every command reads and writes that calibration store (the heavy commands
+/// read back the calibrations `integrity` flew: the same bits).
+fn run_all(commands: &[DocCommand], tmp: &Path, cache: Option<&Path>) -> Vec<String> {
     let mut failures = vec![];
     let mut ran: std::collections::HashMap<Vec<String>, (bool, String, String)> =
         std::collections::HashMap::new();
@@ -196,11 +198,12 @@ fn run_all(commands: &[DocCommand], tmp: &Path) -> Vec<String> {
         // Two docs that show the same command (the same `--out` too) see one run: ftc is
         // deterministic, and its second run would only write the same files again.
         let (success, status, printed) = ran.entry(args.clone()).or_insert_with(|| {
-            let output = Command::new(env!("CARGO_BIN_EXE_ftc"))
-                .args(&args)
-                .current_dir(root())
-                .output()
-                .expect("run ftc");
+            let mut command = Command::new(env!("CARGO_BIN_EXE_ftc"));
+            command.args(&args).current_dir(root());
+            if let Some(cache) = cache {
+                command.env("FTC_CALIBRATION_CACHE", cache);
+            }
+            let output = command.output().expect("run ftc");
             let printed = format!(
                 "{}{}",
                 String::from_utf8_lossy(&output.stdout),
@@ -243,7 +246,8 @@ fn check(heavy: bool) {
     assert!(!commands.is_empty());
     let tmp = common::fresh_dir("doc-commands", if heavy { "heavy" } else { "light" });
     std::fs::create_dir_all(&tmp).unwrap();
-    let failures = run_all(&commands, &tmp);
+    let cache = heavy.then(common::calibration_cache);
+    let failures = run_all(&commands, &tmp, cache.as_deref());
     let _ = std::fs::remove_dir_all(&tmp);
     assert!(
         failures.is_empty(),

@@ -19,9 +19,9 @@
 //! arithmetic on every path, so its fingerprint and records are compared as usual.
 //!
 //! After an intended change of results, rewrite the snapshots with
-//! `FTC_BLESS=1 cargo test -p ftc --test golden` and say why in the commit.
+//! `FTC_BLESS=1 cargo test -p ftc --test integration golden::` and say why in the commit.
 
-mod common;
+use crate::common;
 
 use common::{fresh_dir, ftc, json, root};
 use serde_json::Value;

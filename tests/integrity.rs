@@ -6,7 +6,7 @@
 //! refusal, with the same line from `check`, `run --dry-run` and `run`, or the correct result.
 //! The campaigns are tiny (2 cells, 1 flight of 6 s each); the property test runs in-process.
 
-mod common;
+use crate::common;
 use common::{fresh_dir, ftc, run, write_file};
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
@@ -515,23 +515,109 @@ fn config_scenarios() -> Vec<PathBuf> {
     out
 }
 
-// Every example under configs/: check and run --dry-run print the same lines.
+// Every example under configs/: check and run --dry-run print the same lines. Both read
+// and write the shared calibration store, so a config's calibration is flown once, by its
+// check (the store's entries give the same bits: `a_stored_calibration_flies_the_records_of_a_flown_one`).
 #[test]
 fn check_and_dry_run_agree_on_every_config() {
     let files = config_scenarios();
     assert!(files.len() > 20, "{files:?}");
-    for f in files {
-        let dir = fresh_dir("ftc-integrity2", "configs");
-        // The two processes are independent: flown side by side, the serial parts of one
-        // (designs, trims) overlap the other's.
-        let (c, d) = std::thread::scope(|s| {
-            let c = s.spawn(|| check(&f));
-            let d = run(&f, &dir, &["--dry-run"]);
-            (c.join().unwrap(), d)
-        });
-        assert_eq!(text(&c), text(&d), "{}", f.display());
-        assert!(c.status.success(), "{}: {}", f.display(), text(&c));
-        assert!(!dir.exists(), "--dry-run created {}", dir.display());
+    let cache = common::calibration_cache();
+    let cache = cache.to_str().unwrap();
+    let env = [("FTC_CALIBRATION_CACHE", cache)];
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    // Two configs at a time: the serial parts of one (designs, trims) overlap the other's.
+    let failures: Vec<String> = std::thread::scope(|s| {
+        let worker = || {
+            let mut failures = vec![];
+            loop {
+                let k = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                let Some(f) = files.get(k) else {
+                    return failures;
+                };
+                let dir = fresh_dir("ftc-integrity2", &format!("configs-{k}"));
+                let file = f.to_str().unwrap();
+                let c = common::ftc_with_env(&["check", file], &env);
+                let out = dir.to_str().unwrap();
+                let d = common::ftc_with_env(&["run", file, "--out", out, "--dry-run"], &env);
+                if text(&c) != text(&d) {
+                    failures.push(format!(
+                        "{}: check and --dry-run differ:\n{}\n---\n{}",
+                        f.display(),
+                        text(&c),
+                        text(&d)
+                    ));
+                } else if !c.status.success() {
+                    failures.push(format!("{}: {}", f.display(), text(&c)));
+                } else if dir.exists() {
+                    failures.push(format!("--dry-run created {}", dir.display()));
+                }
+            }
+        };
+        let a = s.spawn(worker);
+        let mut failures = worker();
+        failures.extend(a.join().unwrap());
+        failures
+    });
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+// A calibration stored by `check` is the one `run` flies with: the same records, byte for
+// byte, as a run that flew it, and one entry in the store for the one calibration.
+#[test]
+fn a_stored_calibration_flies_the_records_of_a_flown_one() {
+    let mut t = include_str!("../configs/studies/fdi_fault_free.toml").to_string();
+    for (from, to) in [
+        ("trials_per_cell = 500", "trials_per_cell = 2"),
+        ("flights = 1000", "flights = 4"),
+        ("duration = 120.0", "duration = 6.0"),
+    ] {
+        assert!(t.contains(from), "{from}");
+        t = t.replacen(from, to, 1);
+    }
+    let file = write_file("ftc-integrity2", "stored_calibration.toml", &t);
+    let file_s = file.to_str().unwrap();
+    let cache = fresh_dir("ftc-integrity2", "stored-calibration-cache");
+    let cache_s = cache.to_str().unwrap();
+    let (flown, stored) = (
+        fresh_dir("ftc-integrity2", "calibration-flown"),
+        fresh_dir("ftc-integrity2", "calibration-stored"),
+    );
+    ok(&run(&file, &flown, &[]));
+    let c = ftc(&["check", file_s, "--calibration-cache", cache_s]);
+    ok(&c);
+    let entries: Vec<_> = std::fs::read_dir(&cache)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+        .collect();
+    assert_eq!(entries.len(), 1, "{entries:?}");
+    assert!(entries[0].starts_with("calibration-"), "{entries:?}");
+    // The environment variable names the same store.
+    let env = [("FTC_CALIBRATION_CACHE", cache_s)];
+    let out = stored.to_str().unwrap();
+    let d = common::ftc_with_env(&["run", file_s, "--out", out, "--dry-run"], &env);
+    assert_eq!(text(&c), text(&d));
+    ok(&common::ftc_with_env(&["run", file_s, "--out", out], &env));
+    let read = |dir: &Path, name: &str| std::fs::read_to_string(dir.join(name)).unwrap();
+    assert!(
+        read(&flown, "trials.jsonl") == read(&stored, "trials.jsonl"),
+        "trials.jsonl differs with the stored calibration"
+    );
+    // The summary, the campaign's wall time aside (the calibration is in it).
+    let record = |dir: &Path| {
+        let mut v: serde_json::Value = serde_json::from_str(&read(dir, "summary.json")).unwrap();
+        v["campaign"]["summary"]
+            .as_object_mut()
+            .unwrap()
+            .remove("seconds");
+        v
+    };
+    let (a, b) = (record(&flown), record(&stored));
+    assert!(a.to_string().contains("peak_ratio_quantile"), "{a}");
+    assert_eq!(a, b);
+    assert_eq!(std::fs::read_dir(&cache).unwrap().count(), 1);
+    for d in [&cache, &flown, &stored] {
+        let _ = std::fs::remove_dir_all(d);
     }
 }
 

@@ -10,6 +10,13 @@ pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
+/// The calibration store the heavy tests share (`--calibration-cache`): every test binary of
+/// one build writes and reads the same one, and ftc reads back only entries of its own
+/// build, so a calibration that `integrity` flew is not flown again by `doc_commands`.
+pub fn calibration_cache() -> PathBuf {
+    PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("ftc-calibration-cache")
+}
+
 /// `ftc ARGS` from the repository root, with extra environment variables.
 pub fn ftc_with_env(args: &[&str], env: &[(&str, &str)]) -> Output {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_ftc"));

@@ -5,7 +5,7 @@
 // The checks index several per-effector arrays by one effector index.
 #![allow(clippy::needless_range_loop)]
 
-mod common;
+use crate::common;
 
 use common::{clarabel_direct_scale, max_diff, random, rng};
 use control_allocation::{

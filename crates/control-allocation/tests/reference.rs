@@ -12,7 +12,7 @@
 // The checks index several per-effector arrays by one effector index.
 #![allow(clippy::needless_range_loop)]
 
-mod common;
+use crate::common;
 
 use common::{clarabel_qp, max_diff, polished, random, rng, Raw};
 use control_allocation::{EffectorState, Limit, Status, WlsAllocator};

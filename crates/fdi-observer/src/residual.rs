@@ -26,7 +26,7 @@
 //! selected channels); faults on unselected inputs leak in as `B_S⁺ B_j f_j` (negligible for
 //! the engines). An optional truncated SVD pseudo-inverse ([`InputInverse::Truncated`]) trades
 //! isolation (`B_S⁺ B_S` becomes a projector) for noise gain. The condition numbers are in the
-//! [`ResidualReport`]; `cargo test -p fdi-observer --test appendix_b` prints and checks them.
+//! [`ResidualReport`]; `cargo test -p fdi-observer --test integration appendix_b::` prints and checks them.
 
 use crate::linalg::{pseudo_inverse, Dense, PseudoInverse, SparseRows};
 use crate::FdiError;

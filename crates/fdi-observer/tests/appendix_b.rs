@@ -2,7 +2,7 @@
 //! (the "Done means" list of issue 6). Reference values: `tests/data/reference.json`,
 //! written by `tests/data/make_reference.py` (scipy), and closed forms named in each test.
 
-mod common;
+use crate::common;
 
 use common::*;
 use fdi_observer::*;

@@ -1,7 +1,7 @@
 //! The same loop through the `Plant` seam (fixed-step RK4, as a nonlinear plant would fly)
 //! and with sensor faults.
 
-mod common;
+use crate::common;
 
 use common::*;
 use fdi_observer::*;

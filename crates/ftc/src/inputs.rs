@@ -69,3 +69,27 @@ pub fn diagonal_weight(
 ) -> Result<Mat<f64>, FtcError> {
     Ok(ftc_core::diagonal_weight(flag, values, n, weight)?)
 }
+
+/// What identifies this build of the program: its version and a hash of its executable's
+/// bytes (64-bit FNV-1a over 8-byte words), so that a calibration stored by another build is
+/// never read back. When the executable cannot be read, the version and the process id: an
+/// identity no other process shares, so nothing is read back.
+pub fn program_identity() -> String {
+    let version = env!("CARGO_PKG_VERSION");
+    let bytes = std::env::current_exe().and_then(std::fs::read);
+    match bytes {
+        Ok(bytes) => {
+            let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+            let mut words = bytes.chunks_exact(8);
+            for w in &mut words {
+                let w = u64::from_le_bytes([w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7]]);
+                h = (h ^ w).wrapping_mul(0x0000_0100_0000_01b3);
+            }
+            for &b in words.remainder() {
+                h = (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
+            }
+            format!("ftc {version} {h:016x} ({} bytes)", bytes.len())
+        }
+        Err(_) => format!("ftc {version} unidentified process {}", std::process::id()),
+    }
+}

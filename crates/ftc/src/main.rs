@@ -16,6 +16,12 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Keep the peaks of calibration flights (`[campaign.observer] calibrate`) in DIR and
+    /// fly each calibration once: a check then a run, or studies that differ only in their
+    /// faults, read the first one's back (the same bits; entries of another build of ftc
+    /// are not used). Also set by the FTC_CALIBRATION_CACHE environment variable.
+    #[arg(long, global = true, value_name = "DIR")]
+    calibration_cache: Option<PathBuf>,
 }
 
 #[derive(Subcommand)]
@@ -278,6 +284,19 @@ fn design_method(name: &str) -> Result<DesignMethod, String> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    let cache = cli
+        .calibration_cache
+        .clone()
+        .or_else(|| std::env::var_os("FTC_CALIBRATION_CACHE").map(PathBuf::from))
+        .filter(|d| !d.as_os_str().is_empty());
+    if let Some(dir) = cache {
+        montecarlo::calibration_store::use_store(Some(
+            montecarlo::calibration_store::CalibrationStore::identified_by(
+                dir,
+                ftc::inputs::program_identity,
+            ),
+        ));
+    }
     let result = match cli.command {
         Command::Care { file, json } => commands::care(&file).map(|o| render(&o, json)),
         Command::Design(args) => design(args),

@@ -2,7 +2,7 @@
 //! `tests/data/make_lft_reference.py` (python-control's `evalfr` for Example 1; numpy for
 //! the LFT formulas, the star product, and the Appendix B model read with `tomllib`).
 
-mod common;
+use crate::common;
 
 use faer::{c64, Mat};
 use ftc_core::LinearModel;

@@ -4,7 +4,7 @@
 //! one-parameter k*, a dense grid of ray directions for two and three parameters, a dense
 //! frequency grid plus bounded minimization for the H∞ norm).
 
-mod common;
+use crate::common;
 
 use faer::{mat, Mat};
 use lft_uncertainty::robust::{bialternate_sum, spectral_abscissa};

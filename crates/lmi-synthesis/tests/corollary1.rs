@@ -1,6 +1,6 @@
 //! Corollary 1 (LMI (4.20)) on a polytope of B747 state matrices, and its input checks.
 
-mod common;
+use crate::common;
 
 use common::{b747, identity};
 use faer::linalg::solvers::DenseSolveCore;

@@ -1,7 +1,7 @@
 //! The design front end on its own: one request type for every method, reports that name
 //! the signals, and errors that say what to change.
 
-mod common;
+use crate::common;
 
 use common::b747;
 use lmi_synthesis::designs::{design, DesignError, DesignMethod, DesignReport, DesignRequest};

@@ -7,7 +7,7 @@
 //! max-margin problem built here (same scaling and objective as the crate's designs) has
 //! t* ≈ 0, while Theorem 5 on the same data has t* ≈ 4e-8 (`theorem5_b747.rs`).
 
-mod common;
+use crate::common;
 
 use common::{b747, identity};
 use faer::{Mat, Side};

@@ -2,7 +2,7 @@
 //! errors of bad input. Reference margins from `benches/peers/make_lmi_reference.py`
 //! (cvxpy + Clarabel on the LMIs as printed).
 
-mod common;
+use crate::common;
 
 use common::{b747, identity, reference};
 use ftc_core::{ActuatorFault, FaultError};

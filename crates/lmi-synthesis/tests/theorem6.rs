@@ -2,7 +2,7 @@
 //! by integrating `xdot = A_cl x`, `Jdot = x'(Q + K'RK)x` (classical RK4) for several faults
 //! and Δ samples, independently of the solver and of the Lyapunov check in the design.
 
-mod common;
+use crate::common;
 
 use common::{b747, identity};
 use faer::Mat;

@@ -175,7 +175,7 @@ fn default_integral_weights() -> [f64; 3] {
 /// thrust, the ailerons' adverse yaw) is a fraction of the rudder's; with weight 1 a rudder
 /// stuck at 10 deg drives the oracle loop into a 10 s limit cycle with engines 3 and 4 at
 /// idle and engine 1 at full thrust, with 10 the same flight settles
-/// (`cargo test --release --workspace --test allocated -- --ignored explore --nocapture`,
+/// (`cargo test --release --workspace --test integration -- --ignored explore --nocapture`,
 /// with `VW=1,1,1,1` for the other).
 ///
 /// Why the pitch weight is 0.1: a stiffer pitch loop holds the attitude through the seconds

@@ -1109,15 +1109,32 @@ impl SwitchingFlight {
     /// `calibrate`): the bank's nominal gain's flights, and the servo loop's when the
     /// campaign flies it.
     pub(crate) fn calibration_peaks(&self) -> Result<Option<CalibrationPeaks>, FlightError> {
+        self.calibration_peaks_in(crate::calibration_store::store().as_ref())
+    }
+
+    /// [`SwitchingFlight::calibration_peaks`] read from `store` when it has these very
+    /// flights (the same bits, `crate::calibration_store`), else flown and written to it.
+    pub(crate) fn calibration_peaks_in(
+        &self,
+        store: Option<&crate::calibration_store::CalibrationStore>,
+    ) -> Result<Option<CalibrationPeaks>, FlightError> {
         let Some(cal) = self.checked_calibration()? else {
             return Ok(None);
         };
+        let stored = store.and_then(|store| Some((store, Self::calibration_key(&self.spec)?)));
+        if let Some(peaks) = stored.as_ref().and_then(|(store, key)| store.load(key)) {
+            return Ok(Some(peaks));
+        }
         let bank = self.fault_free_peaks(&self.bank[0].name, cal.flights)?;
         let servo = match self.servo_calibration_controller() {
             Some(name) => Some(self.fault_free_peaks(name, cal.flights)?),
             None => None,
         };
-        Ok(Some(CalibrationPeaks { bank, servo }))
+        let peaks = CalibrationPeaks { bank, servo };
+        if let Some((store, key)) = &stored {
+            store.save(key, &peaks);
+        }
+        Ok(Some(peaks))
     }
 
     /// The servo variant the servo loop's calibration flies: the first of

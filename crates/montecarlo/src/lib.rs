@@ -34,6 +34,8 @@
 //!   eight effectors by `control_allocation`'s WLS, passive, told the fault (oracle), or
 //!   told which effector failed with its offset estimated (estimated, [`offset`]).
 //! - [`offset`]: the augmented-state observer of the offset a failed effector pushes with.
+//! - [`calibration_store`]: calibration flights' peaks kept on disk, so that a check and a
+//!   run, or studies that differ only in their faults, fly each calibration once.
 //! - [`axes`]: campaigns over any flight: grid axes and per-flight random parameters by key
 //!   path into `[campaign]`.
 //! - [`flight`]: the switching flights of Section 5.5.1 on the nonlinear B747, each trial
@@ -86,6 +88,7 @@
 
 pub mod allocated;
 pub mod axes;
+pub mod calibration_store;
 pub mod campaign;
 pub mod flight;
 pub mod judge;

@@ -3,7 +3,7 @@
 //! the integrators hold, and a stuck rudder the oracle allocator holds. `explore` (ignored)
 //! prints the flights of both variants and the nominal gain for seven faults.
 
-mod common;
+use crate::common;
 
 use common::{study, thesis_spec, Flights};
 use montecarlo::campaign::{trial_rng, Cell};
@@ -919,7 +919,7 @@ fn the_design_on_the_damaged_aircraft_holds_the_lagged_loop_the_intact_one_loses
 }
 
 /// Writes `tests/data/damaged_servo.json`'s matrices (the script adds numpy's eigenvalues):
-/// `cargo test --release -p montecarlo --test allocated -- --ignored dump_damaged_servo`.
+/// `cargo test --release -p montecarlo --test integration -- --ignored dump_damaged_servo`.
 #[test]
 #[ignore]
 fn dump_damaged_servo() {

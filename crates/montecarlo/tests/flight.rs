@@ -2,7 +2,7 @@
 //! loop, the draws follow the spec, a trial is a function of its stream, and the raw
 //! Appendix B weights Q = R = I do diverge on the nonlinear aircraft (docs/montecarlo.md).
 
-mod common;
+use crate::common;
 
 use common::{thesis_spec, Flights};
 use montecarlo::campaign::{trial_rng, Cell};

@@ -2,7 +2,7 @@
 //! reduced campaign of the nonlinear B747 that has flights of every class, and each cell
 //! reports its worst margin and the trial that has it.
 
-mod common;
+use crate::common;
 
 use common::{thesis_spec, Flights};
 use montecarlo::campaign::{run_campaign, Shard, TrialRecord};

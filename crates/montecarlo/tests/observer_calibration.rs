@@ -4,7 +4,7 @@
 //! alarms when flown again; a group isolation switches to the group's Theorem 3 gain; the
 //! sensor bank's `hold` is part of the plan and checked.
 
-mod common;
+use crate::common;
 
 use common::{thesis_spec, Flights};
 use montecarlo::campaign::{trial_rng, Cell};

@@ -4,9 +4,9 @@
 //! (`SCALE` times Figure 5.7's box) until a few percent of the flights dip below 0 g.
 //!
 //! Heavy (thousands of 120 s flights of the nonlinear B747):
-//! `cargo test --release -p montecarlo --test rare_event -- --ignored` (`./run test` runs it).
+//! `cargo test --release -p montecarlo --test integration rare_event:: -- --ignored` (`./run test` runs it).
 
-mod common;
+use crate::common;
 
 use common::{thesis_spec, Flights, FIG5_7_BOX};
 use montecarlo::campaign::{run_campaign, Shard};

@@ -2,7 +2,7 @@
 //! Appendix B's all-scalar Δ1 (25) and Δ2 (9) is a drawn value in `[-1, 1]`, a flight with
 //! every drawn value pinned is the same flight on any stream, and a search moves the δ's.
 
-mod common;
+use crate::common;
 
 use common::{thesis_spec, Flights};
 use montecarlo::campaign::{trial_rng, Cell};

@@ -3,7 +3,7 @@
 //! `b747_dynamics::linearize` (instantaneous actuators) closed with the same gains: the
 //! actuators are fast, so the slow modes agree.
 
-mod common;
+use crate::common;
 
 use b747_dynamics::{linearize, trim, Aircraft, TrimRequest};
 use common::{thesis_spec, Flights};

@@ -1,7 +1,7 @@
 //! Campaigns that fly the fault library: templates with drawn parameters, every value in the
 //! record, the same bytes for one and two threads, and typed refusals with the key path.
 
-mod common;
+use crate::common;
 
 use common::{thesis_spec, Flights};
 use montecarlo::campaign::{run_campaign, trial_rng, Cell, Shard};

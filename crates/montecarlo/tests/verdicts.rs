@@ -2,7 +2,7 @@
 //! end until the judge settles it (`judge::Extension`), and the same verdict when the flight
 //! is given three times its duration (docs/montecarlo.md, "Judging").
 
-mod common;
+use crate::common;
 use common::study;
 use montecarlo::campaign::{trial_rng, Cell};
 use montecarlo::flight::{SwitchingCampaignSpec, SwitchingFlight};
@@ -157,7 +157,7 @@ fn campaign_of(path: &str) -> Option<SwitchingCampaignSpec> {
 /// For every study under `configs/studies/` and Figures 5.7 and 5.8: `per_file` trials spread
 /// over the plan, each flown as planned and with three times its duration, give the same
 /// class. Run in release:
-/// `cargo test --release -p montecarlo --test verdicts -- --ignored`
+/// `cargo test --release -p montecarlo --test integration verdicts:: -- --ignored`
 /// (`VERDICT_SAMPLE=n` sets the trials per file, default 6).
 #[test]
 #[ignore = "heavy: about 200 flights of up to 1440 s, minutes in release"]

@@ -3,7 +3,7 @@
 Reads tests/data/damaged_servo.json (the damaged aircraft's linearization A, B at its trim,
 the damaged design's K and P, the intact design's K, the intact design model's B, the
 allocator's units, weights and gamma, the effectors' lags; written by
-`cargo test --release -p montecarlo --test allocated -- --ignored dump_damaged_servo`),
+`cargo test --release -p montecarlo --test integration -- --ignored dump_damaged_servo`),
 assembles each loop with the effectors' first-order lags here, states [x; z; u]:
 
     x' = A x + B E u,   z' = (psi, h, V) of x,   tau u' = S P_n K [x; z] - u,

@@ -1,0 +1,11 @@
+//! The fdi-observer crate's integration tests: one module per file, all in one test binary
+//! (`cargo test --release -p fdi-observer --test integration`; a module's tests by its name as a filter).
+
+mod common;
+mod active;
+mod appendix_b;
+mod group_switch;
+mod isolation;
+mod plants_and_sensors;
+mod simulation;
+mod surface_sensors;
