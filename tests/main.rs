@@ -2,7 +2,6 @@
 //! in one test binary (`cargo test --release -p ftc --test integration`; a module's tests by
 //! its name as a filter, e.g. `integrity::`).
 
-mod common;
 mod cli;
 mod cli_aircraft;
 mod cli_allocate;
@@ -15,6 +14,7 @@ mod cli_lmi;
 mod cli_recover;
 mod cli_reproduce;
 mod cli_run;
+mod common;
 mod doc_commands;
 mod golden;
 mod integrity;

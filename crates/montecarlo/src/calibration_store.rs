@@ -165,9 +165,12 @@ pub fn store() -> Option<CalibrationStore> {
 
 /// FNV-1a over the parts, as 64 bits.
 fn fnv1a(parts: &[&[u8]]) -> u64 {
-    parts.iter().flat_map(|p| p.iter()).fold(0xcbf2_9ce4_8422_2325, |h, &b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-    })
+    parts
+        .iter()
+        .flat_map(|p| p.iter())
+        .fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+            (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+        })
 }
 
 /// The checksum of an entry's contents, every peak by its bits.
@@ -287,7 +290,11 @@ mod tests {
         let key = crate::flight::SwitchingFlight::calibration_key(&flight.spec).unwrap();
         let flown = flight.calibration_peaks_in(None).unwrap().unwrap();
         assert_eq!(flown.bank.len(), 3);
-        assert!(flown.bank.iter().flatten().all(|&p| p > 0.0), "{:?}", flown.bank);
+        assert!(
+            flown.bank.iter().flatten().all(|&p| p > 0.0),
+            "{:?}",
+            flown.bank
+        );
         let s = store("flight", "build-a");
         // Cold: flown (the same bits as without a store) and written.
         let cold = flight.calibration_peaks_in(Some(&s)).unwrap().unwrap();
@@ -296,7 +303,11 @@ mod tests {
         // Warm: what the store holds, not what flying would give. Peaks twice those flown,
         // stored under the key, come back as they are, and scale the thresholds twice as much.
         let doubled = CalibrationPeaks {
-            bank: flown.bank.iter().map(|r| r.iter().map(|p| 2.0 * p).collect()).collect(),
+            bank: flown
+                .bank
+                .iter()
+                .map(|r| r.iter().map(|p| 2.0 * p).collect())
+                .collect(),
             servo: None,
         };
         s.save(&key, &doubled);
@@ -304,7 +315,12 @@ mod tests {
         assert_eq!(warm.bank, doubled.bank);
         let factors = |peaks: &CalibrationPeaks| -> Vec<f64> {
             let c = calibrated_flight().with_calibration(peaks).unwrap();
-            c.calibration.unwrap().channels.iter().map(|c| c.factor).collect()
+            c.calibration
+                .unwrap()
+                .channels
+                .iter()
+                .map(|c| c.factor)
+                .collect()
         };
         let (f1, f2) = (factors(&flown), factors(&warm));
         assert_eq!(f1.len(), 2);

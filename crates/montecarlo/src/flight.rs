@@ -1237,6 +1237,34 @@ impl SwitchingFlight {
             .map(|i| (self.bank.len() + i, a.allocation[i]))
     }
 
+    /// The same flights `factor` times as long: the trim, the bank, the observer and its
+    /// calibrated thresholds as they are, every grid combination's `flight.duration`
+    /// multiplied by `factor` (checked as a spec's is). For asking whether a verdict depends
+    /// on how long a flight is flown, with nothing else changed (a spec with a longer
+    /// duration would also calibrate its thresholds on longer flights).
+    pub fn flown_longer(mut self, factor: f64) -> Result<Self, FlightError> {
+        fn lengthen(spec: &mut SwitchingCampaignSpec, factor: f64) -> Result<(), FlightError> {
+            spec.flight.duration *= factor;
+            check_spec(spec)
+        }
+        if !(factor.is_finite() && factor >= 1.0) {
+            return Err(FlightError::Invalid {
+                what: "flown_longer factor".into(),
+                value: factor,
+                reason: "must be finite and >= 1",
+            });
+        }
+        lengthen(&mut self.spec, factor)?;
+        if let Some(grid) = self.grid.as_mut() {
+            for f in &mut grid.flights {
+                lengthen(&mut f.spec, factor)?;
+            }
+            grid.spec.flight.duration *= factor;
+            estimate_work(&grid.spec)?;
+        }
+        Ok(self)
+    }
+
     /// The model the bank was designed on.
     pub fn design_model(&self) -> DesignModel {
         self.spec

@@ -1,10 +1,10 @@
 //! The montecarlo crate's integration tests: one module per file, all in one test binary.
 //! `cargo test --release -p montecarlo --test integration verdicts::` runs one file's tests.
 
-mod common;
 mod allocated;
 mod axes;
 mod campaign;
+mod common;
 mod flight;
 mod margin;
 mod observer_calibration;

@@ -269,3 +269,42 @@ fn the_servo_cells_fly_thresholds_calibrated_on_the_servo_loop() {
         .get("servo_observer_calibration")
         .is_none());
 }
+
+/// `flown_longer`: the same bank and calibrated thresholds, flights of the longer length
+/// (what the verdicts test compares against); a factor below 1 is refused with its value.
+#[test]
+fn a_flight_flown_longer_keeps_its_thresholds_and_flies_the_longer_length() {
+    let s = spec(observer(serde_json::json!({
+        "calibrate": { "flights": 3, "quantile": 1.0, "margin": 0.05 }
+    })));
+    let short = SwitchingFlight::new(s.clone()).unwrap();
+    let long = SwitchingFlight::new(s.clone())
+        .unwrap()
+        .flown_longer(2.0)
+        .unwrap();
+    assert_eq!(long.spec.flight.duration, 2.0 * short.spec.flight.duration);
+    assert!(short.calibration.is_some());
+    assert_eq!(long.calibration, short.calibration);
+    let cell = Cell::new(0.0, "nominal");
+    let fly = |f: &SwitchingFlight| {
+        f.fly(&cell, &mut trial_rng(11, 0), &mut |_| {})
+            .unwrap()
+            .verdict
+    };
+    let (v, w) = (fly(&short), fly(&long));
+    assert!(v.decision.length >= s.flight.duration, "{:?}", v.decision);
+    assert!(
+        w.decision.length >= 2.0 * s.flight.duration,
+        "{:?}",
+        w.decision
+    );
+    let e = SwitchingFlight::new(s)
+        .unwrap()
+        .flown_longer(0.5)
+        .err()
+        .unwrap();
+    assert_eq!(
+        e.to_string(),
+        "flown_longer factor = 0.5: must be finite and >= 1"
+    );
+}

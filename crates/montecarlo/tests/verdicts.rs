@@ -147,7 +147,7 @@ fn campaign_of(path: &str) -> Option<SwitchingCampaignSpec> {
     spec.search = None;
     spec.rare_event = None;
     // The judge is under test, not the thresholds: at most 100 calibration flights (the
-    // observer studies calibrate on 1000, which both lengths would fly again).
+    // observer studies calibrate on 1000).
     if let Some(c) = spec.observer.as_mut().and_then(|o| o.calibrate.as_mut()) {
         c.flights = c.flights.min(100);
     }
@@ -180,6 +180,13 @@ fn verdicts_hold_when_every_study_is_flown_three_times_as_long() {
     files.sort();
     files.push("configs/thesis/fig5_7.toml".into());
     files.push("configs/thesis/fig5_8.toml".into());
+    // The second build of a file's flight reads the first one's calibration back from a
+    // store of this test's own (the same bits), instead of flying it again.
+    let store = std::env::temp_dir().join(format!("verdicts-calibration-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&store);
+    montecarlo::calibration_store::use_store(Some(
+        montecarlo::calibration_store::CalibrationStore::new(&store, "the verdicts test"),
+    ));
     // One file a task: the two flights of a file share its setup (designs, calibration),
     // and the files are independent, so both cores fly (each flight is sequential).
     use rayon::prelude::*;
@@ -190,13 +197,14 @@ fn verdicts_hold_when_every_study_is_flown_three_times_as_long() {
             let Some(spec) = campaign_of(path) else {
                 return (flown, same, differ);
             };
-            let mut long = spec.clone();
-            long.flight.duration *= 3.0;
-            let (a, b) = (
-                SwitchingFlight::new(spec.clone()).unwrap(),
-                SwitchingFlight::new(long).unwrap(),
-            );
+            // The long flights keep the short ones' bank and calibrated thresholds: only the
+            // length differs.
+            let a = SwitchingFlight::new(spec.clone()).unwrap();
             let plan = a.plan("sample");
+            let b = SwitchingFlight::new(spec.clone())
+                .unwrap()
+                .flown_longer(3.0)
+                .unwrap();
             let total = plan.total_trials();
             for k in 0..per_file.min(total) {
                 let index = k * total / per_file.min(total);
@@ -226,6 +234,8 @@ fn verdicts_hold_when_every_study_is_flown_three_times_as_long() {
             (flown, same, differ)
         })
         .collect();
+    montecarlo::calibration_store::use_store(None);
+    let _ = std::fs::remove_dir_all(&store);
     let flown: u64 = per_path.iter().map(|p| p.0).sum();
     let same: u64 = per_path.iter().map(|p| p.1).sum();
     let differ: Vec<String> = per_path.into_iter().flat_map(|p| p.2).collect();

@@ -209,7 +209,10 @@ fn riccati_portable_forces_the_portable_path() {
     }
     let exe = std::env::current_exe().unwrap();
     let out = std::process::Command::new(exe)
-        .args(["--exact", "paths::riccati_portable_forces_the_portable_path"])
+        .args([
+            "--exact",
+            "paths::riccati_portable_forces_the_portable_path",
+        ])
         .env(CHILD, "1")
         .env("RICCATI_PORTABLE", "1")
         .output()

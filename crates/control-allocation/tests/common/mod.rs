@@ -1,7 +1,7 @@
 //! What the reference tests share: random problems, the same QP (and LP) solved by Clarabel
 //! from the raw data (not through this crate's reductions), and the KKT conditions.
 
-#![allow(dead_code)]
+#![allow(dead_code, clippy::needless_range_loop)]
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
