@@ -12,7 +12,8 @@
 //!
 //! The long commands (the full Chapter 5 campaigns, the envelope identification, the 38-parameter
 //! robust margin, Theorem 6) run in `doc_commands_that_take_minutes`, an ignored test that
-//! `./run test` runs in release.
+//! `./run test` runs in release; of those, an `ftc run` whose output no doc quotes is planned
+//! with `--dry-run` instead of flown ([`plan_only_the_unquoted_runs`]).
 
 use crate::common;
 
@@ -238,11 +239,54 @@ fn run_all(commands: &[DocCommand], tmp: &Path, cache: Option<&Path>) -> Vec<Str
     failures
 }
 
+/// The heavy `ftc run`s the docs show without output (a `sh` block: nothing to compare)
+/// are planned with `--dry-run`, which reads, checks and plans everything the run would
+/// (the file, its designs, its calibration, the output directory) and flies nothing: the
+/// docs cannot go stale, and the suite does not fly a 6050-flight campaign whose result no
+/// test reads. A run whose output another doc quotes, whose `--out` a later command reads
+/// (`ftc merge`), or that is one shard of several, is flown in full.
+fn plan_only_the_unquoted_runs(commands: &mut [DocCommand]) {
+    for k in 0..commands.len() {
+        let c = &commands[k];
+        if !c.expected.is_empty()
+            || c.args.first().map(String::as_str) != Some("run")
+            || c.args.iter().any(|a| a == "--shard" || a == "--dry-run")
+        {
+            continue;
+        }
+        let Some(out) = c
+            .args
+            .iter()
+            .position(|a| a == "--out")
+            .and_then(|i| c.args.get(i + 1))
+        else {
+            continue;
+        };
+        let quoted = commands
+            .iter()
+            .any(|o| o.args == c.args && !o.expected.is_empty());
+        let read_later = commands[k + 1..]
+            .iter()
+            .filter(|o| o.args != c.args)
+            .any(|o| {
+                o.args
+                    .iter()
+                    .any(|a| a == out || a.starts_with(&format!("{out}/")))
+            });
+        if !quoted && !read_later {
+            commands[k].args.push("--dry-run".into());
+        }
+    }
+}
+
 fn check(heavy: bool) {
-    let commands: Vec<DocCommand> = doc_commands()
+    let mut commands: Vec<DocCommand> = doc_commands()
         .into_iter()
         .filter(|c| HEAVY.iter().any(|h| c.args.iter().any(|a| a.contains(h))) == heavy)
         .collect();
+    if heavy {
+        plan_only_the_unquoted_runs(&mut commands);
+    }
     assert!(!commands.is_empty());
     let tmp = common::fresh_dir("doc-commands", if heavy { "heavy" } else { "light" });
     std::fs::create_dir_all(&tmp).unwrap();
