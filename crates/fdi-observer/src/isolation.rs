@@ -49,7 +49,7 @@
 //! observer in place of the reading. For a kinematic state (`φ = ∫ p + tan θ r`) this is the
 //! kinematics; for a rate, the linear model's moment equation.
 
-use crate::linalg::{Dense, SparseRows};
+use crate::linalg::{Columns, Dense};
 use crate::FdiError;
 use faer::MatRef;
 use serde::Serialize;
@@ -388,12 +388,10 @@ fn left_nullspace(m: &Dense) -> Result<Dense, FdiError> {
 #[derive(Debug, Clone)]
 struct Monitored {
     output: usize,
-    /// `α N' D C⁺`: maps the output error `e = y - C x̂` to the residual vector.
-    map: SparseRows,
+    /// Where this residual's rows start in the bank's stacked maps.
+    offset: usize,
     rows: usize,
     threshold: f64,
-    filtered: Vec<f64>,
-    scratch: Vec<f64>,
     above_since: Option<f64>,
     raised: bool,
     /// The smallest `‖r̄‖ / T` since the episode began.
@@ -413,6 +411,12 @@ struct Monitored {
 #[derive(Debug, Clone)]
 pub struct SensorIsolator {
     monitored: Vec<Monitored>,
+    /// Every monitored residual's `α N' D C⁺` (mapping the output error `e = y - C x̂` to
+    /// the residual vector), stacked in the order of `monitored`: one product a sample.
+    maps: Columns,
+    /// The stacked residuals of the last sample, before the filters, and filtered.
+    raw: Vec<f64>,
+    filtered: Vec<f64>,
     /// Per monitored sensor, the structure column over the monitored residuals.
     columns: Vec<Vec<bool>>,
     /// Per monitored sensor, which monitored residuals see it at steady state.
@@ -425,7 +429,12 @@ pub struct SensorIsolator {
     /// `‖R‖∞ / T` of a sensor residual that sees it.
     discrepancy_scale: Vec<f64>,
     a: Dense,
-    b: Dense,
+    /// Per monitored sensor `s`, the row `[A_s with A_ss = 0, B_s]` that forces its
+    /// reconstruction from the other readings and the inputs `[y; u]`.
+    recon_forcing: Columns,
+    /// `[y; u]` of the step being reconstructed, and the forcings it gives.
+    recon_input: Vec<f64>,
+    forcing: Vec<f64>,
     /// `e^{A_ii h}` and `(e^{A_ii h} - 1) / A_ii` (or `h`) per monitored sensor.
     recon_step: Vec<(f64, f64)>,
     a_filter: f64,
@@ -435,8 +444,29 @@ pub struct SensorIsolator {
     episode_start: Option<f64>,
     verdict: Option<SensorVerdict>,
     report: IsolationReport,
-    x_meas: Vec<f64>,
 }
+
+/// Entries below [`ROUNDING`] times their row's largest set to zero. A residual that
+/// decouples every input is exactly zero on the state equations the inputs span (on the
+/// aircraft, the six dynamic rows); the SVD's basis carries rounding there (1e-33 to 3e-16
+/// of the row's largest entry on the campaigns' model), which the per-sample product need
+/// not read. The design figures are computed from the basis as it came.
+fn without_rounding(m: &Dense) -> Dense {
+    let largest: Vec<f64> = (0..m.rows)
+        .map(|i| (0..m.cols).map(|j| m.at(i, j).abs()).fold(0.0, f64::max))
+        .collect();
+    Dense::from_fn(m.rows, m.cols, |i, j| {
+        let v = m.at(i, j);
+        if v.abs() <= ROUNDING * largest[i] {
+            0.0
+        } else {
+            v
+        }
+    })
+}
+
+/// What [`without_rounding`] drops, relative to the row's largest entry.
+const ROUNDING: f64 = 1e-12;
 
 /// The row scaling `D` of the equation error: each row divided by its largest `|A_ij|`.
 fn row_scaling(a: &Dense) -> Vec<f64> {
@@ -627,6 +657,7 @@ impl SensorIsolator {
             .collect();
         let mut monitored = Vec::new();
         let mut maps = Vec::new();
+        let mut stacked = Dense::zeros(0, n);
         for (k, &s) in design.sensors.iter().enumerate() {
             let mut cols: Vec<Vec<f64>> = unit_columns.clone();
             cols.push((0..n).map(|i| if i == s { 1.0 } else { 0.0 }).collect());
@@ -671,11 +702,9 @@ impl SensorIsolator {
             ));
             monitored.push(Monitored {
                 output: s,
-                map: nd.scaled(alpha).sparse_rows(),
+                offset: stacked.rows,
                 rows: nd.rows,
                 threshold: design.thresholds[k],
-                filtered: vec![0.0; nd.rows],
-                scratch: vec![0.0; nd.rows],
                 above_since: None,
                 raised: false,
                 episode_ratio: f64::INFINITY,
@@ -685,8 +714,17 @@ impl SensorIsolator {
                 flat_since: 0.0,
                 estimate: 0.0,
             });
+            stacked = stacked.stacked(&without_rounding(&nd.scaled(alpha)));
             maps.push(nd);
         }
+        let recon_forcing = Dense::from_fn(design.sensors.len(), n + b_d.cols, |k, j| {
+            let s = design.sensors[k];
+            match j {
+                _ if j == s => 0.0,
+                _ if j < n => a_d.at(s, j),
+                _ => b_d.at(s, j - n),
+            }
+        });
         let first_sensor_residual = theorem1_rows.len();
         let columns = design
             .sensors
@@ -773,13 +811,18 @@ impl SensorIsolator {
                 })
                 .collect(),
             monitored,
+            raw: vec![0.0; stacked.rows],
+            filtered: vec![0.0; stacked.rows],
+            maps: stacked.columns(),
             columns,
             steady_columns,
             structure: design.structure,
             frozen: design.frozen,
             stood_down: false,
             a: a_d,
-            b: b_d,
+            recon_input: vec![0.0; recon_forcing.cols],
+            forcing: vec![0.0; recon_forcing.rows],
+            recon_forcing: recon_forcing.columns(),
             recon_step,
             a_filter: if tau > 0.0 { (-h / tau).exp() } else { 0.0 },
             h,
@@ -796,8 +839,14 @@ impl SensorIsolator {
                 alpha,
                 filter_time_constant: tau,
             },
-            x_meas: vec![0.0; n],
         })
+    }
+
+    /// The outputs whose error the per-sample residual product reads (ascending): a bank
+    /// that decouples every input reads only the equations the inputs do not span, once
+    /// the basis's rounding there is dropped.
+    pub fn outputs_read(&self) -> &[usize] {
+        self.maps.used_columns()
     }
 
     /// The design figures.
@@ -825,7 +874,6 @@ impl SensorIsolator {
     /// Back to the state before the first sample.
     pub fn reset(&mut self) {
         for m in &mut self.monitored {
-            m.filtered.iter_mut().for_each(|v| *v = 0.0);
             m.above_since = None;
             m.raised = false;
             m.episode_ratio = f64::INFINITY;
@@ -835,6 +883,7 @@ impl SensorIsolator {
             m.flat_since = 0.0;
             m.estimate = 0.0;
         }
+        self.filtered.iter_mut().for_each(|v| *v = 0.0);
         self.episode_start = None;
         self.verdict = None;
         self.stood_down = false;
@@ -850,20 +899,18 @@ impl SensorIsolator {
     /// Advances each reconstruction over the step that ended at this sample, with `u` held
     /// and the measured state `y` (`C = I`) of the step's start.
     pub fn reconstruct(&mut self, y_start: &[f64], u: &[f64]) {
-        self.x_meas.copy_from_slice(y_start);
-        for (k, m) in self.monitored.iter_mut().enumerate() {
-            let s = m.output;
-            // The forcing of x̂_s' = A_ss x̂_s + (A_s x̃ - A_ss x̃_s) + B_s u, held over the step.
-            let mut forcing = 0.0;
-            for j in 0..self.a.cols {
-                if j != s {
-                    forcing += self.a.at(s, j) * self.x_meas[j];
-                }
-            }
-            for (j, uj) in u.iter().enumerate() {
-                forcing += self.b.at(s, j) * uj;
-            }
-            let (decay, gain) = self.recon_step[k];
+        // The forcing of x̂_s' = A_ss x̂_s + (A_s x̃ - A_ss x̃_s) + B_s u, held over the step.
+        let n = self.a.cols;
+        self.recon_input[..n].copy_from_slice(&y_start[..n]);
+        self.recon_input[n..].copy_from_slice(u);
+        self.recon_forcing
+            .mul_vec(&self.recon_input, &mut self.forcing);
+        for ((m, &(decay, gain)), &forcing) in self
+            .monitored
+            .iter_mut()
+            .zip(&self.recon_step)
+            .zip(&self.forcing)
+        {
             m.estimate = decay * m.estimate + gain * forcing;
         }
     }
@@ -895,11 +942,15 @@ impl SensorIsolator {
                 }
             }
         }
+        self.maps.mul_vec(e, &mut self.raw);
+        // Every residual's filter in one loop over the stacked rows (it vectorizes), then
+        // each residual's norm over its own rows.
+        for (f, r) in self.filtered.iter_mut().zip(&self.raw) {
+            *f = a * *f + (1.0 - a) * r;
+        }
         for m in &mut self.monitored {
-            m.map.mul_vec(e, &mut m.scratch);
             let mut norm2 = 0.0;
-            for (f, r) in m.filtered.iter_mut().zip(&m.scratch) {
-                *f = a * *f + (1.0 - a) * r;
+            for f in &self.filtered[m.offset..m.offset + m.rows] {
                 norm2 += *f * *f;
             }
             let ratio = norm2.sqrt() / m.threshold;

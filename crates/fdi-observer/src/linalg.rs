@@ -80,6 +80,80 @@ impl SparseRows {
     }
 }
 
+/// A matrix stored in blocks of [`Columns::BLOCK`] rows, each block column after column,
+/// without its columns of zeros ([`Dense::columns`]), for the products of the
+/// sensor-isolation bank: all its residual maps multiply the same vector at every sample,
+/// and stacking them lets a block's rows be summed side by side in registers (the compiler
+/// vectorizes the block); the bank's maps read only the four kinematic equations, so most
+/// of their columns are zeros.
+///
+/// Each row still adds its terms one at a time in column order, from `-0.0`, the sum of
+/// [`SparseRows::mul_vec`]: a zero entry, or a column of them, adds an exact zero, so the
+/// product is the same number for finite inputs (up to the sign of an exact zero result).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Columns {
+    rows: usize,
+    cols: usize,
+    /// The columns with a nonzero entry, ascending.
+    used: Vec<usize>,
+    /// Block `b` holds rows `BLOCK b ..`, entry `(BLOCK b + l, used[k])` at
+    /// `data[(b used.len() + k) BLOCK + l]`; the last block is padded with zero rows.
+    data: Vec<f64>,
+}
+
+impl Columns {
+    /// Rows summed side by side.
+    pub const BLOCK: usize = 4;
+
+    /// Number of rows.
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+
+    /// The columns with a nonzero entry, ascending.
+    pub fn used_columns(&self) -> &[usize] {
+        &self.used
+    }
+
+    /// `out = self * x` over the first `rows` entries of `out` (overwrites them).
+    #[inline]
+    pub fn mul_vec(&self, x: &[f64], out: &mut [f64]) {
+        const B: usize = Columns::BLOCK;
+        let out = &mut out[..self.rows];
+        let (columns, _) = self.data.as_chunks::<B>();
+        // Every column used (the observer's `L` and `B`): x is read in order, without the
+        // index.
+        let dense = self.used.len() == self.cols;
+        for (block, out) in columns
+            .chunks_exact(self.used.len().max(1))
+            .zip(out.chunks_mut(B))
+        {
+            let mut acc = [-0.0f64; B];
+            if dense {
+                for (column, &xj) in block.iter().zip(x) {
+                    for l in 0..B {
+                        acc[l] += column[l] * xj;
+                    }
+                }
+            } else {
+                for (column, &j) in block.iter().zip(&self.used) {
+                    let xj = x[j];
+                    for l in 0..B {
+                        acc[l] += column[l] * xj;
+                    }
+                }
+            }
+            // A loop, not `copy_from_slice`: a short slice copy is a call to memcpy.
+            for (o, a) in out.iter_mut().zip(acc) {
+                *o = a;
+            }
+        }
+        if self.used.is_empty() {
+            out.fill(-0.0);
+        }
+    }
+}
+
 impl Dense {
     /// The `rows x cols` zero matrix.
     pub fn zeros(rows: usize, cols: usize) -> Self {
@@ -147,6 +221,40 @@ impl Dense {
         for (i, o) in out.iter_mut().enumerate().take(self.rows) {
             let row = &self.data[i * self.cols..(i + 1) * self.cols];
             *o += row.iter().zip(x).map(|(a, b)| a * b).sum::<f64>();
+        }
+    }
+
+    /// The entries in blocks of rows, column after column, without the columns of zeros,
+    /// for products that sum the rows side by side.
+    pub fn columns(&self) -> Columns {
+        const B: usize = Columns::BLOCK;
+        let used: Vec<usize> = (0..self.cols)
+            .filter(|&j| (0..self.rows).any(|i| self.at(i, j) != 0.0))
+            .collect();
+        let blocks = self.rows.div_ceil(B);
+        let mut data = vec![0.0; blocks * B * used.len()];
+        for i in 0..self.rows {
+            for (k, &j) in used.iter().enumerate() {
+                data[((i / B) * used.len() + k) * B + i % B] = self.at(i, j);
+            }
+        }
+        Columns {
+            rows: self.rows,
+            cols: self.cols,
+            used,
+            data,
+        }
+    }
+
+    /// The rows of `self` and then those of `below` (the same number of columns).
+    pub fn stacked(&self, below: &Dense) -> Dense {
+        debug_assert_eq!(self.cols, below.cols);
+        let mut data = self.data.clone();
+        data.extend_from_slice(&below.data);
+        Dense {
+            rows: self.rows + below.rows,
+            cols: self.cols,
+            data,
         }
     }
 
@@ -560,5 +668,51 @@ mod tests {
         assert_eq!(copied, x);
         // A scaled identity is not a copy.
         assert!(!Dense::identity(3).scaled(2.0).sparse_rows().identity);
+    }
+
+    #[test]
+    fn columns_give_the_sparse_products_bit_for_bit() {
+        // The same mostly-zero matrix as above, with the rows summed side by side; and a
+        // stacked pair, whose product is the two products one after the other.
+        let a = Dense::from_fn(5, 7, |i, j| match (i, j) {
+            (1, _) => 0.0,
+            (3, 4) => -2.5e-9,
+            (3, _) => 0.0,
+            _ if (i + 2 * j) % 3 == 0 => ((i * 7 + j) as f64).sin() * 10f64.powi(j as i32 - 3),
+            _ => 0.0,
+        });
+        let x: Vec<f64> = (0..7).map(|j| (j as f64 * 1.3).cos() * 1e3).collect();
+        let (mut sparse, mut by_columns) = (vec![0.0; 5], vec![f64::NAN; 6]);
+        a.sparse_rows().mul_vec(&x, &mut sparse);
+        a.columns().mul_vec(&x, &mut by_columns);
+        assert_eq!(&by_columns[..5], &sparse[..]);
+        assert!(by_columns[5].is_nan(), "only the matrix's rows are written");
+        assert_eq!(by_columns[3], -2.5e-9 * x[4]);
+        let b = Dense::from_fn(2, 7, |i, j| (i + j) as f64 - 3.0);
+        let stacked = a.stacked(&b);
+        assert_eq!((stacked.rows, stacked.cols), (7, 7));
+        let mut both = vec![0.0; 7];
+        stacked.columns().mul_vec(&x, &mut both);
+        let mut lower = vec![0.0; 2];
+        b.mul_vec(&x, &mut lower);
+        assert_eq!(&both[..5], &sparse[..]);
+        assert_eq!(&both[5..], &lower[..]);
+        assert_eq!(Dense::zeros(0, 3).columns().rows(), 0);
+        // Columns of zeros are not stored, and their entries of x are not read.
+        let c = Dense::from_fn(3, 6, |i, j| if j % 2 == 1 { (i + j) as f64 } else { 0.0 });
+        assert_eq!(c.columns().used_columns(), &[1, 3, 5]);
+        let mut x6 = vec![f64::NAN; 6];
+        for j in [1, 3, 5] {
+            x6[j] = j as f64;
+        }
+        let mut out3 = vec![0.0; 3];
+        c.columns().mul_vec(&x6, &mut out3);
+        assert_eq!(
+            out3,
+            vec![1.0 + 9.0 + 25.0, 2.0 + 12.0 + 30.0, 3.0 + 15.0 + 35.0]
+        );
+        let mut zero = vec![1.0; 2];
+        Dense::zeros(2, 4).columns().mul_vec(&x6, &mut zero);
+        assert_eq!(zero, vec![0.0, 0.0]);
     }
 }

@@ -28,7 +28,7 @@
 //! isolation (`B_S⁺ B_S` becomes a projector) for noise gain. The condition numbers are in the
 //! [`ResidualReport`]; `cargo test -p fdi-observer --test integration appendix_b::` prints and checks them.
 
-use crate::linalg::{pseudo_inverse, Dense, PseudoInverse, SparseRows};
+use crate::linalg::{pseudo_inverse, Columns, Dense, PseudoInverse, SparseRows};
 use crate::FdiError;
 use faer::MatRef;
 use serde::Serialize;
@@ -104,11 +104,11 @@ pub struct ResidualGenerator {
     m: usize,
     c: SparseRows,
     c_pinv: SparseRows,
-    b: SparseRows,
+    b: Columns,
     /// `L = (A + αI) C⁺`, `n x p`.
-    l: SparseRows,
+    l: Columns,
     /// `α B_S⁺ C⁺`, `k x p`: maps `e` to `r`.
-    residual_map: SparseRows,
+    residual_map: Columns,
     /// The sample time of the last step and the step's coefficients `e^{-αh}`, `φ1`, `ψ`
     /// for it: the loop steps with one `h`, so they are computed once.
     step: Option<(f64, [f64; 3])>,
@@ -297,9 +297,9 @@ impl ResidualGenerator {
             m,
             c: c_d.sparse_rows(),
             c_pinv: c_p.matrix.sparse_rows(),
-            b: b_d.sparse_rows(),
-            l: l.sparse_rows(),
-            residual_map: residual_map.sparse_rows(),
+            b: b_d.columns(),
+            l: l.columns(),
+            residual_map: residual_map.columns(),
             step: None,
             report,
             xhat: vec![0.0; n],

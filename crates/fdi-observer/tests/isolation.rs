@@ -168,6 +168,23 @@ fn structure_gains_and_j2_match_scipy() {
 }
 
 #[test]
+fn the_per_sample_product_reads_only_the_kinematic_equations() {
+    // Every input decoupled: the four surfaces and the engines span the six dynamic rows
+    // (p, q, r, V, alpha, beta), so each residual is a combination of the phi, theta, psi
+    // and h equations. The SVD's basis carries rounding on the others; the per-sample
+    // product must not read it.
+    let m = model();
+    let iso = bank(&m, &reference(), 1e-3);
+    let (_, states) = names(&m);
+    let read: Vec<&str> = iso
+        .outputs_read()
+        .iter()
+        .map(|&i| states[i].as_str())
+        .collect();
+    assert_eq!(read, ["phi", "theta", "psi", "h"]);
+}
+
+#[test]
 fn hinf_of_a_sensor_fault_has_its_closed_form_limits() {
     // No filter: sup of α² (ω² a² + b²) / (ω² + α²) is max(α a, b).
     assert_eq!(isolation::sensor_hinf(0.0, 2.0, 10.0, 0.0), 2.0);

@@ -26,13 +26,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "q_diag": [1.0, 1.0, 1.0, 0.01, 1.0, 1.0, 1.0, 1.0, 1.0, 1e-4],
         "r_diag": [1.0, 1.0, 1.0, 1.0, 1e-14, 1e-14, 1e-14, 1e-14],
     });
-    if fdi == "observer" {
+    if fdi == "observer" || fdi == "isolated" {
         // configs/studies/fig5_7_observer.toml's observer.
         spec["fdi"] = "observer".into();
         spec["observer"] = serde_json::json!({
             "alpha": 10.0, "channels": ["elevator", "aileron", "rudder"], "thresholds": [0.01],
             "persistence": 0.1, "filter_time_constant": 0.5, "window": 2.0,
         });
+    }
+    if fdi == "isolated" {
+        // The sensor bank of configs/studies/fdi_sensor_faults_isolated.toml beside it, as
+        // the `montecarlo/flight60s_observer_isolated` benchmark flies it.
+        spec["observer"]["sensor_isolation"] = serde_json::json!({
+            "sensors": ["p", "q", "r", "alpha", "phi", "theta", "psi", "h"],
+            "threshold": 3e-3,
+        });
+        spec["fdi"] = "observer".into();
     }
     let spec: SwitchingCampaignSpec = serde_json::from_value(spec)?;
     let flight = SwitchingFlight::new(spec)?;
