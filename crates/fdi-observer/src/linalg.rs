@@ -103,7 +103,7 @@ pub struct Columns {
 
 impl Columns {
     /// Rows summed side by side.
-    pub const BLOCK: usize = 4;
+    pub const BLOCK: usize = 8;
 
     /// Number of rows.
     pub fn rows(&self) -> usize {
@@ -697,6 +697,13 @@ mod tests {
         b.mul_vec(&x, &mut lower);
         assert_eq!(&both[..5], &sparse[..]);
         assert_eq!(&both[5..], &lower[..]);
+        // Several blocks, the last one padded.
+        let tall = stacked.stacked(&stacked).stacked(&a);
+        assert!(tall.rows > 2 * Columns::BLOCK && tall.rows % Columns::BLOCK != 0);
+        let (mut by_rows, mut by_blocks) = (vec![0.0; tall.rows], vec![0.0; tall.rows]);
+        tall.sparse_rows().mul_vec(&x, &mut by_rows);
+        tall.columns().mul_vec(&x, &mut by_blocks);
+        assert_eq!(by_rows, by_blocks);
         assert_eq!(Dense::zeros(0, 3).columns().rows(), 0);
         // Columns of zeros are not stored, and their entries of x are not read.
         let c = Dense::from_fn(3, 6, |i, j| if j % 2 == 1 { (i + j) as f64 } else { 0.0 });
