@@ -566,7 +566,7 @@ fn check_and_dry_run_agree_on_every_config() {
 // byte, as a run that flew it, and one entry in the store for the one calibration.
 #[test]
 fn a_stored_calibration_flies_the_records_of_a_flown_one() {
-    let mut t = include_str!("../configs/studies/fdi_fault_free.toml").to_string();
+    let mut t = include_str!("../configs/studies/fdi_fault_free_theorem1.toml").to_string();
     for (from, to) in [
         ("trials_per_cell = 500", "trials_per_cell = 2"),
         ("flights = 1000", "flights = 4"),

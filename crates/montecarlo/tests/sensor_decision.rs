@@ -1,5 +1,5 @@
 //! The weighed decision of the sensor-isolation bank on the nonlinear B747 (the campaigns of
-//! `configs/studies/fdi_sensor_faults_decided.toml` and `fdi_offset_faults_decided.toml`: the
+//! `configs/studies/fdi_sensor_faults.toml` and `fdi_offset_faults.toml`: the
 //! bank with `structure = "steady"`, `frozen_window = 0.5`, `hold = 1.75`, and the effector
 //! position sensors), one fault per 12 s flight at 5 s, thresholds calibrated on 20
 //! fault-free flights: a slow pitch-attitude drift is named `theta` (the weak structure names
@@ -39,7 +39,7 @@ fn fly(s: SwitchingCampaignSpec, cell: &str) -> montecarlo::campaign::FdiRecord 
 
 #[test]
 fn a_slow_pitch_attitude_drift_is_named_theta() {
-    let study = include_str!("../../../configs/studies/fdi_sensor_faults_decided.toml");
+    let study = include_str!("../../../configs/studies/fdi_sensor_faults.toml");
     let theta_drift = r#"sensor = "theta"
 kind = "drift"
 rate = 0.0017453292519943295
@@ -62,7 +62,7 @@ start_time = 5.0"#;
 
 #[test]
 fn an_elevator_jam_is_named_by_its_position_at_once_and_no_sensor_after_it() {
-    let study = include_str!("../../../configs/studies/fdi_offset_faults_decided.toml");
+    let study = include_str!("../../../configs/studies/fdi_offset_faults.toml");
     let fdi = fly(
         spec(
             study,
