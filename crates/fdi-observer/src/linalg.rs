@@ -699,7 +699,7 @@ mod tests {
         assert_eq!(&both[5..], &lower[..]);
         // Several blocks, the last one padded.
         let tall = stacked.stacked(&stacked).stacked(&a);
-        assert!(tall.rows > 2 * Columns::BLOCK && tall.rows % Columns::BLOCK != 0);
+        assert!(tall.rows > 2 * Columns::BLOCK && !tall.rows.is_multiple_of(Columns::BLOCK));
         let (mut by_rows, mut by_blocks) = (vec![0.0; tall.rows], vec![0.0; tall.rows]);
         tall.sparse_rows().mul_vec(&x, &mut by_rows);
         tall.columns().mul_vec(&x, &mut by_blocks);
