@@ -637,10 +637,9 @@ mod tests {
         assert!((p.matrix.at(1, 1) - 1e9).abs() < 1e-3);
     }
 
-    #[test]
-    fn sparse_rows_give_the_dense_products_bit_for_bit() {
-        // A mostly-zero matrix with entries of every magnitude, a row of zeros and a row
-        // with one entry; and the identity, which is copied.
+    /// A 5x7 matrix of mostly zeros with entries of every magnitude, a row of zeros and a
+    /// row with one entry (-2.5e-9 at column 4), and a vector to multiply it by.
+    fn mostly_zero() -> (Dense, Vec<f64>) {
         let a = Dense::from_fn(5, 7, |i, j| match (i, j) {
             (1, _) => 0.0,
             (3, 4) => -2.5e-9,
@@ -648,7 +647,14 @@ mod tests {
             _ if (i + 2 * j) % 3 == 0 => ((i * 7 + j) as f64).sin() * 10f64.powi(j as i32 - 3),
             _ => 0.0,
         });
-        let x: Vec<f64> = (0..7).map(|j| (j as f64 * 1.3).cos() * 1e3).collect();
+        let x = (0..7).map(|j| (j as f64 * 1.3).cos() * 1e3).collect();
+        (a, x)
+    }
+
+    #[test]
+    fn sparse_rows_give_the_dense_products_bit_for_bit() {
+        // The mostly-zero matrix, and the identity, which is copied.
+        let (a, x) = mostly_zero();
         let (mut dense, mut sparse) = (vec![0.0; 5], vec![f64::NAN; 5]);
         a.mul_vec(&x, &mut dense);
         let rows = a.sparse_rows();
@@ -674,14 +680,7 @@ mod tests {
     fn columns_give_the_sparse_products_bit_for_bit() {
         // The same mostly-zero matrix as above, with the rows summed side by side; and a
         // stacked pair, whose product is the two products one after the other.
-        let a = Dense::from_fn(5, 7, |i, j| match (i, j) {
-            (1, _) => 0.0,
-            (3, 4) => -2.5e-9,
-            (3, _) => 0.0,
-            _ if (i + 2 * j) % 3 == 0 => ((i * 7 + j) as f64).sin() * 10f64.powi(j as i32 - 3),
-            _ => 0.0,
-        });
-        let x: Vec<f64> = (0..7).map(|j| (j as f64 * 1.3).cos() * 1e3).collect();
+        let (a, x) = mostly_zero();
         let (mut sparse, mut by_columns) = (vec![0.0; 5], vec![f64::NAN; 6]);
         a.sparse_rows().mul_vec(&x, &mut sparse);
         a.columns().mul_vec(&x, &mut by_columns);
